@@ -1,0 +1,32 @@
+"""fjr-workbench: symbolic design, verification, simulation, tuning and C generation for
+proxy-based position control of flexible-joint robots (Sun et al. 2019, PBC-LSE (29)).
+
+Data flows one way::
+
+    robot file (TOML) --> robot.RobotDescription          gains file --> gains.GainSet
+                               |                                              |
+                               v                                              |
+                     model.FJRModel  (plant (1): M, C, g, U_g, J_g, friction) |
+                               |                                              |
+                               v                                              |
+            energy (q_bar (11), J_qbar (14), H (30), V (35), theta_d (51))     |
+                               |                                              |
+                               v                                              v
+            laws (PBC-LSE (29), PBC (28), EGC (52), PID (53)) as named casadi.Functions
+                               |
+          +--------------------+----------------------+
+          v                    v                      v
+    verify/ (proof        sim/ -> metrics -> tune   codegen/ (C for the
+    obligations)          (closed loop at 1 kHz)     firmware)
+
+The three branches never import each other; ``cli`` (and the report) sit on top.
+"""
+
+from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.gains import GainSet, LawName, load_gains, paper_gains
+from fjr_symbolic.model import FJRModel, build_model, build_model_from_expressions
+from fjr_symbolic.robot import RobotDescription, load_robot
+
+__all__ = ["FJRInputError", "FJRModel", "GainSet", "LawName", "RobotDescription", "build_model",
+           "build_model_from_expressions", "load_gains", "load_robot", "paper_gains"]
+__version__ = "0.1.0"

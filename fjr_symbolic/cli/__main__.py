@@ -1,0 +1,5 @@
+import sys
+
+from fjr_symbolic.cli import main
+
+sys.exit(main())

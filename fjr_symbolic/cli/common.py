@@ -1,0 +1,43 @@
+"""Arguments and loaders shared by the subcommands."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.gains import GainSet, load_gains, paper_gains
+from fjr_symbolic.robot import RobotDescription, load_robot
+
+
+def add_robot_args(parser: argparse.ArgumentParser, gains: bool = True) -> None:
+    """``--robot FILE`` (default: the built-in paper platform) and ``--gains FILE``."""
+    parser.add_argument("--robot", metavar="FILE", help="robot description (TOML); default: built-in nankai-2dof")
+    if gains:
+        parser.add_argument("--gains", metavar="FILE", help="gains file (TOML); default: the paper's gains")
+
+
+def load_inputs(args: argparse.Namespace) -> tuple[RobotDescription, GainSet]:
+    """The robot and gains named by ``--robot`` / ``--gains`` (paper gains by default)."""
+    robot = load_robot(args.robot)
+    path = getattr(args, "gains", None)
+    gains = load_gains(path) if path else paper_gains(robot.n)
+    return robot, gains
+
+
+def parse_vector(text: str | None, n: int, option: str, default: tuple[float, ...]) -> tuple[float, ...]:
+    """A comma-separated vector of ``n`` finite numbers (e.g. ``--qd 0.6,0.5``)."""
+    if text is None:
+        return default
+    try:
+        values = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        raise FJRInputError("<command line>", option, f"must be {n} comma-separated numbers, got {text!r}") from None
+    if len(values) != n or not all(math.isfinite(v) for v in values):
+        raise FJRInputError("<command line>", option, f"must be {n} comma-separated finite numbers, got {text!r}")
+    return values
+
+
+def default_setpoint(n: int) -> tuple[float, ...]:
+    """The paper's set point q_d = (0.6, 0.5) rad, continued by steps of -0.1 rad for n > 2."""
+    return tuple(round(0.6 - 0.1 * i, 10) for i in range(n))

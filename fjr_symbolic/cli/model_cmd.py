@@ -1,0 +1,59 @@
+"""``fjr model``: the robot summary."""
+
+from __future__ import annotations
+
+import argparse
+
+import casadi as ca
+import numpy as np
+
+from fjr_symbolic.cli.common import add_robot_args, default_setpoint, parse_vector
+from fjr_symbolic.energy import energy_functions
+from fjr_symbolic.functions import named_function
+from fjr_symbolic.model import build_model
+from fjr_symbolic.robot import load_robot
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``model`` subcommand."""
+    p = sub.add_parser("model", help="print the robot summary: M(q), g(q), the A1 margin, theta_d",
+                       description="Print n, M(q) and g(q) at q = 0 and at q_d, the A1 margin and the "
+                                   "equilibrium motor position theta_d (51) for q_d.")
+    add_robot_args(p, gains=False)
+    p.add_argument("--qd", metavar="Q1,Q2,...", help="set point q_d [rad]; default 0.6,0.5 (the paper's)")
+    p.set_defaults(func=run)
+
+
+def _fmt(a: np.ndarray) -> str:
+    return np.array2string(np.asarray(a), precision=5, suppress_small=True, separator=", ")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the summary; returns the exit status."""
+    robot = load_robot(args.robot)
+    qd = np.array(parse_vector(args.qd, robot.n, "--qd", default_setpoint(robot.n)))
+    model = build_model(robot)
+    fn = named_function("summary", {"q": model.q}, {"M": model.M, "g": model.g})
+    th = energy_functions(model)["theta_d"]
+    print(f"robot        {robot.name}  ({robot.source})")
+    print(f"joints       n = {robot.n}, gravity {robot.gravity} m/s^2")
+    print(f"stiffness    K = {_fmt(robot.vector('stiffness'))} Nm/rad")
+    print(f"motor        J = {_fmt(robot.vector('motor_inertia'))} kg m^2")
+    print(f"gravity      U_g = -sum_k c_k cos(q_1+..+q_k), c = {_fmt(robot.gravity_coefficients())} Nm")
+    zeta = robot.gravity_hessian_bound()
+    print(f"A1 (7)       max_q ||J_g(q)|| = {zeta:.5g} Nm/rad (exact vertex certificate); "
+          f"min K_i - that = {robot.a1_margin():.5g} Nm/rad > 0: holds")
+    for label, q in (("q = 0", np.zeros(robot.n)), (f"q_d = {_fmt(qd)}", qd)):
+        out = fn(q=q)
+        print(f"at {label}:")
+        print(f"  M(q) [kg m^2] =\n    " + _fmt(np.array(out["M"])).replace("\n", "\n    "))
+        print(f"  g(q) [Nm]     = {_fmt(np.array(out['g']).ravel())}")
+    print(f"equilibrium  theta_d (51) = {_fmt(np.array(th(qd=qd)['theta_d']).ravel())} rad for q_d = {_fmt(qd)}")
+    limits = robot.vector("torque_limit")
+    print(f"torque limit {_fmt(limits)} Nm")
+    if robot.sensors is None:
+        print("sensors      exact measurement")
+    else:
+        print(f"sensors      motor {list(robot.sensors.motor_counts_per_rev)}, "
+              f"link {list(robot.sensors.link_counts_per_rev)} counts/rev")
+    return 0

@@ -1,0 +1,344 @@
+"""The symbolic flexible-joint robot: Spong's reduced model (1) in CasADi SX, any n.
+
+.. math::
+
+    M(q)\\ddot q + C(q,\\dot q)\\dot q + g(q) + \\tau_{fl}(\\dot q) = \\tau_c(\\phi), \\qquad
+    J\\ddot\\theta + \\tau_{fm}(\\dot\\theta) + \\tau_c(\\phi) = \\tau_m, \\qquad \\phi = \\theta - q.
+
+:class:`FJRModel` holds the primitive expressions (M, C, U_g, g, J_g, K, J, friction) and
+derives everything else (U_c, tau_c, U_t, J_t, the plant right-hand side) from them, so a
+deliberately broken variant for a negative test is ``dataclasses.replace(model, C=2 * model.C)``.
+
+Two builders return a model:
+
+* :func:`build_model` from a :class:`~fjr_symbolic.robot.RobotDescription` (planar chain;
+  M from the link kinematics, C by Christoffel symbols of M, g by AD of U_g);
+  ``symbolic=True`` keeps every physical parameter as an SX symbol (for exact proofs);
+* :func:`build_model_from_expressions` for an arm that is not a planar chain: the user
+  gives U_g(q) and M(q) as CasADi expressions.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+
+from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.robot import DriveSpec, RobotDescription, SensorSpec, validate_drive
+
+COULOMB_WIDTH = 0.01
+"""Default velocity width w of the smooth Coulomb model ``F_c tanh(v / w)`` [rad/s]."""
+
+JgBoundMethod = Literal["vertex", "user", "sampled"]
+
+
+@dataclass(frozen=True, eq=False)
+class FJRModel:
+    """Symbolic plant (1) of an n-joint flexible-joint robot.
+
+    All vectors are SX column vectors of length ``n``; expressions depend on the state
+    symbols ``q, dq, theta, dtheta`` and, with symbolic parameters, on ``params``.
+    """
+
+    name: str
+    """Robot name."""
+    q: ca.SX
+    """Link positions [rad] (symbols)."""
+    dq: ca.SX
+    """Link velocities [rad/s] (symbols)."""
+    theta: ca.SX
+    """Motor positions, link side [rad] (symbols)."""
+    dtheta: ca.SX
+    """Motor velocities [rad/s] (symbols)."""
+    M: ca.SX
+    """Link inertia matrix M(q) [kg m^2], symmetric positive definite (P1)."""
+    C: ca.SX
+    """Coriolis/centrifugal matrix C(q, dq) [kg m^2/s], with M' - 2C skew (P2)."""
+    U_g: ca.SX
+    """Gravitational potential energy U_g(q) [J]."""
+    g: ca.SX
+    """Gravity torque g(q) = dU_g/dq [Nm], eq. (4)."""
+    J_g: ca.SX
+    """Gravity Hessian J_g(q) = dg/dq [Nm/rad], eq. (5)."""
+    K: ca.SX
+    """Joint stiffnesses, diagonal of K [Nm/rad]."""
+    J: ca.SX
+    """Motor inertias, diagonal of J, link side [kg m^2]."""
+    tau_fl: ca.SX
+    """Link-side friction torque tau_fl(dq) [Nm] (viscous + smooth Coulomb)."""
+    tau_fm: ca.SX
+    """Motor-side friction torque tau_fm(dtheta) [Nm] (viscous + smooth Coulomb)."""
+    torque_limit: np.ndarray
+    """Bound on |tau_m| per joint [Nm] (``inf`` = unbounded)."""
+    sensors: SensorSpec | None
+    """Encoder resolutions, or ``None`` for exact measurement."""
+    jg_bound: float
+    """zeta_2 of (6): a bound on ||J_g(q)|| over all q [Nm/rad]."""
+    jg_bound_method: JgBoundMethod
+    """How ``jg_bound`` was obtained: exact vertex certificate, user-given, or sampled."""
+    coulomb_width: float = COULOMB_WIDTH
+    """Velocity width of the smooth Coulomb model [rad/s]."""
+    params: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
+    """Physical parameters kept symbolic (empty for a numeric model)."""
+    param_values: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """Numeric values of ``params``."""
+    param_names: tuple[str, ...] = ()
+    """Names of ``params``."""
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return int(self.q.numel())
+
+    @property
+    def phi(self) -> ca.SX:
+        """Spring deflection phi = theta - q [rad]."""
+        return self.theta - self.q
+
+    @property
+    def state(self) -> ca.SX:
+        """Plant state x = (q, theta, dq, dtheta)."""
+        return ca.vertcat(self.q, self.theta, self.dq, self.dtheta)
+
+    def at(self, expr: ca.SX, q: ca.SX | None = None, dq: ca.SX | None = None,
+           theta: ca.SX | None = None, dtheta: ca.SX | None = None) -> ca.SX:
+        """``expr`` with the given state symbols replaced by other expressions."""
+        old, new = [], []
+        for sym, val in ((self.q, q), (self.dq, dq), (self.theta, theta), (self.dtheta, dtheta)):
+            if val is not None:
+                old.append(sym)
+                new.append(ca.SX(val))
+        return ca.substitute([expr], old, new)[0] if old else expr
+
+    def numeric(self, expr: ca.SX) -> ca.SX:
+        """``expr`` with symbolic parameters replaced by their values."""
+        if self.params.numel() == 0:
+            return expr
+        return ca.substitute([expr], [self.params], [ca.SX(self.param_values)])[0]
+
+    def tau_c(self, phi: ca.SX) -> ca.SX:
+        """Spring torque tau_c(phi) = K phi [Nm] (linear spring)."""
+        return self.K * phi
+
+    def U_c(self, phi: ca.SX) -> ca.SX:
+        """Elastic energy U_c(phi) = 1/2 phi^T K phi [J]."""
+        return 0.5 * ca.dot(phi, self.K * phi)
+
+    @property
+    def J_c(self) -> ca.SX:
+        """Spring Hessian J_c = dtau_c/dphi = diag(K) [Nm/rad], eq. (5)."""
+        return ca.diag(self.K)
+
+    def U_t(self, q: ca.SX, theta: ca.SX) -> ca.SX:
+        """Total potential U_t(q, theta) = U_g(q) + U_c(theta - q) [J]."""
+        return self.at(self.U_g, q=q) + self.U_c(theta - q)
+
+    def J_t(self, q: ca.SX) -> ca.SX:
+        """q-Hessian of U_t: J_t = J_g(q) + J_c [Nm/rad], eq. (8)."""
+        return self.at(self.J_g, q=q) + self.J_c
+
+    def M_dot(self) -> ca.SX:
+        """Time derivative of M(q) along dq [kg m^2/s]."""
+        n = self.n
+        return ca.reshape(ca.mtimes(ca.jacobian(ca.vec(self.M), self.q), self.dq), n, n)
+
+    def link_acceleration(self, tau_ext: ca.SX | None = None, friction: bool = True) -> ca.SX:
+        """q'' from the first line of (1), ``tau_ext`` an external link torque [rad/s^2]."""
+        rhs = self.tau_c(self.phi) - ca.mtimes(self.C, self.dq) - self.g
+        if friction:
+            rhs = rhs - self.tau_fl
+        if tau_ext is not None:
+            rhs = rhs + tau_ext
+        return ca.solve(self.M, rhs)
+
+    def motor_acceleration(self, tau_m: ca.SX) -> ca.SX:
+        """theta'' from the second line of (1) [rad/s^2]."""
+        return (tau_m - self.tau_fm - self.tau_c(self.phi)) / self.J
+
+    def rhs(self, tau_m: ca.SX, tau_ext: ca.SX | None = None) -> ca.SX:
+        """Plant right-hand side dx/dt of (1) for x = (q, theta, dq, dtheta)."""
+        return ca.vertcat(self.dq, self.dtheta, self.link_acceleration(tau_ext),
+                          self.motor_acceleration(tau_m))
+
+
+def coriolis_matrix(M: ca.SX, q: ca.SX, dq: ca.SX) -> ca.SX:
+    """C(q, dq) from the Christoffel symbols of M (so that M' - 2C is skew, P2).
+
+    ``C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) dq_k``.
+    """
+    n = int(q.numel())
+    dM = [ca.reshape(ca.jacobian(ca.vec(M), q[k]), n, n) for k in range(n)]  # dM[k][i, j] = dM_ij / dq_k
+    C = ca.SX.zeros(n, n)
+    for i in range(n):
+        for j in range(n):
+            C[i, j] = sum(0.5 * (dM[k][i, j] + dM[j][i, k] - dM[i][j, k]) * dq[k] for k in range(n))
+    return C
+
+
+def smooth_friction(v: ca.SX, viscous: ca.SX, coulomb: ca.SX, width: float) -> ca.SX:
+    """Viscous plus smooth Coulomb friction ``b v + F_c tanh(v / w)`` [Nm] (dissipative, A2)."""
+    return viscous * v + coulomb * ca.tanh(v / width)
+
+
+def _symbols(n: int) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    return (ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("theta", n), ca.SX.sym("dtheta", n))
+
+
+def build_model(robot: RobotDescription, symbolic: bool = False,
+                coulomb_width: float = COULOMB_WIDTH) -> FJRModel:
+    """Build the symbolic plant (1) of a planar chain of flexible joints.
+
+    Parameters
+    ----------
+    robot : RobotDescription
+        The validated description.
+    symbolic : bool
+        Keep every physical parameter as an SX symbol (``model.params``), for exact
+        symbolic proofs; numeric values are in ``model.param_values``.
+    coulomb_width : float
+        Width w of the smooth Coulomb model ``F_c tanh(v / w)`` [rad/s].
+
+    Returns
+    -------
+    FJRModel
+    """
+    n = robot.n
+    q, dq, theta, dtheta = _symbols(n)
+    names = ("link_mass", "link_length", "link_com", "link_inertia", "stiffness", "motor_inertia",
+             "motor_viscous", "motor_coulomb", "link_viscous", "link_coulomb")
+    values = {k: robot.vector(k) for k in names}
+    params, param_values, param_names = ca.SX(0, 1), np.zeros(0), ()
+    if symbolic:
+        syms = {k: ca.vertcat(*(ca.SX.sym(f"{k}_{i + 1}") for i in range(n))) for k in names}
+        grav = ca.SX.sym("gravity")
+        params = ca.vertcat(grav, *syms.values())
+        param_values = np.concatenate([[robot.gravity], *values.values()])
+        param_names = ("gravity", *(f"{k}_{i + 1}" for k in names for i in range(n)))
+        p = {k: [syms[k][i] for i in range(n)] for k in names}
+    else:
+        grav = robot.gravity
+        p = {k: [float(x) for x in v] for k, v in values.items()}
+
+    # Planar kinematics: absolute angles s_k, q = 0 hanging down, y up.
+    s = [sum(q[j] for j in range(k + 1)) for k in range(n)]
+    joint_x, joint_y = ca.SX(0), ca.SX(0)
+    M = ca.SX.zeros(n, n)
+    U_g = ca.SX(0)
+    for k in range(n):
+        x_c = joint_x + p["link_com"][k] * ca.sin(s[k])
+        y_c = joint_y - p["link_com"][k] * ca.cos(s[k])
+        jac = ca.jacobian(ca.vertcat(x_c, y_c), q)
+        u = ca.jacobian(s[k], q)
+        M = M + p["link_mass"][k] * ca.mtimes(jac.T, jac) + p["link_inertia"][k] * ca.mtimes(u.T, u)
+        U_g = U_g + p["link_mass"][k] * grav * y_c
+        joint_x = joint_x + p["link_length"][k] * ca.sin(s[k])
+        joint_y = joint_y - p["link_length"][k] * ca.cos(s[k])
+    M = ca.simplify(M)
+    g = ca.gradient(U_g, q)
+    vec = lambda key: ca.vertcat(*p[key])  # noqa: E731
+    return FJRModel(
+        name=robot.name, q=q, dq=dq, theta=theta, dtheta=dtheta, M=M,
+        C=coriolis_matrix(M, q, dq), U_g=U_g, g=g, J_g=ca.jacobian(g, q),
+        K=vec("stiffness"), J=vec("motor_inertia"),
+        tau_fl=smooth_friction(dq, vec("link_viscous"), vec("link_coulomb"), coulomb_width),
+        tau_fm=smooth_friction(dtheta, vec("motor_viscous"), vec("motor_coulomb"), coulomb_width),
+        torque_limit=robot.vector("torque_limit"), sensors=robot.sensors,
+        jg_bound=robot.gravity_hessian_bound(), jg_bound_method="vertex",
+        coulomb_width=coulomb_width, params=params, param_values=param_values,
+        param_names=param_names)
+
+
+def build_model_from_expressions(
+    name: str,
+    q: ca.SX,
+    U_g: ca.SX,
+    M: ca.SX,
+    drives: Sequence[DriveSpec],
+    sensors: SensorSpec | None = None,
+    jg_bound: float | None = None,
+    coulomb_width: float = COULOMB_WIDTH,
+    samples: int = 4000,
+    seed: int = 0,
+) -> FJRModel:
+    """Build the plant (1) of an arm that is not a planar chain, from U_g(q) and M(q).
+
+    Parameters
+    ----------
+    name : str
+        Robot name.
+    q : casadi.SX
+        Column of ``n`` pure symbols, the link positions [rad].
+    U_g : casadi.SX
+        Gravitational potential energy as an expression of ``q`` only [J].
+    M : casadi.SX
+        ``n x n`` link inertia matrix as an expression of ``q`` only [kg m^2].
+    drives : sequence of DriveSpec
+        One elastic drive per joint (stiffness, motor inertia, friction, torque limit).
+    sensors : SensorSpec, optional
+        Encoder resolutions.
+    jg_bound : float, optional
+        A proven bound zeta_2 on ||J_g(q)|| for all q [Nm/rad].  Without it, the largest
+        value over ``samples`` seeded random q in [-pi, pi]^n is used and the model says
+        ``jg_bound_method == "sampled"`` (not a certificate).
+    coulomb_width : float
+        Width of the smooth Coulomb model [rad/s].
+    samples, seed : int
+        Sampling for the positive-definiteness check of M and the sampled A1 bound.
+
+    Raises
+    ------
+    FJRInputError
+        If shapes do not match, an expression depends on anything but ``q``, M is not
+        symmetric positive definite at a sampled q, or A1 (7) fails.
+    """
+    src = "<api>"
+    if not isinstance(q, ca.SX) or q.size2() != 1 or not q.is_valid_input():
+        raise FJRInputError(src, "q", "must be an SX column of pure symbols")
+    n = int(q.numel())
+    if len(drives) != n:
+        raise FJRInputError(src, "drives", f"needs one DriveSpec per joint ({n}), got {len(drives)}")
+    for i, drive in enumerate(drives, start=1):
+        validate_drive(drive, src, f"drives[{i}].")
+    U_g, M = ca.SX(U_g), ca.SX(M)
+    if U_g.shape != (1, 1):
+        raise FJRInputError(src, "U_g", f"must be a scalar expression, got shape {U_g.shape}")
+    if M.shape != (n, n):
+        raise FJRInputError(src, "M", f"must be {n} x {n}, got {M.shape}")
+    for label, expr in (("U_g", U_g), ("M", M)):
+        free = [str(v) for v in ca.symvar(expr) if not ca.depends_on(q, v)]
+        if free:
+            raise FJRInputError(src, label, f"depends on symbols other than q: {free}")
+    g = ca.gradient(U_g, q)
+    J_g = ca.jacobian(g, q)
+    check = ca.Function("check", [q], [M, J_g])
+    rng = np.random.default_rng(seed)
+    worst_jg = 0.0
+    for qs in rng.uniform(-np.pi, np.pi, (samples, n)):
+        m_val, jg_val = (np.array(v) for v in check(qs))
+        if not np.all(np.isfinite(m_val)) or np.max(np.abs(m_val - m_val.T)) > 1e-9 * max(1.0, np.max(np.abs(m_val))):
+            raise FJRInputError(src, "M", f"is not symmetric (or not finite) at q = {np.round(qs, 4).tolist()}")
+        if np.linalg.eigvalsh(m_val)[0] <= 0:
+            raise FJRInputError(src, "M", f"is not positive definite at q = {np.round(qs, 4).tolist()}")
+        worst_jg = max(worst_jg, float(np.max(np.abs(np.linalg.eigvalsh(jg_val)))))
+    method: JgBoundMethod = "user" if jg_bound is not None else "sampled"
+    bound = float(jg_bound) if jg_bound is not None else worst_jg
+    if jg_bound is not None and (not np.isfinite(bound) or bound < worst_jg):
+        raise FJRInputError(src, "jg_bound", f"{jg_bound} is below ||J_g(q)|| = {worst_jg:.6g} at a sampled q")
+    K = np.array([d.stiffness for d in drives])
+    if not K.min() > bound:
+        raise FJRInputError(src, "drives[*].stiffness",
+                            f"assumption A1 (7) fails: min K_i = {K.min():.6g} Nm/rad is not above "
+                            f"||J_g|| bound {bound:.6g} Nm/rad ({method})")
+    _, dq, theta, dtheta = _symbols(n)
+    arr = lambda key: ca.SX(np.array([getattr(d, key) for d in drives], dtype=float))  # noqa: E731
+    return FJRModel(
+        name=name, q=q, dq=dq, theta=theta, dtheta=dtheta, M=M, C=coriolis_matrix(M, q, dq),
+        U_g=U_g, g=g, J_g=J_g, K=arr("stiffness"), J=arr("motor_inertia"),
+        tau_fl=smooth_friction(dq, arr("link_viscous"), arr("link_coulomb"), coulomb_width),
+        tau_fm=smooth_friction(dtheta, arr("motor_viscous"), arr("motor_coulomb"), coulomb_width),
+        torque_limit=np.array([d.torque_limit for d in drives], dtype=float), sensors=sensors,
+        jg_bound=bound, jg_bound_method=method, coulomb_width=coulomb_width)
