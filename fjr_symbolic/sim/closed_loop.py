@@ -1,0 +1,278 @@
+"""The one-tick closed loop of the firmware (SX) and the whole horizon by ``mapaccum``.
+
+At tick k (time t_k = k dt) the step does, in this order::
+
+    measure      encoders (quantise, backward-difference, low-pass) or the exact state
+    law          tau = law(measured state, z, q_bar warm start, q_d, gains)   (Newton (11) inside)
+    saturate     tau_m = clip(tau, -torque_limit, torque_limit)
+    plant        RK4, `substeps` fixed steps of (1) over [t_k, t_k + dt), tau_m and the
+                 external torque held constant (zero-order hold)
+    law state    z <- z + dt z_dot  (e_p of the proxy laws, the PID integral),
+                 q_bar warm start <- the Newton iterate
+
+Who builds what:
+
+* the **plant** is :func:`~fjr_symbolic.model.build_model` with ``symbolic=True`` (in the
+  identical, faster form of :func:`fjr_symbolic.sim.plant.simulation_plant`): its
+  physical parameters (``model.params``, order :func:`plant_parameter_names`) are an
+  *input* ``plant`` of the step, so one compiled function simulates every perturbed robot;
+* the **controller** uses the nominal numeric model ``build_model(robot)`` (it knows the
+  robot file's parameters, not the perturbed plant's);
+* gains, set point, control period, disturbance, torque limits, encoder resolutions and
+  the filter constant are inputs too.
+
+EGC (52) needs q'' and q''' of the link, i.e. exact model knowledge and the full state;
+with ``Scenario.egc_exact_state`` (the default) it reads the true plant state, not the
+encoders, and computes q'' from the controller's model (which neglects tau_fl, like the paper).
+
+Closed-loop state ``xc`` (length 10 n, see :class:`StateLayout`)::
+
+    q, theta, dq, dtheta        true plant state                         [rad], [rad/s]
+    z                           law state (e_p, or int (q_d - q) dt)     [rad], [rad s]
+    qbar                        Newton warm start = last tick's q_bar    [rad]
+    q_meas, theta_meas          last quantised positions (sensor memory) [rad]
+    dq_meas, dtheta_meas        last filtered velocities (sensor memory) [rad/s]
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from fjr_symbolic.functions import named_function
+from fjr_symbolic.gains import GAIN_CLASSES, LawName
+from fjr_symbolic.laws import LAWS, build_law_function
+from fjr_symbolic.model import build_model
+from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.sim.plant import simulation_plant
+from fjr_symbolic.sim.scenario import Scenario
+from fjr_symbolic.sim.sensors import encoder, initial_memory
+
+STATE_BLOCKS = ("q", "theta", "dq", "dtheta", "z", "qbar", "q_meas", "theta_meas", "dq_meas", "dtheta_meas")
+"""Blocks of the closed-loop state, n entries each, in this order."""
+
+PARAM_FIELDS = ("link_mass", "link_length", "link_com", "link_inertia", "stiffness", "motor_inertia",
+                "motor_viscous", "motor_coulomb", "link_viscous", "link_coulomb")
+"""Per-joint physical parameters of the plant input, after ``gravity`` (as in ``build_model``)."""
+
+TICK_INPUTS = ("xc", "t", "qd", "gains", "plant", "disturbance", "dt", "tau_limit", "resolution", "filter_tc")
+"""Inputs of the tick Function, in order."""
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """Index map of the closed-loop state ``xc`` (10 blocks of n, :data:`STATE_BLOCKS`)."""
+
+    n: int
+    """Number of joints."""
+
+    @property
+    def size(self) -> int:
+        """Length of ``xc``."""
+        return len(STATE_BLOCKS) * self.n
+
+    def block(self, name: str) -> slice:
+        """Slice of one block, e.g. ``layout.block("z")``."""
+        i = STATE_BLOCKS.index(name)
+        return slice(i * self.n, (i + 1) * self.n)
+
+
+def plant_parameter_names(n: int) -> tuple[str, ...]:
+    """Names of the ``plant`` input: ``gravity`` then each field of :data:`PARAM_FIELDS` per joint."""
+    return ("gravity", *(f"{k}_{i + 1}" for k in PARAM_FIELDS for i in range(n)))
+
+
+def plant_parameters(robot: RobotDescription) -> np.ndarray:
+    """The ``plant`` input of a robot (same order as ``build_model(robot, symbolic=True).params``)."""
+    return np.concatenate([[robot.gravity], *(robot.vector(k) for k in PARAM_FIELDS)])
+
+
+def gain_names(law: LawName | str) -> tuple[str, ...]:
+    """Names of the law's gains in the ``gains`` input (vectors of n first, then scalars)."""
+    cls = GAIN_CLASSES[LawName(law)]
+    names = [*cls.VECTOR, *(k for k in cls.SCALAR if k != "newton_tol")]
+    if LAWS[LawName(law)].uses_qbar:
+        names += ["newton_tol", "newton_max_iter"]
+    return tuple(names)
+
+
+def gain_vector(law: LawName | str, gains: object, n: int) -> np.ndarray:
+    """Pack a law's gain dataclass (e.g. :class:`~fjr_symbolic.gains.PBCLSEGains`) as the ``gains`` input."""
+    law = LawName(law)
+    if not isinstance(gains, GAIN_CLASSES[law]):
+        raise TypeError(f"gains for {law.value} must be {GAIN_CLASSES[law].__name__}, got {type(gains).__name__}")
+    gains.check_joints(n)  # type: ignore[attr-defined]
+    parts = []
+    for k in gain_names(law):
+        parts.append(np.atleast_1d(np.asarray(getattr(gains, k), dtype=float)))
+    return np.concatenate(parts)
+
+
+def gain_sizes(law: LawName | str, n: int) -> dict[str, int]:
+    """Length of each gain in the ``gains`` input."""
+    cls = GAIN_CLASSES[LawName(law)]
+    return {k: (n if k in cls.VECTOR else 1) for k in gain_names(law)}
+
+
+def resolution_vector(robot: RobotDescription) -> np.ndarray:
+    """The ``resolution`` input: motor then link encoder steps [rad/count] (1 when no sensors)."""
+    if robot.sensors is None:
+        return np.ones(2 * robot.n)
+    motor, link = robot.sensors.resolution()
+    return np.concatenate([motor, link])
+
+
+def uses_ideal_sensors(robot: RobotDescription, scenario: Scenario) -> bool:
+    """Whether the controller sees the exact state (``--ideal`` or no ``[sensors]`` table)."""
+    return scenario.ideal_sensors or robot.sensors is None
+
+
+def build_tick(robot: RobotDescription, law: LawName | str, scenario: Scenario,
+               quantised: bool = True) -> ca.Function:
+    """The one-tick closed-loop step as a named SX Function ``fjr_tick_<law>``.
+
+    Inputs (:data:`TICK_INPUTS`): ``xc`` (10 n, :class:`StateLayout`), ``t`` [s], ``qd``
+    (n) [rad], ``gains`` (:func:`gain_names`), ``plant`` (:func:`plant_parameter_names`),
+    ``disturbance`` (n + 2: per-joint external torque [Nm], start [s], duration [s]),
+    ``dt`` [s], ``tau_limit`` (n) [Nm], ``resolution`` (2 n: motor, link) [rad],
+    ``filter_tc`` [s].
+
+    Outputs: ``xc_next``, ``tau`` (applied, saturated), ``tau_raw`` (the law's),
+    ``saturated`` (1 where |tau_raw| > tau_limit), ``qbar``, ``converged``, ``H``.
+
+    The structure (law, scheme, substeps, ideal sensors, Newton cap, EGC state source)
+    comes from ``scenario``; everything numeric is an input.  ``quantised=False`` keeps the
+    differenced (filtered) velocities but drops the quantiser (for linearisation).
+    """
+    law = LawName(law)
+    n = robot.n
+    if scenario.n != n:
+        raise ValueError(f"scenario has {scenario.n} joints, robot {n}")
+    ideal = uses_ideal_sensors(robot, scenario)
+    layout = StateLayout(n)
+    controller = build_model(robot)
+    plant = simulation_plant(robot)
+    law_fn = build_law_function(controller, law, scenario.scheme, scenario.newton_cap)
+
+    xc = ca.SX.sym("xc", layout.size)
+    t, dt, filter_tc = ca.SX.sym("t"), ca.SX.sym("dt"), ca.SX.sym("filter_tc")
+    qd = ca.SX.sym("qd", n)
+    sizes = gain_sizes(law, n)
+    gains = ca.SX.sym("gains", sum(sizes.values()))
+    p = ca.SX.sym("plant", plant.params.numel())
+    dist = ca.SX.sym("disturbance", n + 2)
+    limit = ca.SX.sym("tau_limit", n)
+    res = ca.SX.sym("resolution", 2 * n)
+    blk = {name: xc[layout.block(name)] for name in STATE_BLOCKS}
+
+    # measure
+    if ideal:
+        qm, thm, dqm, dthm = blk["q"], blk["theta"], blk["dq"], blk["dtheta"]
+        mem = [qm, thm, dqm, dthm]
+    else:
+        link = encoder(blk["q"], res[n:], blk["q_meas"], blk["dq_meas"], dt, filter_tc, quantised)
+        motor = encoder(blk["theta"], res[:n], blk["theta_meas"], blk["dtheta_meas"], dt, filter_tc, quantised)
+        qm, thm, dqm, dthm = link.position, motor.position, link.velocity, motor.velocity
+        mem = [link.memory_position, motor.memory_position, link.memory_velocity, motor.memory_velocity]
+    if law is LawName.EGC and scenario.egc_exact_state:
+        qm, thm, dqm, dthm = blk["q"], blk["theta"], blk["dq"], blk["dtheta"]
+
+    # law
+    args = {"q": qm, "theta": thm, "dq": dqm, "dtheta": dthm, "z": blk["z"], "qbar0": blk["qbar"],
+            "qd": qd, "dt": dt}
+    offset = 0
+    for name, size in sizes.items():
+        args[name] = gains[offset:offset + size]
+        offset += size
+    out = law_fn.call(args)
+    tau_raw = out["tau"]
+    tau = ca.fmin(ca.fmax(tau_raw, -limit), limit)
+    saturated = ca.fabs(tau_raw) > limit
+
+    # plant, zero-order hold
+    tau_m, tau_e = ca.SX.sym("tau_m", n), ca.SX.sym("tau_ext", n)
+    rhs = named_function("fjr_plant_rhs", {"x": plant.state, "tau_m": tau_m, "tau_ext": tau_e, "plant": plant.params},
+                         {"xdot": plant.rhs(tau_m, tau_e)})
+    # ticks with start <= t_k < start + duration; half a period of margin against round-off in k dt
+    on = ca.logic_and(t >= dist[n] - dt / 2, t < dist[n] + dist[n + 1] - dt / 2)
+    tau_ext = ca.if_else(on, dist[:n], ca.SX.zeros(n))
+    x = ca.vertcat(blk["q"], blk["theta"], blk["dq"], blk["dtheta"])
+    substeps = scenario.substeps_for(law)
+    h = dt / substeps
+    for _ in range(substeps):
+        k1 = rhs(x, tau, tau_ext, p)
+        k2 = rhs(x + h / 2 * k1, tau, tau_ext, p)
+        k3 = rhs(x + h / 2 * k2, tau, tau_ext, p)
+        k4 = rhs(x + h * k3, tau, tau_ext, p)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+    z_next = blk["z"] + dt * out["z_dot"]
+    xc_next = ca.vertcat(x, z_next, out["qbar"], *mem)
+    inputs = dict(zip(TICK_INPUTS, (xc, t, qd, gains, p, dist, dt, limit, res, filter_tc)))
+    return named_function(f"fjr_tick_{law.value}", inputs,
+                          {"xc_next": xc_next, "tau": tau, "tau_raw": tau_raw, "saturated": saturated,
+                           "qbar": out["qbar"], "converged": out["converged"], "H": out["H"]}, cse=True)
+
+
+HORIZON_INPUTS = ("x0", "qd", "gains", "plant", "disturbance", "dt", "tau_limit", "resolution", "filter_tc")
+"""Inputs of the horizon Function, in order (``x0`` = q, theta, dq, dtheta at t = 0)."""
+
+
+def build_horizon(tick: ca.Function, n: int, ticks: int, ideal: bool) -> ca.Function:
+    """The whole run as one Function ``fjr_horizon``: ``mapaccum`` of the tick, never unrolled.
+
+    Inputs :data:`HORIZON_INPUTS`; outputs ``traj`` (6 n x ticks: rows q, theta, dq, dtheta
+    at t_k, then the applied tau_m and the saturation flag of tick k) and ``xc_final``.
+    The initial closed-loop state is built inside: z = 0, q_bar warm start = q(0), sensor
+    memory = quantised initial positions and zero velocities.
+    """
+    layout = StateLayout(n)
+    acc = ca.SX.sym("acc", layout.size + 1)
+    ins = {name: ca.SX.sym(name, *tick.size_in(name)) for name in TICK_INPUTS[2:]}
+    xc, k = acc[:layout.size], acc[layout.size]
+    res = tick.call({"xc": xc, "t": k * ins["dt"], **ins})
+    y = ca.vertcat(xc[:4 * n], res["tau"], res["saturated"])
+    step = named_function("fjr_step", {"acc": acc, **ins}, {"acc_next": ca.vertcat(res["xc_next"], k + 1), "y": y})
+    loop = step.mapaccum("fjr_loop", ticks)
+
+    mx = {name: ca.MX.sym(name, *tick.size_in(name)) for name in TICK_INPUTS[2:]}
+    x0 = ca.MX.sym("x0", 4 * n)
+    q0, th0 = x0[:n], x0[n:2 * n]
+    mq, mdq = initial_memory(q0, mx["resolution"][n:], ideal)
+    mth, mdth = initial_memory(th0, mx["resolution"][:n], ideal)
+    xc0 = ca.vertcat(x0, ca.MX.zeros(n), q0, mq, mth, mdq, mdth, ca.MX(0))
+    out = loop.call({"acc": xc0, **mx})
+    final = out["acc_next"][:layout.size, -1]
+    return named_function("fjr_horizon", {"x0": x0, **mx}, {"traj": out["y"], "xc_final": final})
+
+
+def active_blocks(law: LawName | str, ideal: bool) -> tuple[str, ...]:
+    """Blocks of ``xc`` that carry dynamics for ``law``.
+
+    The q_bar warm start is inert for EGC and PID (passed through: eigenvalue 1 of the
+    tick Jacobian), z is inert for EGC, and with ideal sensors the sensor memory is only
+    written, never read (eigenvalue 0).  Linearisations should use these blocks only.
+    """
+    law = LawName(law)
+    blocks = ["q", "theta", "dq", "dtheta"]
+    if law is not LawName.EGC:
+        blocks.append("z")
+    if LAWS[law].uses_qbar:
+        blocks.append("qbar")
+    if not ideal:
+        blocks += ["q_meas", "theta_meas", "dq_meas", "dtheta_meas"]
+    return tuple(blocks)
+
+
+def equilibrium_state(qd: np.ndarray, theta_d: np.ndarray) -> np.ndarray:
+    """``xc`` at the equilibrium (51): q = q_d, theta = theta_d, at rest, z = 0, q_bar = q_d,
+    sensor memory holding the same positions (exact, unquantised) and zero velocities."""
+    qd, theta_d = np.asarray(qd, dtype=float), np.asarray(theta_d, dtype=float)
+    n = qd.size
+    layout = StateLayout(n)
+    xc = np.zeros(layout.size)
+    for name, value in (("q", qd), ("theta", theta_d), ("qbar", qd), ("q_meas", qd), ("theta_meas", theta_d)):
+        xc[layout.block(name)] = value
+    return xc

@@ -1,0 +1,194 @@
+"""What one closed-loop run is: the case, set point, horizon, control period, disturbance.
+
+A :class:`Scenario` is only data (frozen, validated); :mod:`fjr_symbolic.sim.closed_loop`
+turns it, with a robot and a law, into the one-tick step function.  Fields split in two:
+
+* *structural* fields change the generated code (number of ticks, RK4 substeps, proxy
+  scheme, ideal sensors, Newton cap, EGC's state source): a new compile (cached on disk);
+* *numeric* fields are inputs of the compiled function (set point, initial position,
+  control period, disturbance magnitude/start/duration, velocity filter): changing them
+  costs nothing.
+
+The disturbance (case 2 of the paper, section 5) is the workbench's choice, the paper
+does not give it: a constant torque of ``disturbance_torque`` Nm on the last link,
+switched on at ``disturbance_start`` for ``disturbance_duration`` seconds, during the
+transient.  Like the control torque it is sampled at the control ticks and held over
+each period (active on ticks with ``start <= t_k < start + duration``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from enum import Enum
+
+import numpy as np
+
+from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.gains import LawName
+from fjr_symbolic.laws.common import ProxyScheme
+
+_API = "<api>"
+
+
+class Case(str, Enum):
+    """The two experiments of the paper, section 5."""
+
+    NOMINAL = "nominal"
+    """Case 1: a set-point step, no external torque."""
+    DISTURBANCE = "disturbance"
+    """Case 2: the same step with an external torque on the last link during the transient."""
+
+
+DEFAULT_SUBSTEPS: tuple[tuple[LawName, int], ...] = (
+    (LawName.PBC_LSE, 2), (LawName.PBC, 4), (LawName.EGC, 8), (LawName.PID, 8))
+"""RK4 substeps per 1 ms control tick by law, chosen so that max |q - q_ref| <= 1e-6 rad over
+the paper's runs with the paper's gains, q_ref from 64 substeps (measured in
+``tests/test_sim_accuracy.py`` and ``benchmarks/bench_sim.py``).  The error is set by the
+fast transients right after the step (largest near t = 0.07 s); PBC-LSE's smooth start
+needs the fewest."""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One closed-loop run of the firmware-rate simulation.
+
+    Raises
+    ------
+    FJRInputError
+        For a non-positive duration/dt, a duration shorter than one tick, a negative
+        disturbance window or filter constant, a wrong-length vector, a non-finite value.
+    """
+
+    qd: tuple[float, ...]
+    """Constant set point q_d [rad], one entry per joint."""
+    case: Case = Case.NOMINAL
+    """Nominal step or step with the external torque."""
+    q0: tuple[float, ...] | None = None
+    """Initial link (and motor) position [rad]; ``None`` means q = theta = 0.  The arm starts at rest."""
+    duration: float = 4.0
+    """Simulated time [s]; the run has ``round(duration / dt)`` periods and ``ticks = that + 1`` samples."""
+    dt: float = 1e-3
+    """Control period [s] (zero-order hold of the torque over each period)."""
+    disturbance_torque: float = 1.0
+    """External torque on ``disturbance_joint`` in the disturbance case [Nm] (the workbench's choice)."""
+    disturbance_start: float = 0.3
+    """When the external torque is switched on [s] (during the transient)."""
+    disturbance_duration: float = 0.1
+    """How long it stays on [s]."""
+    disturbance_joint: int | None = None
+    """Joint (1-based) the external torque acts on; ``None`` = the last link, as in the paper."""
+    scheme: ProxyScheme = ProxyScheme.EXPLICIT
+    """Discretisation of the proxy relation (24): explicit (25) or backward Euler resolved by sat."""
+    ideal_sensors: bool = False
+    """True: the controller sees the exact state.  False: encoder quantisation and
+    backward-difference velocities, if the robot has a ``[sensors]`` table."""
+    velocity_filter: float = 0.0
+    """Time constant of the first-order low-pass on the differenced velocities [s]; 0 = none."""
+    substeps: int | None = None
+    """Fixed RK4 steps of the plant (1) per control period [-]; ``None`` = the law's
+    default (:data:`DEFAULT_SUBSTEPS`), scaled up with dt for periods above 1 ms."""
+    newton_cap: int = 3
+    """Unrolled Newton (11) iterations in the compiled controller; the gains' ``newton_max_iter``
+    (an input) applies at most this many [-].  Warm-started from the last tick, the paper's
+    stopping rule (step < newton_tol) ends after 1-2 iterations, so 3 gives the same run
+    as 5 (tested) at lower cost."""
+    egc_exact_state: bool = True
+    """EGC (52) needs q'' and q''' from exact model knowledge and the full state: it reads the
+    true plant state (not the encoders) when True, as the paper assumes."""
+    source: str = _API
+    """Where the scenario came from (for error messages)."""
+
+    def __post_init__(self) -> None:
+        src = self.source
+        object.__setattr__(self, "case", _enum(Case, self.case, src, "case"))
+        object.__setattr__(self, "scheme", _enum(ProxyScheme, self.scheme, src, "scheme"))
+        qd = _vector(self.qd, src, "qd")
+        object.__setattr__(self, "qd", qd)
+        if self.q0 is not None:
+            q0 = _vector(self.q0, src, "q0")
+            if len(q0) != len(qd):
+                raise FJRInputError(src, "q0", f"needs {len(qd)} entries (one per joint), got {len(q0)}")
+            object.__setattr__(self, "q0", q0)
+        for name in ("duration", "dt"):
+            v = getattr(self, name)
+            if not _finite(v) or v <= 0:
+                raise FJRInputError(src, name, f"must be a finite number > 0 s, got {v!r}")
+        if self.dt > self.duration:
+            raise FJRInputError(src, "dt", f"control period {self.dt} s is longer than the duration {self.duration} s")
+        if self.duration / self.dt > 10_000_000:
+            raise FJRInputError(src, "duration", f"{self.duration / self.dt:.3g} ticks is too many (max 1e7)")
+        for name in ("disturbance_torque", "disturbance_start", "disturbance_duration", "velocity_filter"):
+            v = getattr(self, name)
+            if not _finite(v):
+                raise FJRInputError(src, name, f"must be a finite number, got {v!r}")
+            if name != "disturbance_torque" and v < 0:
+                raise FJRInputError(src, name, f"must be >= 0, got {v!r}")
+        for name, lo in (("substeps", 1), ("newton_cap", 1)):
+            v = getattr(self, name)
+            if v is None and name == "substeps":
+                continue
+            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= 1000:
+                raise FJRInputError(src, name, f"must be an integer in [{lo}, 1000], got {v!r}")
+        j = self.disturbance_joint
+        if j is not None and (isinstance(j, bool) or not isinstance(j, int) or not 1 <= j <= len(qd)):
+            raise FJRInputError(src, "disturbance_joint", f"must be a joint number in 1..{len(qd)}, got {j!r}")
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return len(self.qd)
+
+    @property
+    def periods(self) -> int:
+        """Control periods in the run, ``round(duration / dt)``."""
+        return max(1, int(round(self.duration / self.dt)))
+
+    @property
+    def ticks(self) -> int:
+        """Samples in the record: one per tick, t = 0 ... periods * dt inclusive."""
+        return self.periods + 1
+
+    def substeps_for(self, law: LawName | str) -> int:
+        """RK4 substeps per tick for ``law``: the field, or the law's default scaled with dt / 1 ms."""
+        if self.substeps is not None:
+            return self.substeps
+        base = dict(DEFAULT_SUBSTEPS)[LawName(law)]
+        return max(base, int(math.ceil(base * self.dt / 1e-3 - 1e-9)))
+
+    def q0_array(self) -> np.ndarray:
+        """Initial position as an array [rad]."""
+        return np.zeros(self.n) if self.q0 is None else np.asarray(self.q0, dtype=float)
+
+    def disturbance_vector(self) -> np.ndarray:
+        """External torque per joint while the disturbance is on [Nm] (zeros in the nominal case)."""
+        out = np.zeros(self.n)
+        if self.case is Case.DISTURBANCE:
+            out[(self.disturbance_joint or self.n) - 1] = self.disturbance_torque
+        return out
+
+    def with_(self, **changes: object) -> Scenario:
+        """A copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+
+def _enum(cls: type[Enum], value: object, src: str, name: str) -> Enum:
+    try:
+        return cls(value)
+    except ValueError:
+        allowed = ", ".join(m.value for m in cls)  # type: ignore[attr-defined]
+        raise FJRInputError(src, name, f"must be one of {allowed}, got {value!r}") from None
+
+
+def _finite(v: object) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _vector(v: object, src: str, name: str) -> tuple[float, ...]:
+    try:
+        out = tuple(float(x) for x in v)  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        raise FJRInputError(src, name, f"must be a list of numbers, got {v!r}") from None
+    if len(out) == 0 or not all(math.isfinite(x) for x in out):
+        raise FJRInputError(src, name, f"must be a non-empty list of finite numbers, got {v!r}")
+    return out
