@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import fjr_symbolic.cli as cli
-from fjr_symbolic.cli.compare_cmd import LAW_ORDER, PAPER_TABLES
+from fjr_symbolic.sim.compare import LAW_ORDER, PAPER_TABLES
 
 SHORT = ["--duration", "0.5"]
 

@@ -1,0 +1,153 @@
+"""The paper's experiment (section 5) in simulation: the four laws beside Tables 1-3.
+
+The paper's numbers come from hardware whose M(q), J and friction are unknown: the
+simulation is compared for the ordering and the qualitative picture, not the digits.
+:func:`run_comparison` runs the laws, :func:`format_tables` prints the paper's values beside
+the simulated ones, :func:`write_plots` draws the counterparts of Figs. 2-9 (q1, q2, tau_m1,
+tau_m2 for both cases, all four laws on one axis each, q_d marked).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from types import MappingProxyType
+
+from fjr_symbolic.gains import GainSet, LawName
+from fjr_symbolic.metrics import RunMetrics
+from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.sim.scenario import Case, Scenario
+from fjr_symbolic.sim.simulator import SimResult, Simulator
+
+LAW_ORDER = (LawName.EGC, LawName.PID, LawName.PBC, LawName.PBC_LSE)
+"""Row order of the paper's tables."""
+
+PAPER_TABLES: MappingProxyType[str, dict[LawName, dict[str, float]]] = MappingProxyType({
+    "table1": {  # case 1, joint 1
+        LawName.EGC: {"amp": 0.167, "e_ss": 0.011, "t_s": 1.917, "overshoot_pct": 40.577},
+        LawName.PID: {"amp": 0.102, "e_ss": 0.007, "t_s": 2.410, "overshoot_pct": 37.437},
+        LawName.PBC: {"amp": 0.014, "e_ss": 0.004, "t_s": 0.706, "overshoot_pct": 2.181},
+        LawName.PBC_LSE: {"amp": 0.004, "e_ss": 0.001, "t_s": 0.472, "overshoot_pct": 0.005},
+    },
+    "table2": {  # case 1, joint 2
+        LawName.EGC: {"amp": 0.025, "e_ss": 0.006, "t_s": 0.444, "overshoot_pct": 5.870},
+        LawName.PID: {"amp": 0.019, "e_ss": 0.004, "t_s": 0.444, "overshoot_pct": 2.579},
+        LawName.PBC: {"amp": 0.008, "e_ss": 0.002, "t_s": 0.242, "overshoot_pct": 1.594},
+        LawName.PBC_LSE: {"amp": 0.002, "e_ss": 0.001, "t_s": 0.425, "overshoot_pct": 0.004},
+    },
+    "table3": {  # case 2, joint 1
+        LawName.EGC: {"amp": 0.120, "e_ss": 0.022, "overshoot_pct": 30.622},
+        LawName.PID: {"amp": 0.147, "e_ss": 0.022, "overshoot_pct": 40.193},
+        LawName.PBC: {"amp": 0.028, "e_ss": 0.004, "overshoot_pct": 6.040},
+        LawName.PBC_LSE: {"amp": 0.003, "e_ss": 0.001, "overshoot_pct": 0.005},
+    },
+})
+"""Tables 1-3 of the paper (hardware): Amp, e_q [rad], t_s [s], mu [%]."""
+
+TABLES = (("table1", Case.NOMINAL, 0, "Table 1 - case 1 (nominal), joint 1"),
+          ("table2", Case.NOMINAL, 1, "Table 2 - case 1 (nominal), joint 2"),
+          ("table3", Case.DISTURBANCE, 0, "Table 3 - case 2 (disturbance), joint 1"),
+          (None, Case.DISTURBANCE, 1, "Case 2 (disturbance), joint 2 (no table in the paper)"))
+
+_COLUMNS = (("amp", "Amp [rad]", "{:.3f}"), ("e_ss", "e_q [rad]", "{:.4f}"), ("t_s", "t_s [s]", "{:.3f}"),
+            ("overshoot_pct", "mu [%]", "{:.3f}"))
+
+
+def _fmt(value: float | None, pattern: str) -> str:
+    if value is None:
+        return "-"
+    return pattern.format(value) if math.isfinite(value) else "never"
+
+
+def format_tables(metrics: dict[Case, dict[LawName, RunMetrics]]) -> str:
+    """The paper's tables: for each index the paper's hardware value ("paper") beside the simulated one ("sim")."""
+    out = []
+    for key, case, joint, title in TABLES:
+        if case not in metrics or joint >= len(next(iter(metrics[case].values())).joints):
+            continue
+        cols = [c for c in _COLUMNS if key is None or c[0] in PAPER_TABLES[key][LawName.EGC]]
+        out.append(title)
+        if key:
+            head = f"{'law':9s}" + "".join(f" | {label + ' paper':>16s} {'sim':>9s}" for _, label, _ in cols)
+        else:
+            head = f"{'law':9s}" + "".join(f" | {label + ' sim':>16s}" for _, label, _ in cols)
+        out.append(head)
+        out.append("-" * len(head))
+        for law in LAW_ORDER:
+            sim = metrics[case][law].joints[joint]
+            row = f"{law.value:9s}"
+            for name, _, pattern in cols:
+                value = _fmt(getattr(sim, name), pattern)
+                if key:
+                    row += f" | {_fmt(PAPER_TABLES[key][law].get(name), pattern):>16s} {value:>9s}"
+                else:
+                    row += f" | {value:>16s}"
+            out.append(row)
+        out.append("")
+    return "\n".join(out)
+
+
+def write_plots(results: dict[Case, dict[LawName, SimResult]], directory: Path) -> list[Path]:
+    """Per case: q1, q2, tau_m1, tau_m2 (four laws each, q_d dashed); and one grid figure."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    directory.mkdir(parents=True, exist_ok=True)
+    written = []
+    cases = list(results)
+    n = next(iter(results[cases[0]].values())).q.shape[0]
+    signals = [("q", j) for j in range(min(n, 2))] + [("tau", j) for j in range(min(n, 2))]
+    grid, gaxes = plt.subplots(len(cases), len(signals), figsize=(4.2 * len(signals), 3.3 * len(cases)),
+                               squeeze=False)
+    for ci, case in enumerate(cases):
+        number = 1 if case is Case.NOMINAL else 2
+        for si, (kind, j) in enumerate(signals):
+            fig, ax = plt.subplots(figsize=(6.4, 4))
+            for axis in (ax, gaxes[ci][si]):
+                for law in LAW_ORDER:
+                    r = results[case][law]
+                    y = r.q[j] if kind == "q" else r.tau[j]
+                    axis.plot(r.t, y, lw=0.9 if kind == "q" else 0.6, label=law.value)
+                if kind == "q":
+                    axis.axhline(next(iter(results[case].values())).qd[j], color="k", ls="--", lw=0.8, label="q_d")
+                axis.set_xlabel("t [s]")
+                axis.set_ylabel(f"q{j + 1} [rad]" if kind == "q" else f"tau_m{j + 1} [Nm]")
+                axis.set_title(f"case {number} ({case.value}): {'q' if kind == 'q' else 'tau_m'}{j + 1}")
+                axis.grid(alpha=0.3)
+                axis.legend(fontsize=7, loc="best")
+            fig.tight_layout()
+            path = directory / f"case{number}_{kind}{j + 1}.png"
+            fig.savefig(path, dpi=110)
+            plt.close(fig)
+            written.append(path)
+    grid.tight_layout()
+    path = directory / "comparison.png"
+    grid.savefig(path, dpi=90)
+    plt.close(grid)
+    written.append(path)
+    return written
+
+
+def run_comparison(robot: RobotDescription, gains: GainSet, scenario_for: Callable[[Case], Scenario],
+                   cases: Sequence[Case] = (Case.NOMINAL, Case.DISTURBANCE), backend: str = "auto",
+                   ) -> tuple[dict[Case, dict[LawName, SimResult]], dict[Case, dict[LawName, RunMetrics]]]:
+    """Simulate the four laws on each case; returns the runs and their indexes.
+
+    Parameters
+    ----------
+    robot : RobotDescription
+    gains : GainSet
+        Must hold all four laws' gains for ``robot.n`` joints.
+    scenario_for : callable
+        The scenario of each case (set point, duration, dt, sensors, disturbance).
+    cases : sequence of Case
+    backend : str
+        Simulator backend (``"auto"``, ``"compiled"``, ``"interpreted"``).
+    """
+    law_gains = {law: gains.for_law(law, robot.n) for law in LAW_ORDER}
+    results = {case: {law: Simulator(robot, law, scenario_for(case), backend=backend).run(law_gains[law])
+                      for law in LAW_ORDER} for case in cases}
+    metrics = {case: {law: r.metrics() for law, r in per.items()} for case, per in results.items()}
+    return results, metrics
