@@ -1,0 +1,237 @@
+"""Benchmark of the generated C controller (issue 5): time and instructions per fjr_step, M4 size.
+
+Runs, for the built-in robot and the paper's gains:
+
+* a 3 s closed-loop step response (q_d = (0.6, 0.5), 1 kHz, RK4 plant) with the compiled
+  controller in the loop, recording the sensor signals (so that Newton is warm-started as
+  on the arm: the typical case);
+* a C harness that replays those signals through ``fjr_step``: median ns per call over
+  repetitions (``-O2``, generic x86-64), and ``valgrind --tool=callgrind`` instructions per
+  call (a count is repeatable where a time is not);
+* the same for a naive baseline: CasADi's own code of ``build_law_function`` (Newton fully
+  unrolled to the cap, no CSE, libm sin/cos at every iteration) plus saturation;
+* the Cortex-M4F code size of the single-precision build (``arm-none-eabi-gcc -O2``).
+
+Usage: ``python benchmarks/bench_codegen.py [--reps 51]``.  Targets: <= 150 ns and <= 1,300
+instructions per call.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from fjr_symbolic.codegen import CodegenOptions, generate, write_files
+from fjr_symbolic.codegen.harness import M4_FLAGS, ControllerLib, compile_shared, find_tool, rk4_plant_step, run
+from fjr_symbolic.gains import paper_gains
+from fjr_symbolic.laws import build_law_function
+from fjr_symbolic.model import build_model
+from fjr_symbolic.robot import load_robot
+
+TICKS = 3000
+QD = (0.6, 0.5)
+
+HARNESS = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "fjr_controller.h"
+#define NX (4 * FJR_NJ)
+@DECLS@
+int main(int argc, char **argv)
+{
+    FILE *f = fopen(argv[1], "rb");
+    int reps = atoi(argv[2]), T, r, k, i;
+    double *traj, acc = 0;
+    fjr_real x[NX], tau[FJR_NJ];
+    fjr_params P;
+    fjr_state S;
+    if (!f) return 2;
+    fseek(f, 0, SEEK_END);
+    T = (int)(ftell(f) / (long)(sizeof(double) * NX));
+    fseek(f, 0, SEEK_SET);
+    traj = malloc(sizeof(double) * NX * (size_t)T);
+    if (fread(traj, sizeof(double) * NX, (size_t)T, f) != (size_t)T) return 3;
+    fclose(f);
+    fjr_default_params(&P);
+    for (r = 0; r < reps; ++r) {
+        struct timespec t0, t1;
+        for (i = 0; i < NX; ++i) x[i] = (fjr_real)traj[i];
+        @INIT@;
+        clock_gettime(CLOCK_MONOTONIC, &t0);
+        for (k = 0; k < T; ++k) {
+            for (i = 0; i < NX; ++i) x[i] = (fjr_real)traj[k * NX + i];
+            @STEP@;
+            acc += (double)tau[0];
+        }
+        clock_gettime(CLOCK_MONOTONIC, &t1);
+        printf("%.3f\n", ((double)(t1.tv_sec - t0.tv_sec) * 1e9 + (double)(t1.tv_nsec - t0.tv_nsec)) / T);
+    }
+    fprintf(stderr, "checksum %.17g\n", acc);
+    (void)S;
+    return 0;
+}
+"""
+
+OURS = {"DECLS": "", "INIT": "fjr_reset(&S, &P, x, x + FJR_NJ)",
+        "STEP": "fjr_step(&S, &P, x, x + FJR_NJ, x + 2 * FJR_NJ, x + 3 * FJR_NJ, tau)"}
+
+NAIVE_SOURCE = r"""
+#include "fjr_controller.h"
+#include "naive.h"
+static fjr_real Z[FJR_NJ], QBAR[FJR_NJ];
+void naive_init(const fjr_real x[4 * FJR_NJ])
+{
+    int i;
+    for (i = 0; i < FJR_NJ; ++i) { Z[i] = 0; QBAR[i] = x[FJR_NJ + i]; }
+}
+/* CasADi's fjr_pbc_lse (Newton unrolled to the cap) + saturation + e_p update: the naive step. */
+int naive_step(const fjr_params *p, const fjr_real x[4 * FJR_NJ], fjr_real tau[FJR_NJ])
+{
+    const fjr_real *arg[fjr_pbc_lse_SZ_ARG];
+    fjr_real *res[fjr_pbc_lse_SZ_RES], w[fjr_pbc_lse_SZ_W + 1], raw[FJR_NJ], zdot[FJR_NJ], qb[FJR_NJ], conv, H;
+    fjr_real maxit = (fjr_real)p->newton_max_iter;
+    int i;
+    arg[0] = x; arg[1] = x + FJR_NJ; arg[2] = x + 2 * FJR_NJ; arg[3] = x + 3 * FJR_NJ; arg[4] = Z; arg[5] = QBAR;
+    arg[6] = p->qd; arg[7] = &p->dt; arg[8] = p->Kp; arg[9] = p->Kd; arg[10] = p->S; arg[11] = p->Gamma;
+    arg[12] = p->Km; arg[13] = p->rho; arg[14] = &p->KH; arg[15] = &p->newton_tol; arg[16] = &maxit;
+    res[0] = raw; res[1] = zdot; res[2] = qb; res[3] = &conv; res[4] = &H;
+    fjr_pbc_lse(arg, res, 0, w, 0);
+    for (i = 0; i < FJR_NJ; ++i) {
+        const fjr_real lim = p->torque_limit[i];
+        tau[i] = raw[i] > lim ? lim : (raw[i] < -lim ? -lim : raw[i]);
+        Z[i] += p->dt * zdot[i];
+        QBAR[i] = qb[i];
+    }
+    return conv != 0;
+}
+"""
+
+NAIVE = {"DECLS": "void naive_init(const fjr_real x[NX]);\n"
+                  "int naive_step(const fjr_params *p, const fjr_real x[NX], fjr_real tau[FJR_NJ]);",
+         "INIT": "naive_init(x)", "STEP": "naive_step(&P, x, tau)"}
+
+
+def record_trajectory(out: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Closed loop with the compiled controller; returns the sensor signals and Newton iterations."""
+    robot = load_robot(None)
+    model = build_model(robot)
+    so = compile_shared(out, out / "libfjr.so")
+    lib = ControllerLib(so, robot.n, "pbc_lse")
+    p, s = lib.default_params(), lib.State()
+    plant = rk4_plant_step(model, 1e-3, 2)
+    x = np.zeros(4 * robot.n)
+    lib.reset(s, p, x[:2], x[2:4])
+    xs, iters = np.zeros((TICKS, 4 * robot.n)), np.zeros(TICKS, int)
+    for k in range(TICKS):
+        xs[k] = x
+        _, tau = lib.step(s, p, x[:2], x[2:4], x[4:6], x[6:8])
+        iters[k] = s.newton_iter
+        x = np.array(plant(x, tau)).ravel()
+    return xs, iters
+
+
+def build_naive(work: Path, cap: int) -> None:
+    """CasADi's plain code of the whole law with ``cap`` unrolled Newton iterations."""
+    model = build_model(load_robot(None))
+    f = build_law_function(model, "pbc_lse", newton_cap=cap)
+    cg = ca.CodeGenerator("naive.c", {"with_header": True, "casadi_real": "double", "casadi_int": "int"})
+    cg.add(f)
+    cg.generate(str(work) + "/")
+    header = (work / "naive.h").read_text()
+    header += (f"\n#define fjr_pbc_lse_SZ_ARG {f.sz_arg()}\n#define fjr_pbc_lse_SZ_RES {f.sz_res()}\n"
+               f"#define fjr_pbc_lse_SZ_W {f.sz_w()}\n")
+    (work / "naive.h").write_text(header)
+
+
+def compile_bench(work: Path, ctl_dir: Path, name: str, parts: dict[str, str], extra_sources: list[Path]) -> Path:
+    text = HARNESS
+    for key, value in parts.items():
+        text = text.replace(f"@{key}@", value)
+    (work / f"harness_{name}.c").write_text(text)
+    exe = work / f"bench_{name}"
+    run(["gcc", "-std=c99", "-O2", "-I", str(ctl_dir), "-I", str(work), str(work / f"harness_{name}.c"),
+         str(ctl_dir / "fjr_controller.c"), *map(str, extra_sources), "-o", str(exe), "-lm"])
+    return exe
+
+
+def callgrind_per_call(exe: Path, traj: Path, function: str, calls: int) -> float | None:
+    if find_tool("valgrind") is None:
+        return None
+    out = exe.with_suffix(".callgrind")
+    subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(exe), str(traj), "1"],
+                   capture_output=True, check=True)
+    text = run(["callgrind_annotate", "--inclusive=yes", str(out)]).stdout
+    for line in text.splitlines():
+        if re.search(rf"[:\s]{function}\s", line + " "):
+            return int(line.split()[0].replace(",", "")) / calls
+    return None
+
+
+def m4_size(src_dir: Path, work: Path, flags: tuple[str, ...] = ("-O2",)) -> int | None:
+    gcc, size = find_tool("arm-none-eabi-gcc"), find_tool("arm-none-eabi-size")
+    if gcc is None or size is None:
+        return None
+    obj = work / f"m4_{src_dir.name}{''.join(flags)}.o"
+    run([gcc, "-std=c99", *flags, *M4_FLAGS, "-c", str(src_dir / "fjr_controller.c"), "-o", str(obj)])
+    return int(run([size, str(obj)]).stdout.splitlines()[1].split()[0])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--reps", type=int, default=51, help="timed passes over the trajectory (default 51)")
+    args = parser.parse_args()
+    robot, gains = load_robot(None), paper_gains(2)
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        ours, single = work / "ours", work / "single"
+        write_files(generate(robot, gains, CodegenOptions(qd=QD)), ours)
+        write_files(generate(robot, gains, CodegenOptions(qd=QD, precision="single")), single)
+        xs, iters = record_trajectory(ours)
+        traj = work / "traj.bin"
+        xs.astype(np.float64).tofile(traj)
+        hist = np.bincount(iters)
+        print(f"trajectory: {TICKS} ticks (3 s step response to q_d = {QD}); Newton iterations per tick: "
+              + ", ".join(f"{k}: {c}" for k, c in enumerate(hist) if c) + f" (mean {iters.mean():.2f})")
+        cap = CodegenOptions().newton_cap
+        build_naive(work, cap)
+        (work / "naive_step.c").write_text(NAIVE_SOURCE)
+        exes = {"fjr_step (generated)": (compile_bench(work, ours, "ours", OURS, []), "fjr_step"),
+                f"naive CasADi law (cap {cap})": (compile_bench(work, ours, "naive", NAIVE,
+                                                                [work / "naive_step.c", work / "naive.c"]),
+                                                  "naive_step")}
+        rows = []
+        for label, (exe, fn) in exes.items():
+            times = np.array([float(v) for v in run([str(exe), str(traj), str(args.reps)]).stdout.split()])
+            rows.append((label, float(np.median(times)), float(np.min(times)),
+                         callgrind_per_call(exe, traj, fn, TICKS)))
+        load = os.getloadavg()[0]
+        print(f"\n(gcc -O2, generic x86-64; {args.reps} passes; load average {load:.2f} on {os.cpu_count()} CPUs: "
+              f"times are inflated when other jobs run, instruction counts are not)")
+        print(f"{'variant':<32}{'median ns/call':>16}{'min ns/call':>14}{'instr/call':>14}")
+        for label, med, mn, ir in rows:
+            print(f"{label:<32}{med:>16.1f}{mn:>14.1f}{(f'{ir:,.0f}' if ir else 'n/a'):>14}")
+        (l0, m0, _, i0), (_, m1, _, i1) = rows
+        ratio_i = f"{i1 / i0:.2f}" if i0 and i1 else "n/a"
+        print(f"{'ratio naive / generated':<32}{m1 / m0:>16.2f}{'':>14}{ratio_i:>14}")
+        ok_t, ok_i = m0 <= 150, (i0 is not None and i0 <= 1300)
+        print(f"targets: median <= 150 ns: {'met' if ok_t else 'NOT met'} ({m0:.1f}); "
+              f"<= 1,300 instructions: {'met' if ok_i else 'NOT met'} ({i0:,.0f})" if i0 else "")
+        print("\nCortex-M4F (arm-none-eabi-gcc -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard), "
+              "fjr_controller.o text:")
+        for label, d, flags in (("single, -O2", single, ("-O2",)), ("single, -Os", single, ("-Os",)),
+                                ("double, -O2 (software double)", ours, ("-O2",))):
+            size = m4_size(d, work, flags)
+            print(f"  {label:<32}{(f'{size:,} bytes' if size else 'n/a (arm-none-eabi-gcc not installed)')}")
+
+
+if __name__ == "__main__":
+    main()

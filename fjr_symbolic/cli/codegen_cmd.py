@@ -1,0 +1,51 @@
+"""``fjr codegen``: write the C controller (header, wrapper, Makefile, README) for a robot."""
+
+from __future__ import annotations
+
+import argparse
+import re
+
+from fjr_symbolic.cli.common import add_robot_args, default_setpoint, load_inputs, parse_vector
+from fjr_symbolic.codegen import CodegenOptions, generate, write_files
+from fjr_symbolic.energy import NEWTON_CAP
+from fjr_symbolic.errors import FJRInputError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``codegen`` subcommand."""
+    p = sub.add_parser("codegen", help="generate the C controller for firmware (PBC-LSE (29) or PBC (28))",
+                       description="Write DIR/fjr_controller.h, DIR/fjr_controller.c, a Makefile and a README: "
+                                   "the robot's model baked in, the gains as run-time parameters with the "
+                                   "--gains values as defaults.")
+    add_robot_args(p)
+    p.add_argument("--out", metavar="DIR", help="output directory; default codegen/<robot name>")
+    p.add_argument("--precision", choices=("double", "single"), default="double",
+                   help="fjr_real type: double (default) or single (float math only, e.g. Cortex-M4F)")
+    p.add_argument("--law", choices=("pbc_lse", "pbc"), default="pbc_lse", help="control law (default pbc_lse)")
+    p.add_argument("--newton-cap", type=int, default=NEWTON_CAP, metavar="N",
+                   help=f"generation-time worst case of Newton iterations per call (default {NEWTON_CAP})")
+    p.add_argument("--qd", metavar="Q1,Q2,...", help="default set point [rad]; default 0.6,0.5 (the paper's)")
+    p.add_argument("--dt", type=float, default=1e-3, help="default control period [s] (default 0.001)")
+    p.set_defaults(func=run)
+
+
+def _slug(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9]+", "_", name).strip("_").lower() or "robot"
+
+
+def run(args: argparse.Namespace) -> int:
+    """Generate and write the files; returns the exit status."""
+    robot, gains = load_inputs(args)
+    qd = parse_vector(args.qd, robot.n, "--qd", default_setpoint(robot.n))
+    if not 1 <= robot.n <= 4:
+        raise FJRInputError(robot.source, "joint", f"fjr codegen supports 1 to 4 joints, the robot has {robot.n}")
+    options = CodegenOptions(precision=args.precision, law=args.law, newton_cap=args.newton_cap, dt=args.dt,
+                             qd=qd, source="<command line>")
+    generated = generate(robot, gains, options)
+    out = args.out or f"codegen/{_slug(robot.name)}"
+    for path in write_files(generated, out):
+        print(f"wrote {path}")
+    info = generated.info
+    print(f"{info.law} for {info.robot_name}: {info.n} joints, fjr_real = {info.c_type}, "
+          f"Newton cap {info.newton_cap}; build with `make -C {out}`")
+    return 0

@@ -1,0 +1,93 @@
+"""What the C generator is asked to produce: one frozen, validated options object.
+
+The options describe the *problem* (precision, law, worst-case Newton iterations, the
+run-time defaults that are not gains); :mod:`fjr_symbolic.codegen.emit` turns them, with a
+robot and its gains, into files.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+from typing import Literal
+
+from fjr_symbolic.energy import NEWTON_CAP
+from fjr_symbolic.errors import FJRInputError
+
+_API = "<api>"
+
+CodegenLaw = Literal["pbc_lse", "pbc"]
+"""Laws the C generator supports: PBC-LSE (29) and PBC (28), both with the proxy (25)."""
+
+MAX_NEWTON_CAP = 50
+"""Largest generation-time Newton cap accepted (the gains file allows up to 50 iterations)."""
+
+
+class Precision(str, Enum):
+    """Floating-point type of the generated controller (``fjr_real``)."""
+
+    DOUBLE = "double"
+    """IEEE binary64 (``typedef double fjr_real``)."""
+    SINGLE = "single"
+    """IEEE binary32 (``typedef float fjr_real``): float math functions and literals only,
+    for FPUs without double support such as the Cortex-M4F."""
+
+    @property
+    def c_type(self) -> str:
+        """The C type name."""
+        return "double" if self is Precision.DOUBLE else "float"
+
+
+@dataclass(frozen=True)
+class CodegenOptions:
+    """Options of one ``fjr codegen`` run (validated when built).
+
+    Raises
+    ------
+    FJRInputError
+        If a field is out of range.
+    """
+
+    precision: Precision = Precision.DOUBLE
+    """Floating-point type of ``fjr_real`` [-]."""
+    law: CodegenLaw = "pbc_lse"
+    """Control law: ``"pbc_lse"`` (29) or ``"pbc"`` (28, the same API without KH and rho) [-]."""
+    newton_cap: int = NEWTON_CAP
+    """Generation-time worst case of Newton (11) iterations per call; the run-time
+    ``newton_max_iter`` must lie in ``[1, newton_cap]`` [-]."""
+    dt: float = 1e-3
+    """Default control period baked into ``fjr_default_params`` [s] (the paper's 1 ms)."""
+    qd: tuple[float, ...] | None = None
+    """Default set point q_d baked into ``fjr_default_params`` [rad]; ``None`` = all zero."""
+    source: str = _API
+    """Where the options came from, for error messages."""
+
+    def __post_init__(self) -> None:
+        src = self.source
+        if not isinstance(self.precision, Precision):
+            try:
+                object.__setattr__(self, "precision", Precision(self.precision))
+            except ValueError:
+                raise FJRInputError(src, "precision", f"must be 'double' or 'single', got {self.precision!r}") from None
+        if self.law not in ("pbc_lse", "pbc"):
+            raise FJRInputError(src, "law", f"must be 'pbc_lse' or 'pbc', got {self.law!r}")
+        cap = self.newton_cap
+        if isinstance(cap, bool) or not isinstance(cap, int) or not 1 <= cap <= MAX_NEWTON_CAP:
+            raise FJRInputError(src, "newton_cap", f"must be an integer in [1, {MAX_NEWTON_CAP}], got {cap!r}")
+        if isinstance(self.dt, bool) or not isinstance(self.dt, (int, float)) or not math.isfinite(self.dt) \
+                or self.dt <= 0:
+            raise FJRInputError(src, "dt", f"must be a finite number > 0 s, got {self.dt!r}")
+        if self.qd is not None:
+            if not isinstance(self.qd, tuple) or not self.qd:
+                raise FJRInputError(src, "qd", "must be a non-empty tuple of numbers")
+            for x in self.qd:
+                if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+                    raise FJRInputError(src, "qd", f"entries must be finite numbers, got {x!r}")
+
+    def check_joints(self, n: int) -> None:
+        """Raise :class:`FJRInputError` unless ``qd`` (if given) has ``n`` entries and 1 <= n <= 4."""
+        if not 1 <= n <= 4:
+            raise FJRInputError(self.source, "robot", f"fjr codegen supports 1 to 4 joints, the robot has {n}")
+        if self.qd is not None and len(self.qd) != n:
+            raise FJRInputError(self.source, "qd", f"has {len(self.qd)} entries but the robot has {n} joints")
