@@ -20,8 +20,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import re
-import subprocess
 import tempfile
 from pathlib import Path
 
@@ -29,7 +27,7 @@ import casadi as ca
 import numpy as np
 
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files
-from fjr_symbolic.codegen.harness import M4_FLAGS, ControllerLib, compile_shared, find_tool, rk4_plant_step, run
+from fjr_symbolic.codegen.measure import OURS, callgrind_per_call, compile_bench, m4_size, record_trajectory, time_step
 from fjr_symbolic.gains import paper_gains
 from fjr_symbolic.laws import build_law_function
 from fjr_symbolic.model import build_model
@@ -37,52 +35,6 @@ from fjr_symbolic.robot import load_robot
 
 TICKS = 3000
 QD = (0.6, 0.5)
-
-HARNESS = r"""
-#define _POSIX_C_SOURCE 199309L
-#include <stdio.h>
-#include <stdlib.h>
-#include <time.h>
-#include "fjr_controller.h"
-#define NX (4 * FJR_NJ)
-@DECLS@
-int main(int argc, char **argv)
-{
-    FILE *f = fopen(argv[1], "rb");
-    int reps = atoi(argv[2]), T, r, k, i;
-    double *traj, acc = 0;
-    fjr_real x[NX], tau[FJR_NJ];
-    fjr_params P;
-    fjr_state S;
-    if (!f) return 2;
-    fseek(f, 0, SEEK_END);
-    T = (int)(ftell(f) / (long)(sizeof(double) * NX));
-    fseek(f, 0, SEEK_SET);
-    traj = malloc(sizeof(double) * NX * (size_t)T);
-    if (fread(traj, sizeof(double) * NX, (size_t)T, f) != (size_t)T) return 3;
-    fclose(f);
-    fjr_default_params(&P);
-    for (r = 0; r < reps; ++r) {
-        struct timespec t0, t1;
-        for (i = 0; i < NX; ++i) x[i] = (fjr_real)traj[i];
-        @INIT@;
-        clock_gettime(CLOCK_MONOTONIC, &t0);
-        for (k = 0; k < T; ++k) {
-            for (i = 0; i < NX; ++i) x[i] = (fjr_real)traj[k * NX + i];
-            @STEP@;
-            acc += (double)tau[0];
-        }
-        clock_gettime(CLOCK_MONOTONIC, &t1);
-        printf("%.3f\n", ((double)(t1.tv_sec - t0.tv_sec) * 1e9 + (double)(t1.tv_nsec - t0.tv_nsec)) / T);
-    }
-    fprintf(stderr, "checksum %.17g\n", acc);
-    (void)S;
-    return 0;
-}
-"""
-
-OURS = {"DECLS": "", "INIT": "fjr_reset(&S, &P, x, x + FJR_NJ)",
-        "STEP": "fjr_step(&S, &P, x, x + FJR_NJ, x + 2 * FJR_NJ, x + 3 * FJR_NJ, tau)"}
 
 NAIVE_SOURCE = r"""
 #include "fjr_controller.h"
@@ -120,25 +72,6 @@ NAIVE = {"DECLS": "void naive_init(const fjr_real x[NX]);\n"
          "INIT": "naive_init(x)", "STEP": "naive_step(&P, x, tau)"}
 
 
-def record_trajectory(out: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Closed loop with the compiled controller; returns the sensor signals and Newton iterations."""
-    robot = load_robot(None)
-    model = build_model(robot)
-    so = compile_shared(out, out / "libfjr.so")
-    lib = ControllerLib(so, robot.n, "pbc_lse")
-    p, s = lib.default_params(), lib.State()
-    plant = rk4_plant_step(model, 1e-3, 2)
-    x = np.zeros(4 * robot.n)
-    lib.reset(s, p, x[:2], x[2:4])
-    xs, iters = np.zeros((TICKS, 4 * robot.n)), np.zeros(TICKS, int)
-    for k in range(TICKS):
-        xs[k] = x
-        _, tau = lib.step(s, p, x[:2], x[2:4], x[4:6], x[6:8])
-        iters[k] = s.newton_iter
-        x = np.array(plant(x, tau)).ravel()
-    return xs, iters
-
-
 def build_naive(work: Path, cap: int) -> None:
     """CasADi's plain code of the whole law with ``cap`` unrolled Newton iterations."""
     model = build_model(load_robot(None))
@@ -152,39 +85,6 @@ def build_naive(work: Path, cap: int) -> None:
     (work / "naive.h").write_text(header)
 
 
-def compile_bench(work: Path, ctl_dir: Path, name: str, parts: dict[str, str], extra_sources: list[Path]) -> Path:
-    text = HARNESS
-    for key, value in parts.items():
-        text = text.replace(f"@{key}@", value)
-    (work / f"harness_{name}.c").write_text(text)
-    exe = work / f"bench_{name}"
-    run(["gcc", "-std=c99", "-O2", "-I", str(ctl_dir), "-I", str(work), str(work / f"harness_{name}.c"),
-         str(ctl_dir / "fjr_controller.c"), *map(str, extra_sources), "-o", str(exe), "-lm"])
-    return exe
-
-
-def callgrind_per_call(exe: Path, traj: Path, function: str, calls: int) -> float | None:
-    if find_tool("valgrind") is None:
-        return None
-    out = exe.with_suffix(".callgrind")
-    subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(exe), str(traj), "1"],
-                   capture_output=True, check=True)
-    text = run(["callgrind_annotate", "--inclusive=yes", str(out)]).stdout
-    for line in text.splitlines():
-        if re.search(rf"[:\s]{function}\s", line + " "):
-            return int(line.split()[0].replace(",", "")) / calls
-    return None
-
-
-def m4_size(src_dir: Path, work: Path, flags: tuple[str, ...] = ("-O2",)) -> int | None:
-    gcc, size = find_tool("arm-none-eabi-gcc"), find_tool("arm-none-eabi-size")
-    if gcc is None or size is None:
-        return None
-    obj = work / f"m4_{src_dir.name}{''.join(flags)}.o"
-    run([gcc, "-std=c99", *flags, *M4_FLAGS, "-c", str(src_dir / "fjr_controller.c"), "-o", str(obj)])
-    return int(run([size, str(obj)]).stdout.splitlines()[1].split()[0])
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--reps", type=int, default=51, help="timed passes over the trajectory (default 51)")
@@ -195,7 +95,7 @@ def main() -> None:
         ours, single = work / "ours", work / "single"
         write_files(generate(robot, gains, CodegenOptions(qd=QD)), ours)
         write_files(generate(robot, gains, CodegenOptions(qd=QD, precision="single")), single)
-        xs, iters = record_trajectory(ours)
+        xs, iters = record_trajectory(ours, robot, TICKS)
         traj = work / "traj.bin"
         xs.astype(np.float64).tofile(traj)
         hist = np.bincount(iters)
@@ -210,9 +110,8 @@ def main() -> None:
                                                   "naive_step")}
         rows = []
         for label, (exe, fn) in exes.items():
-            times = np.array([float(v) for v in run([str(exe), str(traj), str(args.reps)]).stdout.split()])
-            rows.append((label, float(np.median(times)), float(np.min(times)),
-                         callgrind_per_call(exe, traj, fn, TICKS)))
+            median, best = time_step(exe, traj, args.reps)
+            rows.append((label, median, best, callgrind_per_call(exe, traj, fn, TICKS)))
         load = os.getloadavg()[0]
         print(f"\n(gcc -O2, generic x86-64; {args.reps} passes; load average {load:.2f} on {os.cpu_count()} CPUs: "
               f"times are inflated when other jobs run, instruction counts are not)")

@@ -1,0 +1,140 @@
+"""Measurements of a generated controller: ns and instructions per ``fjr_step``, M4 code size.
+
+Used by ``benchmarks/bench_codegen.py``, the report and the codegen notebook.  A closed-loop
+step response with the compiled controller in the loop is recorded (so Newton is
+warm-started as on the arm: the typical case), then a C harness replays the recorded sensor
+signals through ``fjr_step``: median ns per call over repetitions (``-O2``, generic x86-64),
+and ``valgrind --tool=callgrind`` instructions per call (repeatable where a time is not).
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+from fjr_symbolic.codegen.harness import M4_FLAGS, ControllerLib, compile_shared, find_tool, rk4_plant_step, run
+from fjr_symbolic.model import build_model
+from fjr_symbolic.robot import RobotDescription
+
+HARNESS = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "fjr_controller.h"
+#define NX (4 * FJR_NJ)
+@DECLS@
+int main(int argc, char **argv)
+{
+    FILE *f = fopen(argv[1], "rb");
+    int reps = atoi(argv[2]), T, r, k, i;
+    double *traj, acc = 0;
+    fjr_real x[NX], tau[FJR_NJ];
+    fjr_params P;
+    fjr_state S;
+    if (!f) return 2;
+    fseek(f, 0, SEEK_END);
+    T = (int)(ftell(f) / (long)(sizeof(double) * NX));
+    fseek(f, 0, SEEK_SET);
+    traj = malloc(sizeof(double) * NX * (size_t)T);
+    if (fread(traj, sizeof(double) * NX, (size_t)T, f) != (size_t)T) return 3;
+    fclose(f);
+    fjr_default_params(&P);
+    for (r = 0; r < reps; ++r) {
+        struct timespec t0, t1;
+        for (i = 0; i < NX; ++i) x[i] = (fjr_real)traj[i];
+        @INIT@;
+        clock_gettime(CLOCK_MONOTONIC, &t0);
+        for (k = 0; k < T; ++k) {
+            for (i = 0; i < NX; ++i) x[i] = (fjr_real)traj[k * NX + i];
+            @STEP@;
+            acc += (double)tau[0];
+        }
+        clock_gettime(CLOCK_MONOTONIC, &t1);
+        printf("%.3f\n", ((double)(t1.tv_sec - t0.tv_sec) * 1e9 + (double)(t1.tv_nsec - t0.tv_nsec)) / T);
+    }
+    fprintf(stderr, "checksum %.17g\n", acc);
+    (void)S;
+    return 0;
+}
+"""
+
+OURS = {"DECLS": "", "INIT": "fjr_reset(&S, &P, x, x + FJR_NJ)",
+        "STEP": "fjr_step(&S, &P, x, x + FJR_NJ, x + 2 * FJR_NJ, x + 3 * FJR_NJ, tau)"}
+
+OURS = {"DECLS": "", "INIT": "fjr_reset(&S, &P, x, x + FJR_NJ)",
+        "STEP": "fjr_step(&S, &P, x, x + FJR_NJ, x + 2 * FJR_NJ, x + 3 * FJR_NJ, tau)"}
+"""Harness parts that time the generated ``fjr_step``."""
+
+
+def record_trajectory(out: Path, robot: RobotDescription, ticks: int = 3000, law: str = "pbc_lse") -> tuple[np.ndarray, np.ndarray]:
+    """Closed loop with the compiled controller; returns the sensor signals and Newton iterations."""
+    model = build_model(robot)
+    so = compile_shared(out, out / "libfjr.so")
+    lib = ControllerLib(so, robot.n, law)
+    p, s = lib.default_params(), lib.State()
+    plant = rk4_plant_step(model, 1e-3, 2)
+    x = np.zeros(4 * robot.n)
+    n = robot.n
+    lib.reset(s, p, x[:n], x[n:2 * n])
+    xs, iters = np.zeros((ticks, 4 * robot.n)), np.zeros(ticks, int)
+    for k in range(ticks):
+        xs[k] = x
+        _, tau = lib.step(s, p, x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:])
+        iters[k] = s.newton_iter
+        x = np.array(plant(x, tau)).ravel()
+    return xs, iters
+
+
+def compile_bench(work: Path, ctl_dir: Path, name: str, parts: dict[str, str], extra_sources: list[Path]) -> Path:
+    text = HARNESS
+    for key, value in parts.items():
+        text = text.replace(f"@{key}@", value)
+    (work / f"harness_{name}.c").write_text(text)
+    exe = work / f"bench_{name}"
+    run(["gcc", "-std=c99", "-O2", "-I", str(ctl_dir), "-I", str(work), str(work / f"harness_{name}.c"),
+         str(ctl_dir / "fjr_controller.c"), *map(str, extra_sources), "-o", str(exe), "-lm"])
+    return exe
+
+
+def callgrind_per_call(exe: Path, traj: Path, function: str, calls: int) -> float | None:
+    if find_tool("valgrind") is None:
+        return None
+    out = exe.with_suffix(".callgrind")
+    subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(exe), str(traj), "1"],
+                   capture_output=True, check=True)
+    text = run(["callgrind_annotate", "--inclusive=yes", str(out)]).stdout
+    for line in text.splitlines():
+        if re.search(rf"[:\s]{function}\s", line + " "):
+            return int(line.split()[0].replace(",", "")) / calls
+    return None
+
+
+def m4_size(src_dir: Path, work: Path, flags: tuple[str, ...] = ("-O2",)) -> int | None:
+    gcc, size = find_tool("arm-none-eabi-gcc"), find_tool("arm-none-eabi-size")
+    if gcc is None or size is None:
+        return None
+    obj = work / f"m4_{src_dir.name}{''.join(flags)}.o"
+    run([gcc, "-std=c99", *flags, *M4_FLAGS, "-c", str(src_dir / "fjr_controller.c"), "-o", str(obj)])
+    return int(run([size, str(obj)]).stdout.splitlines()[1].split()[0])
+
+
+def time_step(exe: Path, traj: Path, reps: int) -> tuple[float, float]:
+    """Median and minimum ns per call of a compiled harness over ``reps`` passes of ``traj``."""
+    times = np.array([float(v) for v in run([str(exe), str(traj), str(reps)]).stdout.split()])
+    return float(np.median(times)), float(np.min(times))
+
+
+def measure_controller(src_dir: Path, robot: RobotDescription, work: Path, reps: int = 21,
+                       law: str = "pbc_lse", ticks: int = 3000) -> dict[str, float | None]:
+    """ns/call (median, min) and callgrind instructions/call of ``fjr_step`` on a recorded step response."""
+    xs, iters = record_trajectory(src_dir, robot, ticks, law)
+    traj = work / "traj.bin"
+    xs.astype(np.float64).tofile(traj)
+    exe = compile_bench(work, src_dir, "ours", OURS, [])
+    median, best = time_step(exe, traj, reps)
+    return {"median_ns": median, "min_ns": best, "instructions": callgrind_per_call(exe, traj, "fjr_step", ticks),
+            "mean_newton_iterations": float(iters.mean())}
