@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-import casadi as ca
 import numpy as np
 
 from fjr_symbolic.cli.common import add_robot_args, default_setpoint, parse_vector
@@ -46,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     for label, q in (("q = 0", np.zeros(robot.n)), (f"q_d = {_fmt(qd)}", qd)):
         out = fn(q=q)
         print(f"at {label}:")
-        print(f"  M(q) [kg m^2] =\n    " + _fmt(np.array(out["M"])).replace("\n", "\n    "))
+        print("  M(q) [kg m^2] =\n    " + _fmt(np.array(out["M"])).replace("\n", "\n    "))
         print(f"  g(q) [Nm]     = {_fmt(np.array(out['g']).ravel())}")
     print(f"equilibrium  theta_d (51) = {_fmt(np.array(th(qd=qd)['theta_d']).ravel())} rad for q_d = {_fmt(qd)}")
     limits = robot.vector("torque_limit")
