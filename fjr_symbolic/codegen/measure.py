@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from fjr_symbolic.codegen.harness import M4_FLAGS, ControllerLib, compile_shared, find_tool, rk4_plant_step, run
-from fjr_symbolic.model import build_model
+from fjr_symbolic.model import FJRModel, build_model
 from fjr_symbolic.robot import RobotDescription
 
 HARNESS = r"""
@@ -70,22 +70,52 @@ OURS = {"DECLS": "", "INIT": "fjr_reset(&S, &P, x, x + FJR_NJ)",
 """Harness parts that time the generated ``fjr_step``."""
 
 
-def record_trajectory(out: Path, robot: RobotDescription, ticks: int = 3000, law: str = "pbc_lse") -> tuple[np.ndarray, np.ndarray]:
-    """Closed loop with the compiled controller; returns the sensor signals and Newton iterations."""
-    model = build_model(robot)
-    so = compile_shared(out, out / "libfjr.so")
-    lib = ControllerLib(so, robot.n, law)
-    p, s = lib.default_params(), lib.State()
-    plant = rk4_plant_step(model, 1e-3, 2)
-    x = np.zeros(4 * robot.n)
-    n = robot.n
+def closed_loop(lib: ControllerLib, model: FJRModel, x0: np.ndarray, ticks: int, dt: float = 1e-3,
+                substeps: int = 2, params: object | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The compiled controller in the loop with the plant (1) (RK4, torque held over each period).
+
+    Parameters
+    ----------
+    lib : ControllerLib
+        The compiled controller.
+    model : FJRModel
+        The plant (numeric model).
+    x0 : numpy.ndarray
+        Initial state (q, theta, dq, dtheta).
+    ticks : int
+        Control ticks.
+    dt : float
+        Control period [s] (the params' ``dt`` should match it).
+    substeps : int
+        RK4 steps per period.
+    params : ctypes struct, optional
+        ``fjr_params``; default ``fjr_default_params``.
+
+    Returns
+    -------
+    xs, taus, iters : numpy.ndarray
+        State at each tick (ticks, 4n), the applied torque (ticks, n), Newton iterations (ticks,).
+    """
+    n = model.n
+    p = lib.default_params() if params is None else params
+    s = lib.State()
+    plant = rk4_plant_step(model, dt, substeps)
+    x = np.array(x0, dtype=float)
     lib.reset(s, p, x[:n], x[n:2 * n])
-    xs, iters = np.zeros((ticks, 4 * robot.n)), np.zeros(ticks, int)
+    xs, taus, iters = np.zeros((ticks, 4 * n)), np.zeros((ticks, n)), np.zeros(ticks, int)
     for k in range(ticks):
         xs[k] = x
-        _, tau = lib.step(s, p, x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:])
+        _, taus[k] = lib.step(s, p, x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:])
         iters[k] = s.newton_iter
-        x = np.array(plant(x, tau)).ravel()
+        x = np.array(plant(x, taus[k])).ravel()
+    return xs, taus, iters
+
+
+def record_trajectory(out: Path, robot: RobotDescription, ticks: int = 3000,
+                      law: str = "pbc_lse") -> tuple[np.ndarray, np.ndarray]:
+    """Closed loop from rest at 0 with the controller in ``out``; the sensor signals and Newton iterations."""
+    so = compile_shared(out, out / "libfjr.so")
+    xs, _, iters = closed_loop(ControllerLib(so, robot.n, law), build_model(robot), np.zeros(4 * robot.n), ticks)
     return xs, iters
 
 
