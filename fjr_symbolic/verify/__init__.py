@@ -1,0 +1,121 @@
+"""Branch 1 of the data flow: the proof obligations of the stability argument (section 5).
+
+``verify(robot, gains)`` checks, for the user's own robot and gains, every identity and
+inequality the stability proof of PBC-LSE (29) rests on, each named after the paper's
+equation, and returns a :class:`VerificationReport`::
+
+    from fjr_symbolic.verify import verify, assert_verified
+    report = verify(robot, gains)
+    assert report.passed, report.failure_message()
+    assert_verified(robot, gains)          # the same, as a pytest-friendly helper
+
+Each obligation is checked exactly where the identity is exact (SymPy, with the physical
+parameters and gains as symbols), by a proof where an argument exists (certificates, case
+analysis, chains of passed obligations), and always numerically at seeded random points.
+Broken variants are injected through :class:`VerifyOptions` (a law builder, a model
+transform, or a replacement of one foundation function).
+
+This package imports only robot, gains, model, energy, laws, functions and errors.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.gains import GainSet, PBCLSEGains, paper_gains
+from fjr_symbolic.model import FJRModel, build_model
+from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.verify.context import DEFAULT_SAMPLES, Context, VerifyOptions, load_gainset
+from fjr_symbolic.verify.law_checks import LAW_CHECKS
+from fjr_symbolic.verify.model_checks import MODEL_CHECKS
+from fjr_symbolic.verify.report import Method, ObligationResult, VerificationReport
+
+OBLIGATIONS = MODEL_CHECKS + LAW_CHECKS
+"""Every obligation check, in the order of the paper's argument."""
+
+__all__ = ["DEFAULT_SAMPLES", "OBLIGATIONS", "Method", "ObligationResult", "VerificationReport",
+           "VerifyOptions", "assert_verified", "obligation_names", "verify"]
+
+
+def obligation_names() -> tuple[str, ...]:
+    """Names of all obligations, in order."""
+    return tuple(f.obligation for f in OBLIGATIONS)
+
+
+def verify(robot_or_model: RobotDescription | FJRModel, gains: GainSet | PBCLSEGains | None = None,
+           options: VerifyOptions | None = None, only: tuple[str, ...] | None = None,
+           **overrides: object) -> VerificationReport:
+    """Check every proof obligation of section 5 for one robot and one set of PBC-LSE gains.
+
+    Parameters
+    ----------
+    robot_or_model : RobotDescription or FJRModel
+        A robot description (exact checks then use ``build_model(robot, symbolic=True)``),
+        or a model, e.g. from ``build_model_from_expressions`` (exact checks run on it as it is).
+    gains : GainSet or PBCLSEGains, optional
+        The gains (``GainSet.pbc_lse`` is used); default: the paper's gains for n joints.
+    options : VerifyOptions, optional
+        Samples, seed, and the overrides for negative tests.
+    only : tuple of str, optional
+        Run only the obligations with these names (premises of a proof that were not run
+        count as not established).
+    **overrides
+        Shorthand for fields of :class:`VerifyOptions` (``samples=2000``, ``law=my_law``, ...).
+
+    Returns
+    -------
+    VerificationReport
+        ``.passed``, ``.failure_message()``, ``.table()``, ``.to_json()``.
+
+    Raises
+    ------
+    FJRInputError
+        For gains that do not match the robot, or bad options.
+    """
+    options = options or VerifyOptions()
+    if overrides:
+        try:
+            options = replace(options, **overrides)
+        except TypeError as exc:
+            raise FJRInputError("<api>", "options", str(exc)) from None
+    if isinstance(robot_or_model, RobotDescription):
+        numeric, symbolic = build_model(robot_or_model), build_model(robot_or_model, symbolic=True)
+        name, source = robot_or_model.name, robot_or_model.source
+    elif isinstance(robot_or_model, FJRModel):
+        numeric = symbolic = robot_or_model
+        name, source = robot_or_model.name, "<api>"
+    else:
+        raise FJRInputError("<api>", "robot_or_model",
+                            f"must be a RobotDescription or FJRModel, got {type(robot_or_model).__name__}")
+    if options.model_variant is not None:
+        numeric, symbolic = options.model_variant(numeric), options.model_variant(symbolic)
+    gains = paper_gains(numeric.n) if gains is None else gains
+    ctx = Context(name=name, numeric=numeric, symbolic=symbolic, gains=load_gainset(gains, numeric.n),
+                  options=options)
+    if only is not None:
+        unknown = sorted(set(only) - set(obligation_names()))
+        if unknown:
+            raise FJRInputError("<api>", "only", f"unknown obligation {unknown[0]!r} "
+                                f"(known: {', '.join(obligation_names())})")
+    done: dict[str, ObligationResult] = {}
+    for check in OBLIGATIONS:
+        if only is None or check.obligation in only:
+            done[check.obligation] = check(ctx, done)
+    return VerificationReport(robot=name, obligations=tuple(done.values()), samples=options.samples,
+                              seed=options.seed, source=source)
+
+
+def assert_verified(robot_or_model: RobotDescription | FJRModel, gains: GainSet | PBCLSEGains | None = None,
+                    options: VerifyOptions | None = None, **overrides: object) -> VerificationReport:
+    """Raise ``AssertionError`` naming every failed obligation; return the report otherwise.
+
+    For a user's own test suite::
+
+        def test_my_robot_is_stable():
+            assert_verified(load_robot("my_arm.toml"), load_gains("my_gains.toml"))
+    """
+    report = verify(robot_or_model, gains, options, **overrides)
+    if not report.passed:
+        raise AssertionError(f"fjr verify failed for {report.robot}:\n{report.failure_message()}")
+    return report

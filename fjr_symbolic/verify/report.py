@@ -1,0 +1,127 @@
+"""Results of the proof obligations: one record per obligation and the whole report.
+
+The JSON form is the one of issue 3::
+
+    {"robot": ..., "obligations": [{"name": ..., "equation": "(34)", "method": ...,
+      "max_residual": ..., "passed": true, "seconds": ...}], "passed": true}
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from enum import Enum
+
+
+class Method(str, Enum):
+    """How an obligation was established."""
+
+    EXACT = "exact"
+    """The residual simplified to 0 symbolically (SymPy), physical parameters as symbols."""
+    NUMERIC = "numeric"
+    """The residual was evaluated at seeded random and boundary points, within a tolerance."""
+    PROOF = "proof"
+    """An argument (certificate, case analysis, or a chain of passed obligations) was checked."""
+
+
+@dataclass(frozen=True)
+class ObligationResult:
+    """The outcome of one proof obligation."""
+
+    name: str
+    """Short identifier, e.g. ``"energy_rate"``."""
+    equation: str
+    """The paper's equation or property, e.g. ``"(34)"`` or ``"P2"``."""
+    statement: str
+    """What is claimed, in words."""
+    method: Method
+    """How it was established."""
+    max_residual: float
+    """Largest residual (or violation of an inequality) over the checked points [units of the claim]."""
+    passed: bool
+    """Whether it holds."""
+    seconds: float
+    """Wall time of the check [s]."""
+    detail: str = ""
+    """How it was checked (samples, tolerance, premises) and, on failure, why."""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.method, Method):
+            raise ValueError(f"method must be a Method, got {self.method!r}")
+        if self.seconds < 0:
+            raise ValueError("seconds must be >= 0")
+
+    def to_dict(self) -> dict:
+        """The JSON record of issue 3 (name, equation, method, max_residual, passed, seconds)."""
+        res = float(self.max_residual)
+        return {"name": self.name, "equation": self.equation, "method": self.method.value,
+                "max_residual": res if math.isfinite(res) else None, "passed": bool(self.passed),
+                "seconds": round(float(self.seconds), 4)}
+
+
+@dataclass(frozen=True)
+class VerificationReport:
+    """All obligations for one robot and one set of gains."""
+
+    robot: str
+    """Robot name."""
+    obligations: tuple[ObligationResult, ...]
+    """In the order of the paper's argument."""
+    samples: int = 0
+    """Random points per numeric check [-]."""
+    seed: int = 0
+    """Seed of the random points [-]."""
+    source: str = field(default="<api>", compare=False)
+    """Robot file or ``"<api>"``."""
+
+    @property
+    def passed(self) -> bool:
+        """True iff every obligation passed."""
+        return all(o.passed for o in self.obligations)
+
+    @property
+    def failed(self) -> tuple[ObligationResult, ...]:
+        """The obligations that failed."""
+        return tuple(o for o in self.obligations if not o.passed)
+
+    def __getitem__(self, name: str) -> ObligationResult:
+        for o in self.obligations:
+            if o.name == name or o.equation == name:
+                return o
+        raise KeyError(name)
+
+    def failure_message(self) -> str:
+        """One line per failed obligation (empty when all passed)."""
+        return "\n".join(f"{o.equation} {o.name} FAILED ({o.method.value}, max residual {o.max_residual:.3g}): "
+                         f"{o.statement}. {o.detail}" for o in self.failed)
+
+    def __str__(self) -> str:
+        head = f"fjr verify: {self.robot}: " + ("all obligations passed" if self.passed else
+                                                 f"{len(self.failed)} of {len(self.obligations)} FAILED")
+        return head if self.passed else head + "\n" + self.failure_message()
+
+    def table(self) -> str:
+        """The table of the CLI: obligation, equation, method, max residual, pass/fail, seconds."""
+        rows = [("obligation", "equation", "method", "max residual", "result", "seconds")]
+        for o in self.obligations:
+            rows.append((o.name, o.equation, o.method.value, f"{o.max_residual:.3g}",
+                         "pass" if o.passed else "FAIL", f"{o.seconds:.2f}"))
+        widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+        lines = ["  ".join(c.ljust(w) if i < 3 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths)))
+                 for r in rows]
+        lines.insert(1, "  ".join("-" * w for w in widths))
+        total = sum(o.seconds for o in self.obligations)
+        lines.append(f"{self.robot}: {'PASSED' if self.passed else 'FAILED'} "
+                     f"({sum(o.passed for o in self.obligations)}/{len(self.obligations)} obligations, "
+                     f"{self.samples} samples per numeric check, seed {self.seed}, {total:.1f} s)")
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict:
+        """The JSON document of issue 3."""
+        return {"robot": self.robot, "obligations": [o.to_dict() for o in self.obligations],
+                "passed": self.passed}
+
+    def to_json(self) -> str:
+        """:meth:`to_dict` as JSON text."""
+        return json.dumps(self.to_dict(), indent=2)

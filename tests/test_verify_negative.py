@@ -1,0 +1,203 @@
+"""Negative tests of fjr verify: a deliberately broken law, model or function makes exactly the
+intended obligations fail (the broken step, plus the conclusions whose premise it is)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+
+import casadi as ca
+import pytest
+
+from fjr_symbolic import energy
+from fjr_symbolic.laws.common import LawOutput
+from fjr_symbolic.laws.pbc_lse import pbc_lse
+from fjr_symbolic.model import FJRModel
+from fjr_symbolic.robot import load_robot
+from fjr_symbolic.verify import verify
+
+SAMPLES = 2000
+
+
+# ---- broken laws (same signature as the law expression builders) -----------------------------
+def flipped_u(model, s, scheme):
+    """u of (32) with the wrong sign: theta'^T u >= 0."""
+    out = pbc_lse(model, s, scheme)
+    u = out.terms["u"]
+    return LawOutput(out.tau - 2 * u, out.z_dot, {**out.terms, "u": -u})
+
+
+def dropped_kh_g(model, s, scheme):
+    """(29) without its K_H H g(q_bar) term."""
+    out = pbc_lse(model, s, scheme)
+    return LawOutput(out.tau - s.gains["KH"] * out.terms["H"] * model.at(model.g, q=s.qbar), out.z_dot, out.terms)
+
+
+def no_transpose(model, s, scheme):
+    """The proxy torque with J_qbar instead of J_qbar^T."""
+    out = pbc_lse(model, s, scheme)
+    wrong = ca.mtimes(energy.J_qbar(model, s.qbar), s.gains["Gamma"] * out.terms["sat"])
+    return LawOutput(out.tau - out.terms["proxy_torque"] + wrong, out.z_dot, out.terms)
+
+
+def slow_proxy(model, s, scheme):
+    """e_p' of (25) halved: no longer solves (24)."""
+    out = pbc_lse(model, s, scheme)
+    return LawOutput(out.tau, 0.5 * out.z_dot, out.terms)
+
+
+# ---- broken models (applied to the symbolic and the numeric model) ----------------------------
+def coriolis_doubled(m):
+    return replace(m, C=2 * m.C)
+
+
+def coriolis_not_skew(m):
+    """C + D with D q' = 0 but D not skew: the plant is unchanged, only P2 breaks."""
+    D = ca.SX.zeros(m.n, m.n)
+    D[0, 0] = m.dq[1]
+    D[0, 1] = -m.dq[0]
+    return replace(m, C=m.C + D)
+
+
+def gravity_offset(m):
+    return replace(m, g=m.g + 0.3)
+
+
+def hessian_scaled(m):
+    return replace(m, J_g=1.2 * m.J_g)
+
+
+def inertia_negative(m):
+    return replace(m, M=-m.M, C=-m.C)
+
+
+def inertia_asymmetric(m):
+    E = ca.SX.zeros(m.n, m.n)
+    E[0, 1] = 0.01
+    return replace(m, M=m.M + E)
+
+
+def soft_springs(m):
+    return replace(m, K=0.25 * m.K)
+
+
+def friction_active(m):
+    return replace(m, tau_fl=-m.tau_fl)
+
+
+@dataclass(frozen=True, eq=False)
+class CubicSpringModel(FJRModel):
+    """tau_c no longer the gradient of U_c = 1/2 phi^T K phi."""
+
+    def tau_c(self, phi):
+        return self.K * phi + 0.5 * phi ** 3
+
+
+def cubic_spring(m):
+    return CubicSpringModel(**{f.name: getattr(m, f.name) for f in fields(FJRModel)})
+
+
+# ---- broken foundation functions ---------------------------------------------------------------
+def newton_wrong_sign(model, theta, qbar0, tol, max_iter, cap=8):
+    """Newton (11) stepping uphill."""
+    qbar, done, iters = qbar0, ca.SX(0), ca.SX(0)
+    for j in range(1, cap + 1):
+        step = ca.solve(model.J_t(qbar), energy.static_residual(model, qbar, theta))
+        active = ca.logic_and(j <= max_iter, ca.logic_not(done))
+        qbar = qbar + ca.if_else(active, step, ca.SX.zeros(model.n))
+        iters = iters + active
+        done = ca.logic_or(done, ca.logic_and(active, ca.norm_2(step) < tol))
+    return qbar, done, iters
+
+
+def j_qbar_transposed(model, qbar):
+    return energy.J_qbar(model, qbar).T
+
+
+def sat_wide(z):
+    return ca.fmin(2, ca.fmax(-2, z))
+
+
+def sgn_doubled(x):
+    return 2 * ca.sign(x)
+
+
+def theta_d_rigid(model, qd):
+    return qd
+
+
+CASES = {
+    # name: (override, failing obligations)
+    "flipped_u": ({"law": flipped_u}, {"energy_rate_term_dissipative", "lyapunov_nonincreasing"}),
+    "dropped_kh_g": ({"law": dropped_kh_g}, {"lyapunov_rate", "lyapunov_nonincreasing"}),
+    "no_transpose": ({"law": no_transpose}, {"lyapunov_rate", "lyapunov_nonincreasing"}),
+    "slow_proxy": ({"law": slow_proxy}, {"proxy_solves_implicit", "lyapunov_rate", "lyapunov_nonincreasing"}),
+    "coriolis_doubled": ({"model_variant": coriolis_doubled},
+                         {"skew_symmetry", "energy_rate", "lyapunov_rate", "lyapunov_nonincreasing"}),
+    "coriolis_not_skew": ({"model_variant": coriolis_not_skew}, {"skew_symmetry"}),
+    "gravity_offset": ({"model_variant": gravity_offset},
+                       {"gravity_gradient", "static_gradient", "energy_nonnegative", "energy_rate",
+                        "lyapunov_rate", "lyapunov_nonincreasing"}),
+    "hessian_scaled": ({"model_variant": hessian_scaled},
+                       {"gravity_hessian", "total_hessian", "total_hessian_positive", "implicit_derivative",
+                        "energy_nonnegative", "lyapunov_nonincreasing"}),
+    "inertia_negative": ({"model_variant": inertia_negative},
+                         {"inertia_positive", "energy_nonnegative", "lyapunov_nonincreasing"}),
+    "inertia_asymmetric": ({"model_variant": inertia_asymmetric},
+                           {"inertia_symmetric", "inertia_positive", "energy_nonnegative", "energy_rate",
+                            "lyapunov_rate", "lyapunov_nonincreasing"}),
+    "soft_springs": ({"model_variant": soft_springs},
+                     {"total_hessian_positive", "newton_fixed_point", "energy_nonnegative", "equilibrium",
+                      "lyapunov_nonincreasing"}),
+    "friction_active": ({"model_variant": friction_active}, {"friction_dissipative", "lyapunov_nonincreasing"}),
+    "cubic_spring": ({"model_variant": cubic_spring},
+                     {"spring_gradient", "spring_hessian", "static_gradient", "implicit_derivative",
+                      "energy_nonnegative", "energy_rate", "lyapunov_rate", "lyapunov_nonincreasing",
+                      "equilibrium"}),
+    "newton_wrong_sign": ({"newton": newton_wrong_sign}, {"newton_fixed_point", "equilibrium"}),
+    "j_qbar_transposed": ({"j_qbar": j_qbar_transposed}, {"implicit_derivative"}),
+    "sat_wide": ({"sat": sat_wide}, {"sat_sgn"}),
+    "sgn_doubled": ({"sgn": sgn_doubled}, {"sign_lemma", "lyapunov_nonincreasing"}),
+    "theta_d_rigid": ({"theta_d": theta_d_rigid}, {"equilibrium"}),
+}
+
+
+@pytest.fixture(scope="module")
+def reports():
+    """The report of each broken variant on the built-in robot, computed once per module."""
+    robot = load_robot(None)
+    cache = {}
+
+    def get(case: str):
+        if case not in cache:
+            cache[case] = verify(robot, samples=SAMPLES, **CASES[case][0])
+        return cache[case]
+    return get
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_broken_variant_fails_exactly_the_intended_obligations(reports, case: str) -> None:
+    _, expected = CASES[case]
+    report = reports(case)
+    failed = {o.name for o in report.failed}
+    assert failed == expected, report.failure_message()
+    assert not report.passed
+    message = report.failure_message()
+    for name in expected:
+        assert name in message
+
+
+def test_every_obligation_has_a_negative_test() -> None:
+    from fjr_symbolic.verify import obligation_names
+    covered = set().union(*(expected for _, expected in CASES.values()))
+    assert covered == set(obligation_names())
+
+
+@pytest.mark.parametrize("case", ["coriolis_not_skew", "dropped_kh_g", "no_transpose", "gravity_offset"])
+def test_exact_check_itself_catches_the_break(reports, case: str) -> None:
+    """The SymPy residual is nonzero (method exact), not only the samples."""
+    report = reports(case)
+    target = {"coriolis_not_skew": "skew_symmetry", "dropped_kh_g": "lyapunov_rate",
+              "no_transpose": "lyapunov_rate", "gravity_offset": "gravity_gradient"}[case]
+    rec = report[target]
+    assert not rec.passed and rec.method.value == "exact"
+    assert "nonzero after simplification" in rec.detail
