@@ -1,0 +1,109 @@
+"""Benchmark of ``fjr tune``: the shipped study on the built-in robot, PBC-LSE and PBC side by side.
+
+Prints, for each law tuned with the same budget, scenarios and robots (the shipped study
+``tuning/paper_2dof.toml``; PBC takes the bounds of the gains it shares with PBC-LSE):
+the wall time, the evaluations per second, the objective improvement over the paper's
+gains on the tuning set and on the held-out set, joint 1's residual amplitude and
+overshoot in the nominal and the disturbance case (nominal robot, worst tuning robot,
+worst held-out robot), and the certified decay rates.  ``--executor`` also times one
+short search in-process against a local process pool of 2.
+
+Run: ``.venv/bin/python benchmarks/bench_tune.py [--budget N] [--executor]``
+(the issue's requirement: the PBC-LSE study under 3 minutes on the 2-core machine).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from fjr_symbolic.gains import LawName, paper_gains
+from fjr_symbolic.robot import load_robot
+from fjr_symbolic.tune.objective import TuneProblem
+from fjr_symbolic.tune.optimise import optimise
+from fjr_symbolic.tune.perturb import robot_sets
+from fjr_symbolic.tune.run import TuneOutcome, search_space, study_for_law, tune
+from fjr_symbolic.tune.study import load_study, vector_from_gains
+
+
+def _joint1(o: TuneOutcome, which: str, index: str) -> list[float]:
+    """[nominal robot, worst tuning robot, worst held-out robot] x scenarios for joint 1."""
+    out = []
+    for s in range(len(o.study.scenarios)):
+        t = o.evaluations[f"{which}/tuning"].indexes[index][0, :, s, 0]
+        h = o.evaluations[f"{which}/held-out"].indexes[index][0, :, s, 0]
+        out += [float(t[0]), float(t.max()), float(h.max())]
+    return out
+
+
+def _row(label: str, values: list[str]) -> None:
+    print(f"  {label:<48}" + "".join(f"{v:>22}" for v in values))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--budget", type=int, help="override the study's budget")
+    ap.add_argument("--executor", action="store_true", help="also time in-process vs a process pool of 2")
+    args = ap.parse_args()
+    robot = load_robot(None)
+    base = load_study(None).with_overrides(budget=args.budget)
+    outcomes = {}
+    for law in (LawName.PBC_LSE, LawName.PBC):
+        study = study_for_law(base, law)
+        t0 = time.perf_counter()
+        outcomes[law] = tune(robot, study, paper_gains(2).for_law(law), progress=False)
+        print(f"{law.value}: tuned in {time.perf_counter() - t0:.1f} s wall "
+              f"({outcomes[law].result.evaluations} evaluations)", flush=True)
+    print(f"\nstudy {base.name!r}: budget {base.budget}, seed {base.seed}, "
+          f"{base.uncertainty.tuning_robots} tuning robots, {base.uncertainty.held_out_robots} held-out, "
+          f"{len(base.scenarios)} scenarios of {base.duration} s, aggregate {base.objective.aggregate}\n")
+    laws = list(outcomes)
+    _row("", [law.value for law in laws])
+    _row("wall time [s] (limit 180 for the shipped study)", [f"{outcomes[l].seconds:.1f}" for l in laws])
+    _row("evaluations / s (each = tuning robots x scenarios)",
+         [f"{outcomes[l].result.evaluations / outcomes[l].seconds:.1f}" for l in laws])
+    for which in ("tuning", "held-out"):
+        _row(f"objective paper -> tuned ({which})",
+             [f"{float(outcomes[l].evaluations[f'start/{which}'].objective[0]):.4g} -> "
+              f"{float(outcomes[l].evaluations[f'tuned/{which}'].objective[0]):.4g}" for l in laws])
+        _row(f"improvement over the paper's gains ({which}) [%]",
+             [f"{100 * outcomes[l].improvement(which):.1f}" for l in laws])
+    for which in ("start", "tuned"):
+        cells = []
+        for l in laws:
+            cert = outcomes[l].linear[f"{which}/tuning"].certificate
+            held = outcomes[l].linear[f"{which}/held-out"].certificate
+            cells.append(f"{cert.decay_rate:.3g} / {held.decay_rate:.3g}" if cert.certified else "not certified")
+        _row(f"certified decay tuning/held-out [1/s] ({'paper' if which == 'start' else 'tuned'})", cells)
+    names = [sc.name for sc in base.scenarios]
+    print("\n  joint 1: nominal robot / worst tuning robot / worst held-out robot, per scenario")
+    for index, unit, scale in (("amp", "mrad", 1e3), ("overshoot", "%", 1.0), ("e_ss", "mrad", 1e3),
+                               ("t_s", "s", 1.0)):
+        for l in laws:
+            for which in ("start", "tuned"):
+                v = _joint1(outcomes[l], which, index)
+                cells = "   ".join(f"{name}: " + " / ".join(f"{scale * x:.3g}" for x in v[3 * s:3 * s + 3])
+                                   for s, name in enumerate(names))
+                label = f"{index} [{unit}] {l.value} {'paper' if which == 'start' else 'tuned'}"
+                print(f"  {label:<34}{cells}")
+    if args.executor:
+        study = base.with_overrides(budget=10 * base.optimiser.popsize * base.dimension)
+        sets = robot_sets(robot, study)
+        x0 = vector_from_gains(study, paper_gains(2).pbc_lse)
+        for label, workers, threads in (("in-process, 2 simulator threads", 1, 2),
+                                        ("process pool of 2, 1 thread each", 2, 1)):
+            problem = TuneProblem(robot, study, paper_gains(2).pbc_lse, sets.tuning, threads=threads)
+            t0 = time.perf_counter()
+            res = optimise(problem, search_space(study), study.optimiser, study.budget, study.seed, x0=x0,
+                           workers=workers, progress=False)
+            dt = time.perf_counter() - t0
+            print(f"  executor: {label:<36} {res.evaluations} evaluations in {dt:.1f} s "
+                  f"({res.evaluations / dt:.1f} /s), best {res.fun:.5g}")
+    best = {l: np.round(outcomes[l].x_tuned, 4).tolist() for l in laws}
+    print(f"\n  tuned scalars: {best}")
+
+
+if __name__ == "__main__":
+    main()

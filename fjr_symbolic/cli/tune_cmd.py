@@ -1,0 +1,126 @@
+"""``fjr tune``: tune a law's gains against the simulated indexes, robustly and reproducibly.
+
+Writes the gains file (``--out``, the gains-file format: the other laws' tables are kept
+from the start gains), a Markdown report next to it (``<out>.md``: paper vs tuned on the
+tuning and held-out sets, certified decay rates, modes) and the step-response plots
+(``<out>.png``, and ``<out>.<law>.png`` for ``--compare``).  The checkpoint is
+``<out>.<law>.ckpt.npz``; ``--resume`` continues it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from pathlib import Path
+
+from fjr_symbolic.cli.common import add_robot_args, load_inputs
+from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.gains import LawName, save_gains
+from fjr_symbolic.tune.objective import TuneProblem
+from fjr_symbolic.tune.report import compare_table, modes_table, plot_steps
+from fjr_symbolic.tune.run import TuneOutcome, study_for_law, tune
+from fjr_symbolic.tune.study import load_study
+
+CLI = "<command line>"
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``tune`` subcommand."""
+    p = sub.add_parser("tune", help="tune the gains of a law against the simulated indexes (study file)",
+                       description="Differential evolution over the study's gains, on its tuning robots and "
+                                   "scenarios, with a saturation limit and a certified stability margin; "
+                                   "reports paper vs tuned gains on the tuning and the held-out robots.")
+    add_robot_args(p, gains=True)
+    p.add_argument("--study", metavar="FILE", help="study file (TOML); default: tuning/paper_2dof.toml")
+    p.add_argument("--out", metavar="FILE", default="tuned_gains.toml",
+                   help="gains file to write (default tuned_gains.toml); report <out>.md, plots <out>.png")
+    p.add_argument("--budget", type=int, help="candidates the global search may evaluate (overrides the study)")
+    p.add_argument("--seed", type=int, help="seed of the robots and the search (overrides the study)")
+    p.add_argument("--resume", action="store_true", help="continue the run from its checkpoint")
+    p.add_argument("--workers", type=int, default=1,
+                   help="1: evaluate in this process (2 simulator threads); K > 1: a local pool of K processes")
+    p.add_argument("--compare", metavar="LAW", choices=[law.value for law in LawName],
+                   help="also tune this law with the same budget, scenarios and robots (e.g. pbc)")
+    p.add_argument("--no-plot", action="store_true", help="skip the step-response plots")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def _summary(o: TuneOutcome) -> list[str]:
+    s = o.study
+    ev = o.evaluations
+    lines = [f"## {s.law.value}: study {s.name!r}, budget {s.budget}, seed {s.seed}",
+             f"evaluations {o.result.evaluations} ({o.result.replayed} replayed from the checkpoint), "
+             f"wall time {o.seconds:.1f} s",
+             f"objective on the tuning set   ({len(o.sets.tuning)} robots x {len(s.scenarios)} scenarios): "
+             f"start {float(ev['start/tuning'].objective[0]):.4g} -> tuned {float(ev['tuned/tuning'].objective[0]):.4g}"
+             f"  ({100 * o.improvement('tuning'):.1f} % better)"]
+    if "start/held-out" in ev:
+        lines.append(f"objective on the held-out set ({len(o.sets.held_out)} robots, never seen by the search): "
+                     f"start {float(ev['start/held-out'].objective[0]):.4g} -> tuned "
+                     f"{float(ev['tuned/held-out'].objective[0]):.4g}  ({100 * o.improvement('held-out'):.1f} % better)")
+    cert = o.linear["tuned/tuning"].certificate
+    bound = s.objective.min_decay_rate
+    if cert.certified:
+        verdict = "meets" if cert.decay_rate >= bound else "DOES NOT meet"
+        lines.append(f"certified decay rate (common quadratic Lyapunov function over the tuning set): "
+                     f"{cert.decay_rate:.4g} 1/s, {verdict} the study's bound {bound:g} 1/s"
+                     + (f" (candidate ranked {o.rank + 1} by objective)" if o.rank else ""))
+    else:
+        lines.append(f"NOT certified: no common quadratic Lyapunov function over the tuning set "
+                     f"(bound {bound:g} 1/s); slowest mode decays at {cert.spectral_decay_rate:.4g} 1/s")
+    return lines
+
+
+def _report(o: TuneOutcome) -> str:
+    order = [k for k in ("start/tuning", "tuned/tuning", "start/held-out", "tuned/held-out") if k in o.evaluations]
+    label = {k: k.replace("start", "paper" if o.start.source.endswith("paper.toml") else "start") for k in order}
+    cols = {label[k]: o.evaluations[k] for k in order}
+    certs = {label[k]: o.linear[k] for k in order}
+    gains_line = "tuned gains: " + ", ".join(
+        f"{b.name} = {getattr(o.tuned, b.name)}" for b in o.study.tune)
+    return "\n".join([*_summary(o), "", gains_line, "",
+                      "Worst case over the set's robots (nominal robot in brackets for the tuning set):", "",
+                      compare_table(o.study, cols, certs), "",
+                      "Slowest modes of the linearised loop at the equilibrium (nominal robot):", "",
+                      modes_table({label["start/tuning"]: o.linear["start/tuning"],
+                                   label["tuned/tuning"]: o.linear["tuned/tuning"]}), ""])
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the study (and the comparison law); returns the exit status."""
+    robot, gainset = load_inputs(args)
+    study = load_study(args.study)
+    for flag, value in (("--budget", args.budget), ("--seed", args.seed)):
+        if value is not None and value < (1 if flag == "--budget" else 0):
+            raise FJRInputError(CLI, flag, f"must be {'>= 1' if flag == '--budget' else '>= 0'}, got {value}")
+    if args.workers < 1:
+        raise FJRInputError(CLI, "--workers", f"must be >= 1, got {args.workers}")
+    study = study.with_overrides(budget=args.budget, seed=args.seed)
+    out = Path(args.out)
+    if not out.parent.exists():
+        raise FJRInputError(CLI, "--out", f"directory {out.parent} does not exist")
+    laws = [study.law] + ([LawName(args.compare)] if args.compare and LawName(args.compare) is not study.law else [])
+    outcomes = []
+    for law in laws:
+        st = study_for_law(study, law)
+        start = gainset.for_law(law, robot.n)
+        ckpt = out.with_name(f"{out.name}.{law.value}.ckpt.npz")
+        outcomes.append(tune(robot, st, start, checkpoint=ckpt, resume=args.resume, workers=args.workers,
+                             progress=not args.quiet))
+    tuned_set = dataclasses.replace(gainset, **{o.study.law.value: o.tuned for o in outcomes})
+    save_gains(tuned_set, out)
+    text = "\n".join(_report(o) for o in outcomes)
+    if not args.no_plot:
+        for i, o in enumerate(outcomes):
+            png = out.with_suffix(".png") if i == 0 else out.with_name(f"{out.stem}.{o.study.law.value}.png")
+            problem = TuneProblem(robot, o.study, o.start, o.sets.tuning)
+            plot_steps(problem, {"start": o.x_start, "tuned": o.x_tuned}, png)
+            text += f"\nstep responses ({o.study.law.value}): {png}\n"
+    report = out.with_suffix(".md")
+    tmp = report.with_name(report.name + ".tmp")
+    tmp.write_text(f"# fjr tune: {robot.name}\n\n{text}\n", encoding="utf-8")
+    tmp.replace(report)
+    print(text)
+    print(f"gains written to {out}; report {report}")
+    return 0

@@ -1,0 +1,159 @@
+"""One tuning run, end to end: robots -> search -> certificate -> before/after evaluation.
+
+::
+
+    robot, study ──> perturb.robot_sets ──> tuning set, held-out set
+                         │
+                         v
+    objective.TuneProblem (tuning set) ──> optimise.optimise (DE, Executor, checkpoint)
+                         │
+                         v
+    report.select_certified (LMI over the tuning set) ──> tuned gains
+                         │
+                         v
+    paper vs tuned on the tuning and the held-out set (objective, indexes, certificates, modes)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import os
+import time
+from concurrent.futures import Executor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.gains import GAIN_CLASSES, LawName
+from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.tune.objective import Evaluation, TuneProblem
+from fjr_symbolic.tune.optimise import OptimResult, SearchSpace, optimise
+from fjr_symbolic.tune.perturb import RobotSets, robot_sets
+from fjr_symbolic.tune.report import LinearReport, linear_analysis, select_certified
+from fjr_symbolic.tune.study import Study, gains_from_vector, search_bounds, vector_from_gains
+
+
+@dataclass(frozen=True, eq=False)
+class TuneOutcome:
+    """Everything a tuning run found, for the gains file, the table and the plots."""
+
+    study: Study
+    """The study that was run (after --budget / --seed overrides)."""
+    sets: RobotSets
+    """Tuning and held-out robots."""
+    start: object
+    """Start gains of the law (the paper's by default)."""
+    tuned: object
+    """Tuned gains of the law (validated gains dataclass)."""
+    x_start: np.ndarray
+    """Start gains as tuned scalars (not clipped)."""
+    x_tuned: np.ndarray
+    """Tuned scalars."""
+    evaluations: dict[str, Evaluation]
+    """Keys ``start/tuning``, ``tuned/tuning``, ``start/held-out``, ``tuned/held-out``."""
+    linear: dict[str, LinearReport]
+    """Same keys: certificates over each set and the nominal robot's modes."""
+    result: OptimResult
+    """The optimiser's record."""
+    rank: int
+    """Rank of the returned candidate among those tried for the certificate (0 = the best)."""
+    seconds: float
+    """Wall time of the whole run [s]."""
+
+    def improvement(self, which: str) -> float:
+        """``1 - J(tuned) / J(start)`` on ``"tuning"`` or ``"held-out"`` [-]."""
+        a = float(self.evaluations[f"start/{which}"].objective[0])
+        b = float(self.evaluations[f"tuned/{which}"].objective[0])
+        return 1.0 - b / a if a > 0 else 0.0
+
+
+def study_for_law(study: Study, law: LawName | str) -> Study:
+    """The same study (scenarios, uncertainty, objective, budget, seed) for another law.
+
+    Tuned and fixed gains the other law does not have are dropped; for a fair comparison
+    the gains both laws share keep the same bounds.
+
+    Raises
+    ------
+    FJRInputError
+        If none of the study's tuned gains belongs to ``law``.
+    """
+    law = LawName(law)
+    if law is study.law:
+        return study
+    cls = GAIN_CLASSES[law]
+    names = set(cls.VECTOR + cls.SCALAR)
+    tune = tuple(b for b in study.tune if b.name in names)
+    if not tune:
+        raise FJRInputError(study.source, "tune", f"none of the tuned gains belongs to {law.value}")
+    allowed = {f.name for f in dataclasses.fields(cls)}
+    fixed = tuple((k, v) for k, v in study.fixed if k in allowed)
+    kw = {f.name: getattr(study, f.name) for f in dataclasses.fields(study)}
+    kw.update(law=law, tune=tune, fixed=fixed, name=f"{study.name} ({law.value})")
+    return Study(**kw)
+
+
+def search_space(study: Study) -> SearchSpace:
+    """The optimiser's box of a study."""
+    lo, hi, log = search_bounds(study)
+    return SearchSpace(tuple(lo.tolist()), tuple(hi.tolist()), tuple(bool(v) for v in log))
+
+
+def tune(robot: RobotDescription, study: Study, start: object, checkpoint: str | Path | None = None,
+         resume: bool = False, workers: int = 1, executor: Executor | None = None,
+         progress: bool = True) -> TuneOutcome:
+    """Tune ``study.law`` on ``robot``: search, certify, and evaluate before/after.
+
+    Parameters
+    ----------
+    robot : RobotDescription
+        The nominal robot (controller model).
+    study : Study
+    start : LawGains
+        Start gains of ``study.law``: the untuned gains, DE's ``x0`` and the "before" column.
+    checkpoint, resume :
+        Checkpoint file and whether to replay it (:func:`fjr_symbolic.tune.optimise.optimise`).
+    workers : int
+        ``<= 1``: evaluate in this process with 2 simulator threads; ``K >= 2``: a local
+        process pool of K workers (one simulator thread each unless there are more cores).
+    executor : concurrent.futures.Executor, optional
+        Use this Executor (e.g. Dask's ``client.get_executor()``) instead; ``workers``
+        then only sets how many chunks each population is split into.
+    progress : bool
+        Show the tqdm bar.
+    """
+    t0 = time.perf_counter()
+    if not isinstance(start, GAIN_CLASSES[study.law]):
+        raise FJRInputError("<api>", "start", f"start gains must be {GAIN_CLASSES[study.law].__name__}")
+    start.check_joints(robot.n)
+    sets = robot_sets(robot, study)
+    cores = os.cpu_count() or 2
+    pooled = executor is not None or workers > 1
+    threads = max(1, cores // max(1, workers)) if pooled else min(2, cores)
+    problem = TuneProblem(robot, study, start, sets.tuning, threads=threads)
+    space = search_space(study)
+    x_start = vector_from_gains(study, start)
+    res = optimise(problem, space, study.optimiser, study.budget, study.seed, x0=x_start, executor=executor,
+                   workers=max(1, workers), checkpoint=checkpoint, resume=resume, progress=progress,
+                   run_id=f"{study.fingerprint()}:{robot.name}:{hash_robot(robot)}")
+    local = dataclasses.replace(problem, threads=min(2, cores))
+    x_t, _, rep_t, rank = select_certified(local, res.X, res.F, res.x, res.fun)
+    tuned = gains_from_vector(study, start, x_t)
+    held = dataclasses.replace(local, robots=sets.held_out) if sets.held_out else None
+    evals, linear = {}, {}
+    for name, x in (("start", x_start), ("tuned", x_t)):
+        evals[f"{name}/tuning"] = local.evaluate(x[None])
+        linear[f"{name}/tuning"] = rep_t if name == "tuned" else linear_analysis(local, x)
+        if held is not None:
+            evals[f"{name}/held-out"] = held.evaluate(x[None])
+            linear[f"{name}/held-out"] = linear_analysis(held, x)
+    return TuneOutcome(study, sets, start, tuned, x_start, x_t, evals, linear, res, rank,
+                       time.perf_counter() - t0)
+
+
+def hash_robot(robot: RobotDescription) -> str:
+    """A short content hash of a robot description (for the checkpoint's run identity)."""
+    return hashlib.sha256(repr((robot.gravity, robot.joints, robot.sensors)).encode()).hexdigest()[:12]
