@@ -18,6 +18,7 @@ from fjr_symbolic.cli.simulate_cmd import CLI, add_scenario_args, scenario_from_
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.sim.compare import LAW_ORDER, format_tables, run_comparison, write_plots
 from fjr_symbolic.sim.scenario import Case
+from fjr_symbolic.tune.report import law_modes, modes_table
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -49,6 +50,9 @@ def run(args: argparse.Namespace) -> int:
           f"disturbance {s0.disturbance_torque} Nm on link {robot.n} for t in "
           f"[{s0.disturbance_start}, {s0.disturbance_start + s0.disturbance_duration}) s; settling band 2 %")
     print(format_tables(metrics))
+    print("Slowest modes of each law's sampled loop, linearised at its equilibrium (sat = identity there):")
+    print(modes_table({law.value: law_modes(robot, law, gains.for_law(law, robot.n), s0.qd, s0.dt)
+                       for law in LAW_ORDER}, count=4))
     if args.json:
         doc = {case.value: {law.value: metrics[case][law].to_dict() for law in LAW_ORDER} for case in cases}
         Path(args.json).write_text(json.dumps(doc, indent=2) + "\n")

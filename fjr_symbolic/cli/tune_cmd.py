@@ -17,8 +17,8 @@ from fjr_symbolic.cli.common import add_robot_args, load_inputs
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import LawName, save_gains
 from fjr_symbolic.tune.objective import TuneProblem
-from fjr_symbolic.tune.report import compare_table, modes_table, plot_steps
-from fjr_symbolic.tune.run import TuneOutcome, study_for_law, tune
+from fjr_symbolic.tune.report import plot_steps
+from fjr_symbolic.tune.run import outcome_report, study_for_law, tune
 from fjr_symbolic.tune.study import load_study
 
 CLI = "<command line>"
@@ -46,47 +46,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _summary(o: TuneOutcome) -> list[str]:
-    s = o.study
-    ev = o.evaluations
-    lines = [f"## {s.law.value}: study {s.name!r}, budget {s.budget}, seed {s.seed}",
-             f"evaluations {o.result.evaluations} ({o.result.replayed} replayed from the checkpoint), "
-             f"wall time {o.seconds:.1f} s",
-             f"objective on the tuning set   ({len(o.sets.tuning)} robots x {len(s.scenarios)} scenarios): "
-             f"start {float(ev['start/tuning'].objective[0]):.4g} -> tuned {float(ev['tuned/tuning'].objective[0]):.4g}"
-             f"  ({100 * o.improvement('tuning'):.1f} % better)"]
-    if "start/held-out" in ev:
-        lines.append(f"objective on the held-out set ({len(o.sets.held_out)} robots, never seen by the search): "
-                     f"start {float(ev['start/held-out'].objective[0]):.4g} -> tuned "
-                     f"{float(ev['tuned/held-out'].objective[0]):.4g}  ({100 * o.improvement('held-out'):.1f} % better)")
-    cert = o.linear["tuned/tuning"].certificate
-    bound = s.objective.min_decay_rate
-    if cert.certified:
-        verdict = "meets" if cert.decay_rate >= bound else "DOES NOT meet"
-        lines.append(f"certified decay rate (common quadratic Lyapunov function over the tuning set): "
-                     f"{cert.decay_rate:.4g} 1/s, {verdict} the study's bound {bound:g} 1/s"
-                     + (f" (candidate ranked {o.rank + 1} by objective)" if o.rank else ""))
-    else:
-        lines.append(f"NOT certified: no common quadratic Lyapunov function over the tuning set "
-                     f"(bound {bound:g} 1/s); slowest mode decays at {cert.spectral_decay_rate:.4g} 1/s")
-    return lines
-
-
-def _report(o: TuneOutcome) -> str:
-    order = [k for k in ("start/tuning", "tuned/tuning", "start/held-out", "tuned/held-out") if k in o.evaluations]
-    label = {k: k.replace("start", "paper" if o.start.source.endswith("paper.toml") else "start") for k in order}
-    cols = {label[k]: o.evaluations[k] for k in order}
-    certs = {label[k]: o.linear[k] for k in order}
-    gains_line = "tuned gains: " + ", ".join(
-        f"{b.name} = {getattr(o.tuned, b.name)}" for b in o.study.tune)
-    return "\n".join([*_summary(o), "", gains_line, "",
-                      "Worst case over the set's robots (nominal robot in brackets for the tuning set):", "",
-                      compare_table(o.study, cols, certs), "",
-                      "Slowest modes of the linearised loop at the equilibrium (nominal robot):", "",
-                      modes_table({label["start/tuning"]: o.linear["start/tuning"],
-                                   label["tuned/tuning"]: o.linear["tuned/tuning"]}), ""])
-
-
 def run(args: argparse.Namespace) -> int:
     """Run the study (and the comparison law); returns the exit status."""
     robot, gainset = load_inputs(args)
@@ -110,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
                              progress=not args.quiet))
     tuned_set = dataclasses.replace(gainset, **{o.study.law.value: o.tuned for o in outcomes})
     save_gains(tuned_set, out)
-    text = "\n".join(_report(o) for o in outcomes)
+    text = "\n".join(outcome_report(o) for o in outcomes)
     if not args.no_plot:
         for i, o in enumerate(outcomes):
             png = out.with_suffix(".png") if i == 0 else out.with_name(f"{out.stem}.{o.study.law.value}.png")

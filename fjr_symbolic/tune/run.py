@@ -32,7 +32,7 @@ from fjr_symbolic.robot import RobotDescription
 from fjr_symbolic.tune.objective import Evaluation, TuneProblem
 from fjr_symbolic.tune.optimise import OptimResult, SearchSpace, optimise
 from fjr_symbolic.tune.perturb import RobotSets, robot_sets
-from fjr_symbolic.tune.report import LinearReport, linear_analysis, select_certified
+from fjr_symbolic.tune.report import LinearReport, compare_table, linear_analysis, modes_table, select_certified
 from fjr_symbolic.tune.study import Study, gains_from_vector, search_bounds, vector_from_gains
 
 
@@ -157,3 +157,46 @@ def tune(robot: RobotDescription, study: Study, start: object, checkpoint: str |
 def hash_robot(robot: RobotDescription) -> str:
     """A short content hash of a robot description (for the checkpoint's run identity)."""
     return hashlib.sha256(repr((robot.gravity, robot.joints, robot.sensors)).encode()).hexdigest()[:12]
+
+
+def outcome_summary(o: TuneOutcome) -> list[str]:
+    """Headline lines of a tuning run: objective before/after on both sets, the certificate."""
+    s = o.study
+    ev = o.evaluations
+    lines = [f"## {s.law.value}: study {s.name!r}, budget {s.budget}, seed {s.seed}",
+             f"evaluations {o.result.evaluations} ({o.result.replayed} replayed from the checkpoint), "
+             f"wall time {o.seconds:.1f} s",
+             f"objective on the tuning set   ({len(o.sets.tuning)} robots x {len(s.scenarios)} scenarios): "
+             f"start {float(ev['start/tuning'].objective[0]):.4g} -> tuned {float(ev['tuned/tuning'].objective[0]):.4g}"
+             f"  ({100 * o.improvement('tuning'):.1f} % better)"]
+    if "start/held-out" in ev:
+        lines.append(f"objective on the held-out set ({len(o.sets.held_out)} robots, never seen by the search): "
+                     f"start {float(ev['start/held-out'].objective[0]):.4g} -> tuned "
+                     f"{float(ev['tuned/held-out'].objective[0]):.4g}  ({100 * o.improvement('held-out'):.1f} % better)")
+    cert = o.linear["tuned/tuning"].certificate
+    bound = s.objective.min_decay_rate
+    if cert.certified:
+        verdict = "meets" if cert.decay_rate >= bound else "DOES NOT meet"
+        lines.append(f"certified decay rate (common quadratic Lyapunov function over the tuning set): "
+                     f"{cert.decay_rate:.4g} 1/s, {verdict} the study's bound {bound:g} 1/s"
+                     + (f" (candidate ranked {o.rank + 1} by objective)" if o.rank else ""))
+    else:
+        lines.append(f"NOT certified: no common quadratic Lyapunov function over the tuning set "
+                     f"(bound {bound:g} 1/s); slowest mode decays at {cert.spectral_decay_rate:.4g} 1/s")
+    return lines
+
+
+def outcome_report(o: TuneOutcome) -> str:
+    """The Markdown results of a tuning run: summary, tuned gains, before/after table, modes."""
+    order = [k for k in ("start/tuning", "tuned/tuning", "start/held-out", "tuned/held-out") if k in o.evaluations]
+    label = {k: k.replace("start", "paper" if o.start.source.endswith("paper.toml") else "start") for k in order}
+    cols = {label[k]: o.evaluations[k] for k in order}
+    certs = {label[k]: o.linear[k] for k in order}
+    gains_line = "tuned gains: " + ", ".join(
+        f"{b.name} = {getattr(o.tuned, b.name)}" for b in o.study.tune)
+    return "\n".join([*outcome_summary(o), "", gains_line, "",
+                      "Worst case over the set's robots (nominal robot in brackets for the tuning set):", "",
+                      compare_table(o.study, cols, certs), "",
+                      "Slowest modes of the linearised loop at the equilibrium (nominal robot):", "",
+                      modes_table({label["start/tuning"]: o.linear["start/tuning"].modes,
+                                   label["tuned/tuning"]: o.linear["tuned/tuning"].modes}), ""])
