@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench setup clean
+.PHONY: demo test bench codegen setup clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -15,13 +15,21 @@ $(STAMP): pyproject.toml
 setup: $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/fjr model
+	$(VENV)/bin/fjr report --out report
+	@echo "open report/index.html (or read report/report.md)"
 
 test: $(STAMP)
 	$(PY) -m pytest -q
 
 bench: $(STAMP)
-	@echo "no benchmarks yet"
+	$(PY) benchmarks/bench_sim.py
+	$(PY) benchmarks/bench_codegen.py
+	$(PY) benchmarks/bench_verify.py
+	$(PY) benchmarks/bench_tune.py
+
+codegen: $(STAMP)
+	$(VENV)/bin/fjr codegen --out codegen/nankai_2dof
+	$(VENV)/bin/fjr codegen --out codegen/nankai_2dof_single --precision single
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -1,0 +1,37 @@
+"""``fjr report``: run the whole workflow on a robot and write ``DIR/index.html`` and ``DIR/report.md``."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from fjr_symbolic.cli.common import add_robot_args, default_setpoint, load_inputs, parse_vector
+from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.report.build import ReportInputs, build_report
+from fjr_symbolic.tune.study import load_study
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``report`` subcommand."""
+    p = sub.add_parser("report", help="run the whole workflow and write an HTML + Markdown report",
+                       description="Robot and assumptions, the proof obligations, the paper's comparison, "
+                                   "the gain tuning and the generated C, with timings, into DIR/index.html "
+                                   "(self-contained) and DIR/report.md.")
+    add_robot_args(p)
+    p.add_argument("--study", metavar="FILE", help="tuning study (TOML); default: tuning/paper_2dof.toml")
+    p.add_argument("--out", metavar="DIR", default="report", help="output directory (default: report)")
+    p.add_argument("--qd", metavar="Q1,Q2,...", help="set point q_d [rad]; default 0.6,0.5 (the paper's)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Build the report; returns the exit status."""
+    robot, gains = load_inputs(args)
+    qd = parse_vector(args.qd, robot.n, "--qd", default_setpoint(robot.n))
+    study = load_study(args.study)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise FJRInputError("<command line>", "--out", f"{out} exists and is not a directory")
+    page, md = build_report(ReportInputs(robot=robot, gains=gains, study=study, qd=qd, out_dir=out))
+    print(f"report written: {page.resolve()}\n               {md.resolve()}")
+    return 0

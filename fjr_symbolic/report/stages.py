@@ -1,0 +1,162 @@
+"""The stages of ``fjr report``: each runs one part of the workflow and returns a Section.
+
+The report sits on top of the data flow, like the CLI: it calls the three branches (verify,
+sim -> tune, codegen) and never lets them call each other.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from fjr_symbolic.codegen import CodegenOptions, generate, write_files
+from fjr_symbolic.codegen.harness import find_tool
+from fjr_symbolic.codegen.measure import m4_size, measure_controller
+from fjr_symbolic.energy import energy_functions
+from fjr_symbolic.gains import GainSet
+from fjr_symbolic.metrics import RunMetrics
+from fjr_symbolic.model import build_model
+from fjr_symbolic.report.document import Block, Code, Image, Paragraph, Section, table
+from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.sim import Case, Scenario
+from fjr_symbolic.sim.compare import LAW_ORDER, PAPER_TABLES, TABLES, run_comparison, write_plots
+from fjr_symbolic.verify import verify
+
+_INDEXES = (("amp", "Amp [rad]", "{:.4f}"), ("e_ss", "e_q [rad]", "{:.4f}"), ("t_s", "t_s [s]", "{:.3f}"),
+            ("overshoot_pct", "mu [%]", "{:.3f}"))
+
+
+def fmt(value: float | None, pattern: str) -> str:
+    """A number for a table: ``-`` for None, ``never`` for infinity."""
+    if value is None:
+        return "-"
+    return pattern.format(value) if math.isfinite(value) else "never"
+
+
+def robot_section(robot: RobotDescription, qd: tuple[float, ...]) -> Section:
+    """The robot, its parameters, A1 (7) and the equilibrium (51)."""
+    model = build_model(robot)
+    keys = ("link_mass", "link_length", "link_com", "link_inertia", "stiffness", "motor_inertia", "motor_viscous",
+            "motor_coulomb", "link_viscous", "link_coulomb", "torque_limit")
+    units = ("kg", "m", "m", "kg m^2", "Nm/rad", "kg m^2", "Nm s/rad", "Nm", "Nm s/rad", "Nm", "Nm")
+    rows = [[f"{k} [{u}]", *(f"{v:g}" for v in robot.vector(k))] for k, u in zip(keys, units)]
+    theta_d = np.array(energy_functions(model)["theta_d"](qd=qd)["theta_d"]).ravel()
+    c = robot.gravity_coefficients()
+    blocks: list[Block] = [
+        Paragraph(f"`{robot.name}` from `{robot.source}`: {robot.n} flexible joints in a vertical plane, "
+                  f"gravity {robot.gravity} m/s^2. U_g(q) = -sum_k c_k cos(q_1 + ... + q_k) with "
+                  f"c = {np.round(c, 4).tolist()} Nm."),
+        table(["field", *(f"joint {i + 1}" for i in range(robot.n))], rows),
+        Paragraph(f"Assumption A1 (7): max_q ||J_g(q)|| = {robot.gravity_hessian_bound():.4f} Nm/rad (exact, "
+                  f"vertex certificate) < min K_i = {robot.vector('stiffness').min():g} Nm/rad; margin "
+                  f"{robot.a1_margin():.3f} Nm/rad. A2 (15): viscous plus smooth Coulomb friction "
+                  f"F_c tanh(v / {model.coulomb_width} rad/s) is dissipative. Equilibrium (51) for "
+                  f"q_d = {list(qd)} rad: theta_d = {np.round(theta_d, 5).tolist()} rad."),
+        Paragraph("M(q), J and the friction of the paper's arm are not in the paper; the built-in values were "
+                  "chosen from the hardware class before any closed-loop result was seen (README, 'The built-in "
+                  "robot'). The simulation does not model gear backlash, motor electrical dynamics, cogging, "
+                  "spring nonlinearity or communication delays."),
+    ]
+    sensors = ("exact measurement" if robot.sensors is None else
+               f"motor encoders {list(robot.sensors.motor_counts_per_rev)} and link encoders "
+               f"{list(robot.sensors.link_counts_per_rev)} counts/rev")
+    blocks.append(Paragraph(f"Sensors: {sensors}."))
+    return Section("The robot and its assumptions", tuple(blocks))
+
+
+def verify_section(robot: RobotDescription, gains: GainSet) -> Section:
+    """The proof obligations of section 5 (``fjr verify``)."""
+    report = verify(robot, gains)
+    rows = [[o.name, o.equation, o.method.value, f"{o.max_residual:.3g}", "pass" if o.passed else "FAIL",
+             f"{o.seconds:.2f}"] for o in report.obligations]
+    verdict = ("All obligations pass." if report.passed else
+               f"{len(report.failed)} obligation(s) FAILED:\n" + report.failure_message())
+    return Section("Verification of the stability proof (fjr verify)", (
+        Paragraph(f"Every identity and inequality the proof of PBC-LSE rests on, for this robot and the PBC-LSE "
+                  f"gains; numeric checks use {report.samples} seeded points. {verdict}"),
+        table(["obligation", "equation", "method", "max residual", "result", "seconds"], rows)))
+
+
+def _comparison_tables(metrics: dict[Case, dict]) -> list[Block]:
+    blocks: list[Block] = []
+    for key, case, joint, title in TABLES:
+        if case not in metrics:
+            continue
+        sim: dict[str, RunMetrics] = metrics[case]
+        if joint >= len(next(iter(sim.values())).joints):
+            continue
+        cols = [c for c in _INDEXES if key is None or c[0] in PAPER_TABLES[key][LAW_ORDER[0]]]
+        header = ["law"] + [f"{label} {src}" for _, label, _ in cols for src in (("paper", "sim") if key else ("sim",))]
+        rows = []
+        for law in LAW_ORDER:
+            jm = sim[law].joints[joint]
+            row = [law.value]
+            for name, _, pattern in cols:
+                if key:
+                    row.append(fmt(PAPER_TABLES[key][law].get(name), pattern))
+                row.append(fmt(getattr(jm, name), pattern))
+            rows.append(row)
+        blocks.append(table(header, rows, caption=title))
+    return blocks
+
+
+def compare_section(robot: RobotDescription, gains: GainSet, qd: tuple[float, ...]) -> Section:
+    """The four laws on both cases beside the paper's Tables 1-3, and the Figs. 2-9 counterparts."""
+    results, metrics = run_comparison(robot, gains, lambda case: Scenario(qd=qd, case=case))
+    s = Scenario(qd=qd, case=Case.DISTURBANCE)
+    blocks: list[Block] = [Paragraph(
+        f"The paper's gains, q_d = {list(qd)} rad, {s.duration} s at dt = {s.dt} s with zero-order hold, "
+        f"{'exact measurement' if robot.sensors is None else 'quantised encoders and backward-difference velocities'}"
+        f" (EGC reads the exact state and model, as the paper assumes), torque limits. Case 2 adds "
+        f"{s.disturbance_torque} Nm on link {robot.n} for t in [{s.disturbance_start}, "
+        f"{s.disturbance_start + s.disturbance_duration}) s. Settling band 2 % of the step. 'paper' is the hardware "
+        "value of Tables 1-3 (an arm whose M(q), J and friction are unknown), 'sim' this simulation: compare the "
+        "ordering, not the digits.")]
+    blocks += _comparison_tables(metrics)
+    effort = [[law.value, *(f"{metrics[c][law].effort:.2f}" for c in metrics),
+               *(f"{max(j.peak_torque for j in metrics[c][law].joints):.2f}" for c in metrics)] for law in LAW_ORDER]
+    blocks.append(table(["law", *(f"effort {c.value} [N^2 m^2 s]" for c in metrics),
+                         *(f"peak |tau_m| {c.value} [Nm]" for c in metrics)], effort, caption="Control effort"))
+    with tempfile.TemporaryDirectory() as tmp:
+        for path in write_plots(results, Path(tmp)):
+            case, _, signal = path.stem.partition("_")
+            caption = ("all four laws, both cases" if path.stem == "comparison" else
+                       f"{case.replace('case', 'case ')}: {signal.replace('tau', 'tau_m')}, all four laws "
+                       "(counterpart of the paper's Figs. 2-9)")
+            blocks.append(Image(f"compare_{path.stem}", path.read_bytes(), caption))
+    return Section("The paper's comparison in simulation (fjr compare)", tuple(blocks))
+
+
+def codegen_section(robot: RobotDescription, gains: GainSet, qd: tuple[float, ...]) -> Section:
+    """The generated C: files, sizes, Cortex-M4F code size, ns and instructions per fjr_step."""
+    blocks: list[Block] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        double, single = work / "double", work / "single"
+        paths = write_files(generate(robot, gains, CodegenOptions(qd=qd)), double)
+        write_files(generate(robot, gains, CodegenOptions(qd=qd, precision="single")), single)
+        blocks.append(table(["file", "bytes"], [[p.name, p.stat().st_size] for p in paths],
+                            caption="fjr codegen output (double precision)"))
+        header = (double / "fjr_controller.h").read_text()
+        start = header.find("void fjr_default_params")
+        blocks.append(Code(header[start:start + 1200] if start >= 0 else header[:1200]))
+        rows = []
+        if find_tool("gcc"):
+            cost = measure_controller(double, robot, work, reps=11)
+            instr = cost["instructions"]
+            rows += [["fjr_step median time (gcc -O2, this machine)", f"{cost['median_ns']:.1f} ns"],
+                     ["fjr_step instructions (callgrind)", f"{instr:,.0f}" if instr else "n/a (no valgrind)"],
+                     ["Newton iterations per tick (mean, step response)", f"{cost['mean_newton_iterations']:.2f}"]]
+        for label, d, flags in (("Cortex-M4F .text, single, -O2", single, ("-O2",)),
+                                ("Cortex-M4F .text, single, -Os", single, ("-Os",))):
+            size = m4_size(d, work, flags)
+            rows.append([label, f"{size:,} bytes" if size else "n/a (arm-none-eabi-gcc not installed)"])
+        blocks.append(table(["measure", "value"], rows, caption="Cost of one control tick"))
+    blocks.insert(0, Paragraph(
+        "The PBC-LSE controller as C99 for the firmware: the robot's model baked in, the gains as run-time "
+        "parameters (struct fjr_params) defaulting to the report's gains, no heap, no I/O, no static mutable "
+        "state, Newton (11) bounded by a compile-time cap."))
+    return Section("The generated C controller (fjr codegen)", tuple(blocks))
