@@ -236,3 +236,29 @@ def plot_steps(problem: TuneProblem, gains: dict[str, np.ndarray], path: Path) -
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def pareto_mask(values: np.ndarray) -> np.ndarray:
+    """Rows of ``values`` (C, k) that no other row dominates (all <= and one <), as a bool mask."""
+    v = np.asarray(values, dtype=float)
+    v = np.where(np.isfinite(v), v, np.inf)
+    le = np.all(v[:, None, :] <= v[None, :, :], axis=2)
+    lt = np.any(v[:, None, :] < v[None, :, :], axis=2)
+    dominated = np.any(le & lt, axis=0)
+    return ~dominated
+
+
+def tradeoffs(problem: TuneProblem, X: np.ndarray, joint: int = 0) -> dict[str, np.ndarray]:
+    """Worst-case joint indexes of candidates ``X`` over the problem's robots and scenarios.
+
+    Returns ``amp`` [rad], ``t_s`` [s], ``overshoot`` [%] of ``joint`` and the run's ``effort``
+    [N^2 m^2 s], each shape (C,), plus ``objective`` (C,) and the Pareto mask over
+    (amp, t_s, effort).
+    """
+    ev = problem.evaluate(np.asarray(X, dtype=float))
+    worst = lambda a: np.max(a.reshape(a.shape[0], -1), axis=1)  # noqa: E731
+    out = {k: worst(ev.indexes[k][..., joint]) for k in ("amp", "t_s", "overshoot")}
+    out["effort"] = worst(ev.indexes["effort"])
+    out["objective"] = ev.objective
+    out["pareto"] = pareto_mask(np.column_stack([out["amp"], out["t_s"], out["effort"]]))
+    return out
