@@ -37,8 +37,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--budget", type=int, help="candidates the global search may evaluate (overrides the study)")
     p.add_argument("--seed", type=int, help="seed of the robots and the search (overrides the study)")
     p.add_argument("--resume", action="store_true", help="continue the run from its checkpoint")
-    p.add_argument("--workers", type=int, default=1,
-                   help="1: evaluate in this process (2 simulator threads); K > 1: a local pool of K processes")
+    p.add_argument("--workers", type=int, default=2,
+                   help="K > 1: a local process pool of K workers (default 2, one per core); "
+                        "1: evaluate in this process on 2 simulator threads")
     p.add_argument("--compare", metavar="LAW", choices=[law.value for law in LawName],
                    help="also tune this law with the same budget, scenarios and robots (e.g. pbc)")
     p.add_argument("--no-plot", action="store_true", help="skip the step-response plots")
