@@ -19,6 +19,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.fileio import atomic_write
 
 _API = "<api>"
 
@@ -275,6 +276,8 @@ def load_gains(path: str | Path | None = None) -> GainSet:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise FJRInputError(str(path), "<file>", f"cannot be read: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise FJRInputError(str(path), "<file>", "is not UTF-8 text") from None
     except tomllib.TOMLDecodeError as exc:
         raise FJRInputError(str(path), "<file>", f"is not valid TOML: {exc}") from None
     return parse_gains(data, str(path))
@@ -298,7 +301,4 @@ def paper_gains(n: int = 2) -> GainSet:
 
 def save_gains(gains: GainSet, path: str | Path) -> None:
     """Write a gains file atomically (a temporary file renamed over the target)."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(gains.to_toml(), encoding="utf-8")
-    tmp.replace(path)
+    atomic_write(path, gains.to_toml(), "<gains file>")

@@ -81,7 +81,7 @@ def settling_time(t: np.ndarray, y: np.ndarray, y0: np.ndarray, yd: np.ndarray,
     e = y - np.asarray(yd, dtype=float)[..., None]
     _, A = _direction(y, y0, yd)
     b = (band * A)[..., None]
-    outside = np.abs(e) > b
+    outside = ~(np.abs(e) <= b)  # a NaN sample is outside the band
     T = y.shape[-1]
     any_out = outside.any(axis=-1)
     last = T - 1 - np.argmax(outside[..., ::-1], axis=-1)
@@ -195,7 +195,7 @@ def index_arrays(t: np.ndarray, q: np.ndarray, q0: np.ndarray, qd: np.ndarray, t
     t = np.asarray(t, dtype=float)
     dt = float(t[1] - t[0]) if t.size > 1 else 0.0
     periods = slice(0, max(1, t.size - 1))
-    return {
+    out = {
         "amp": residual_amplitude(q, q0, qd, config.extremum_tol, config.band),
         "e_ss": steady_state_error(q, qd, config.ss_window),
         "t_s": settling_time(t, q, q0, qd, config.band, config.ss_window),
@@ -204,6 +204,13 @@ def index_arrays(t: np.ndarray, q: np.ndarray, q0: np.ndarray, qd: np.ndarray, t
         "effort": control_effort(np.asarray(tau)[..., periods], dt),
         "saturated_fraction": np.mean(np.any(np.asarray(saturated)[..., periods] > 0.5, axis=-2), axis=-1),
     }
+    # a run with a non-finite sample (a diverged loop) has no meaningful index: NaN, never a number
+    bad = ~(np.all(np.isfinite(q), axis=(-2, -1)) & np.all(np.isfinite(np.asarray(tau)), axis=(-2, -1)))
+    if np.any(bad):
+        for key, value in out.items():
+            mask = bad if value.ndim == bad.ndim else bad[..., None]
+            out[key] = np.where(mask, np.nan, value)
+    return out
 
 
 def run_metrics(t: np.ndarray, q: np.ndarray, q0: np.ndarray, qd: np.ndarray, tau: np.ndarray,

@@ -123,7 +123,8 @@ class RobotDescription:
         """``c_k`` with ``U_g(q) = -sum_k c_k cos(q_1 + ... + q_k)`` [Nm]."""
         m, lc, ll = self.vector("link_mass"), self.vector("link_com"), self.vector("link_length")
         outboard = np.concatenate([np.cumsum(m[::-1])[::-1][1:], [0.0]])
-        return self.gravity * (m * lc + ll * outboard)
+        with np.errstate(over="ignore", invalid="ignore"):  # overflow is refused by validation
+            return self.gravity * (m * lc + ll * outboard)
 
     def gravity_hessian_bound(self) -> float:
         """``zeta_2 = max_q ||J_g(q)||_2`` of (6), exact (vertex enumeration, see module doc)."""
@@ -134,6 +135,8 @@ class RobotDescription:
         return float(self.vector("stiffness").min() - self.gravity_hessian_bound())
 
 
+MAX_JOINTS = 12
+"""Largest number of joints a robot file may have (the A1 certificate costs 2^n eigenvalue solves)."""
 _JOINT_FIELDS = ("link_mass", "link_length", "link_com", "link_inertia")
 _DRIVE_FIELDS = tuple(f.name for f in fields(DriveSpec))
 _DRIVE_REQUIRED = ("stiffness", "motor_inertia")
@@ -155,6 +158,8 @@ def gravity_hessian_bound(coefficients: np.ndarray) -> float:
         ``max_q ||J_g(q)||_2`` [Nm/rad] (exact for a planar chain).
     """
     c = np.asarray(coefficients, dtype=float)
+    if not np.all(np.isfinite(c)):
+        return math.inf
     n = c.size
     outer = [np.outer(u, u) for u in (np.r_[np.ones(k + 1), np.zeros(n - k - 1)] for k in range(n))]
     best = 0.0
@@ -172,6 +177,9 @@ def _validate(robot: RobotDescription) -> None:
         raise FJRInputError(src, "gravity", f"must be a finite number >= 0 m/s^2, got {robot.gravity!r}")
     if len(robot.joints) == 0:
         raise FJRInputError(src, "joint", "at least one [[joint]] table is required")
+    if len(robot.joints) > MAX_JOINTS:
+        raise FJRInputError(src, "joint", f"{len(robot.joints)} joints; at most {MAX_JOINTS} are supported "
+                            f"(the exact A1 certificate enumerates 2^n sign patterns)")
     for i, joint in enumerate(robot.joints, start=1):
         _check_values({k: getattr(joint, k) for k in _JOINT_FIELDS}, src, f"joint[{i}].")
         validate_drive(joint.drive, src, f"joint[{i}].")
@@ -187,10 +195,13 @@ def _validate(robot: RobotDescription) -> None:
             for c in counts:
                 if isinstance(c, bool) or not isinstance(c, int) or c <= 0:
                     raise FJRInputError(src, f"sensors.{key}", f"entries must be positive integers, got {c!r}")
+    if not np.all(np.isfinite(robot.gravity_coefficients())):
+        raise FJRInputError(src, "joint[*].link_mass", "the gravity torques m g l overflow (values too large)")
     margin = robot.a1_margin()
     if not margin > 0:
+        softest = int(np.argmin(robot.vector("stiffness"))) + 1
         raise FJRInputError(
-            src, "joint[*].stiffness",
+            src, f"joint[{softest}].stiffness",
             f"assumption A1 (7) fails: min K_i = {robot.vector('stiffness').min():.6g} Nm/rad is not above "
             f"max_q ||J_g(q)|| = {robot.gravity_hessian_bound():.6g} Nm/rad; stiffen the springs "
             f"or lighten the links")
@@ -288,6 +299,8 @@ def load_robot(path: str | Path | None = None) -> RobotDescription:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise FJRInputError(str(path), "<file>", f"cannot be read: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise FJRInputError(str(path), "<file>", "is not UTF-8 text") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

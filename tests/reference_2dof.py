@@ -53,8 +53,10 @@ def proxy_terms(robot, gains, theta, dtheta, ep, qd, xbar, dt=None):
     Jq = np.linalg.solve(Jg + np.diag(K), np.diag(K))
     Kp, Kd, S, Gam = (np.array(getattr(gains, k)) for k in ("Kp", "Kd", "S", "Gamma"))
     psi = qd - xbar - ep - S * (Jq @ dtheta)
+    # implicit: Kp x + Kd v = Gam sgn(psi - dt v - S v), x = ep + dt v  =>  y = sat(...) below
     damp = Kd if dt is None else Kp * dt + Kd
-    y = np.clip((damp / S * psi + Kp * ep) / Gam, -1.0, 1.0)
+    horizon = S if dt is None else S + dt
+    y = np.clip((damp / horizon * psi + Kp * ep) / Gam, -1.0, 1.0)
     ep_dot = (Gam * y - Kp * ep) / damp
     return Jq, psi, y, ep_dot
 

@@ -69,7 +69,9 @@ def test_pid_matches_numpy(robot2, model2, gains2, rng):
 
 
 def test_implicit_proxy_solves_backward_euler_of_24(robot2, model2, gains2, rng):
-    """e_p+ = e_p + dt v satisfies Kp e_p+ + Kd v in Gamma sgn(psi - S v), the sgn set-valued at 0."""
+    """e_p+ = e_p + dt v satisfies Kp e_p+ + Kd v in Gamma sgn(psi(e_p+) - S v), sgn set-valued at 0.
+
+    psi (19)-(21) contains -e_p, so psi(e_p+) = psi(e_p) - dt v: the whole of (24) is implicit."""
     g = gains2.pbc_lse
     f = build_law_function(model2, LawName.PBC_LSE, ProxyScheme.IMPLICIT)
     Kp, Kd, S, Gam = (np.array(getattr(g, k)) for k in ("Kp", "Kd", "S", "Gamma"))
@@ -81,7 +83,7 @@ def test_implicit_proxy_solves_backward_euler_of_24(robot2, model2, gains2, rng)
         xbar = np.array(out["qbar"]).ravel()
         _, psi, _, _ = ref.proxy_terms(robot2, g, th, dth, ep, qd, xbar)
         y = (Kp * (ep + dt * v) + Kd * v) / Gam
-        arg = psi - S * v
+        arg = (psi - dt * v) - S * v
         for yi, ai in zip(y, arg):
             if abs(yi) < 1 - 1e-9:
                 assert abs(ai) < 1e-9
@@ -130,3 +132,13 @@ def test_three_joint_laws_build_and_are_finite(robot3, model3, law, rng):
         out = f(**_inputs(g, q, th, dq, dth, z, qd))
         assert np.all(np.isfinite(np.array(out["tau"])))
     assert LAWS[law].name is law
+
+
+def test_newton_runs_when_newton_max_iter_is_left_out(robot2, model2, gains2):
+    """gains.arrays() has no newton_max_iter: the Function must not default it to 0 iterations."""
+    f = build_law_function(model2, LawName.PBC_LSE)
+    theta = np.array([0.8, 0.5])
+    out = f(q=[0.6, 0.5], theta=theta, dq=[0, 0], dtheta=[0, 0], z=[0, 0], qbar0=theta, qd=[0.6, 0.5],
+            **gains2.pbc_lse.arrays())
+    np.testing.assert_allclose(np.array(out["qbar"]).ravel(), ref.qbar(robot2, theta), atol=1e-6)
+    assert float(out["converged"]) == 1.0

@@ -92,8 +92,12 @@ BAD_CASES = {
     "no joints": (lambda t: t.split("[[joint]]")[0], "joint", "missing"),
     "negative gravity": (lambda t: t.replace("gravity = 9.81", "gravity = -9.81"), "gravity", ">= 0"),
     "empty name": (lambda t: t.replace('name = "nankai-2dof"', 'name = ""'), "name", "non-empty"),
-    "A1 violated": (lambda t: _replace_first(t, r"^stiffness = 17.75$", "stiffness = 6.0"), "stiffness",
+    "A1 violated": (lambda t: _replace_first(t, r"^stiffness = 17.75$", "stiffness = 6.0"), "joint[2].stiffness",
                     "assumption A1"),
+    "overflowing mass": (lambda t: _replace_first(t, r"^link_mass = 2.4$", "link_mass = 1e308"),
+                         "joint[*].link_mass", "overflow"),
+    "too many joints": (lambda t: t.split("[sensors]")[0] + ("\n[[joint]]" + t.split("[[joint]]")[2].split("[sensors]")[0]) * 11,
+                        "joint", "at most 12"),
     "invalid toml": (lambda t: t.replace("gravity = 9.81", "gravity = = 9.81"), "<file>", "not valid TOML"),
 }
 
@@ -108,6 +112,13 @@ def test_bad_robot_file_is_refused_with_file_field_reason(tmp_path, case):
     assert message.startswith(str(path) + ": ")
     assert field in message
     assert reason in message
+
+
+def test_non_utf8_file(tmp_path):
+    path = tmp_path / "robot.toml"
+    path.write_bytes(b"name = \"\xff\xfe\"\n")
+    with pytest.raises(FJRInputError, match="is not UTF-8 text"):
+        load_robot(path)
 
 
 def test_missing_file(tmp_path):

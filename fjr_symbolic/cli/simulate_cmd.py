@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -118,8 +119,20 @@ def write_plot(result: SimResult, path: str | Path) -> None:
 
 
 def _writable(path: str | None, flag: str) -> None:
-    if path is not None and not Path(path).resolve().parent.is_dir():
+    """Refuse an output path before the run rather than fail after it."""
+    if path is None:
+        return
+    target = Path(path)
+    if not target.resolve().parent.is_dir():
         raise FJRInputError(CLI, flag, f"directory of {path!r} does not exist")
+    if target.is_dir():
+        raise FJRInputError(CLI, flag, f"{path!r} is a directory, not a file")
+    if flag == "--plot":
+        from matplotlib.figure import Figure
+        formats = Figure().canvas.get_supported_filetypes()
+        if target.suffix.lstrip(".").lower() not in formats:
+            raise FJRInputError(CLI, flag, f"unsupported plot format {target.suffix!r} "
+                                f"(use one of: {', '.join(sorted(formats))})")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -133,7 +146,8 @@ def run(args: argparse.Namespace) -> int:
     sim = Simulator(robot, law, scenario, backend=args.backend)
     result = sim.run(law_gains)
     metrics = result.metrics()
-    sensors = "exact state" if sim.ideal else "encoders"
+    sensors = ("exact state" if sim.ideal or (law is LawName.EGC and scenario.egc_exact_state)
+               else "encoders")
     print(f"{robot.name}: {law.value}, case {scenario.case.value}, q_d = {list(scenario.qd)} rad, "
           f"{scenario.duration} s at dt = {scenario.dt} s, {sensors}, "
           f"{scenario.substeps_for(law)} RK4 substeps/tick ({sim.load_info.backend.value}"
@@ -145,4 +159,9 @@ def run(args: argparse.Namespace) -> int:
         Path(args.json).write_text(json.dumps(metrics_json(law, scenario.case, metrics), indent=2) + "\n")
     if args.plot:
         write_plot(result, args.plot)
+    bad = ~np.isfinite(result.q).all(axis=0)
+    if bad.any():
+        print(f"fjr simulate: the closed loop diverged: non-finite state from t = {result.t[np.argmax(bad)]:.4g} s "
+              "(indexes are NaN); try a shorter --dt or other gains", file=sys.stderr)
+        return 1
     return 0

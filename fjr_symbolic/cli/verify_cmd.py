@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
 from fjr_symbolic.cli.common import add_robot_args, load_inputs
 from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.fileio import atomic_write
 from fjr_symbolic.verify import DEFAULT_SAMPLES, VerifyOptions, verify
 
 
@@ -28,27 +28,24 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _write(path: str, text: str) -> None:
-    target = Path(path)
-    tmp = target.with_name(target.name + ".tmp")
-    try:
-        tmp.write_text(text + "\n", encoding="utf-8")
-        os.replace(tmp, target)
-    except OSError as exc:
-        raise FJRInputError("<command line>", "--json", f"cannot write {path}: {exc.strerror}") from None
-
-
 def run(args: argparse.Namespace) -> int:
     """Run the obligations, print the table, write JSON; 0 if all pass, 1 otherwise."""
     if args.samples < 1:
         raise FJRInputError("<command line>", "--samples", f"must be a positive integer, got {args.samples}")
     if args.seed < 0:
         raise FJRInputError("<command line>", "--seed", f"must be >= 0, got {args.seed}")
+    if args.json not in (None, "-"):
+        target = Path(args.json)
+        if target.is_dir() or not target.resolve().parent.is_dir():
+            raise FJRInputError("<command line>", "--json", f"{args.json!r} is a directory or its directory "
+                                "does not exist")
     robot, gains = load_inputs(args)
     options = VerifyOptions(samples=args.samples, seed=args.seed)
     report = verify(robot, gains, options)
-    print(f"robot {robot.name} ({robot.source}), PBC-LSE (29) gains from {gains.source}")
-    print(report.table())
+    # with --json -, stdout carries the JSON alone and the table goes to stderr
+    table_out = sys.stderr if args.json == "-" else sys.stdout
+    print(f"robot {robot.name} ({robot.source}), PBC-LSE (29) gains from {gains.source}", file=table_out)
+    print(report.table(), file=table_out)
     if not report.passed:
         print("\nfailed obligations:", file=sys.stderr)
         print(report.failure_message(), file=sys.stderr)
@@ -56,5 +53,5 @@ def run(args: argparse.Namespace) -> int:
         if args.json == "-":
             print(report.to_json())
         else:
-            _write(args.json, report.to_json())
+            atomic_write(args.json, report.to_json() + "\n", "--json")
     return 0 if report.passed else 1

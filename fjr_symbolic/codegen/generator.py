@@ -20,6 +20,7 @@ from fjr_symbolic.codegen.options import CodegenOptions
 from fjr_symbolic.codegen.templates import HeaderInfo, header
 from fjr_symbolic.codegen.wrapper_c import wrapper
 from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.fileio import atomic_write
 from fjr_symbolic.gains import GainSet
 from fjr_symbolic.model import FJRModel, build_model
 from fjr_symbolic.robot import RobotDescription
@@ -193,13 +194,5 @@ def write_files(generated: GeneratedController, out_dir: str | Path) -> list[Pat
         raise FJRInputError(str(out), "--out", f"cannot create the directory: {exc.strerror}") from None
     paths = []
     for name, text in generated.files.items():
-        path = out / name
-        tmp = path.with_name(path.name + ".tmp")
-        try:
-            with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
-                fh.write(text)
-            tmp.replace(path)
-        except OSError as exc:
-            raise FJRInputError(str(path), "--out", f"cannot be written: {exc.strerror}") from None
-        paths.append(path)
+        paths.append(atomic_write(out / name, text, "--out"))
     return paths

@@ -64,9 +64,6 @@ int main(int argc, char **argv)
 
 OURS = {"DECLS": "", "INIT": "fjr_reset(&S, &P, x, x + FJR_NJ)",
         "STEP": "fjr_step(&S, &P, x, x + FJR_NJ, x + 2 * FJR_NJ, x + 3 * FJR_NJ, tau)"}
-
-OURS = {"DECLS": "", "INIT": "fjr_reset(&S, &P, x, x + FJR_NJ)",
-        "STEP": "fjr_step(&S, &P, x, x + FJR_NJ, x + 2 * FJR_NJ, x + 3 * FJR_NJ, tau)"}
 """Harness parts that time the generated ``fjr_step``."""
 
 

@@ -54,7 +54,8 @@ def build_law_function(model: FJRModel, law: LawName | str,
     (see :mod:`fjr_symbolic.gains`), and for the proxy laws ``newton_tol``,
     ``newton_max_iter``.  Outputs: ``tau`` (unsaturated), ``z_dot``, ``qbar`` (the Newton
     iterate, or ``qbar0`` for laws without q_bar), ``converged`` (1 if Newton met the
-    tolerance), ``H`` (link-side energy (30) for PBC-LSE, else 0).
+    tolerance), ``H`` (link-side energy (30) for PBC-LSE, else 0).  Left-out inputs default
+    to 0, except ``dt`` (1 ms), ``newton_tol`` (1e-3 rad) and ``newton_max_iter`` (the cap).
 
     Parameters
     ----------
@@ -81,5 +82,9 @@ def build_law_function(model: FJRModel, law: LawName | str,
     out = spec.expr(model, sig, scheme)
     tau, z_dot, H = (ca.substitute([e], [sig.qbar], [qbar])[0]
                      for e in (out.tau, out.z_dot, out.terms.get("H", ca.SX(0))))
+    # An input left out of a call defaults to 0 in CasADi; for these a 0 would be wrong
+    # (newton_max_iter = 0 would silently skip Newton), so they default to safe values.
+    defaults = {"dt": 1e-3, "newton_tol": 1e-3, "newton_max_iter": float(newton_cap)}
     return named_function(f"fjr_{spec.name.value}", inputs,
-                          {"tau": tau, "z_dot": z_dot, "qbar": qbar, "converged": converged, "H": H})
+                          {"tau": tau, "z_dot": z_dot, "qbar": qbar, "converged": converged, "H": H},
+                          default_in=[defaults.get(name, 0.0) for name in inputs])

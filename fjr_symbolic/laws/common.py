@@ -98,9 +98,10 @@ def proxy(model: FJRModel, s: LawSignals, scheme: ProxyScheme) -> tuple[ca.SX, c
 
         y = sat[Gamma^{-1}(Kd S^{-1} psi + Kp e_p)],   e_p' = Kd^{-1}(Gamma y - Kp e_p)
 
-    Implicit (backward Euler of (24) with ``e_p+ = e_p + dt v``): (24) becomes
-    ``y = sgn(z - y)`` with ``z = Gamma^{-1}((Kp dt + Kd) S^{-1} psi + Kp e_p)``, so by (26)
-    ``y = sat(z)`` and ``v = (Gamma y - Kp e_p) / (Kp dt + Kd)``; ``dt = 0`` gives (25).
+    Implicit (backward Euler of (24) with ``e_p+ = e_p + dt v``, both ``Kp e_p`` and the
+    ``-e_p`` inside psi (19)-(21) taken at ``e_p+``, so ``psi+ = psi - dt v``): (24) becomes
+    ``y = sgn(z - y)`` with ``z = Gamma^{-1}((Kp dt + Kd)(S + dt)^{-1} psi + Kp e_p)``, so by
+    (26) ``y = sat(z)`` and ``v = (Gamma y - Kp e_p) / (Kp dt + Kd)``; ``dt = 0`` gives (25).
 
     Returns
     -------
@@ -109,6 +110,9 @@ def proxy(model: FJRModel, s: LawSignals, scheme: ProxyScheme) -> tuple[ca.SX, c
     """
     Kp, Kd, S, Gamma = (s.gains[k] for k in ("Kp", "Kd", "S", "Gamma"))
     p = psi(model, s)
-    damping = Kd if scheme is ProxyScheme.EXPLICIT else Kp * s.dt + Kd
-    y = sat((damping / S * p + Kp * s.z) / Gamma)
+    if scheme is ProxyScheme.EXPLICIT:
+        damping, horizon = Kd, S
+    else:
+        damping, horizon = Kp * s.dt + Kd, S + s.dt
+    y = sat((damping / horizon * p + Kp * s.z) / Gamma)
     return y, (Gamma * y - Kp * s.z) / damping, p

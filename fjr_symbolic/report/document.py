@@ -17,6 +17,8 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
+from fjr_symbolic.fileio import atomic_write
+
 
 @dataclass(frozen=True)
 class Paragraph:
@@ -205,14 +207,8 @@ def write_report(report: Report, out_dir: Path) -> tuple[Path, Path]:
     for sec in report.sections:
         for b in sec.blocks:
             if isinstance(b, Image):
-                _atomic_write(out_dir / f"fig_{b.name}.png", b.png)
+                atomic_write(out_dir / f"fig_{b.name}.png", b.png, "--out")
     md, page = out_dir / "report.md", out_dir / "index.html"
-    _atomic_write(md, to_markdown(report).encode("utf-8"))
-    _atomic_write(page, to_html(report).encode("utf-8"))
+    atomic_write(md, to_markdown(report), "--out")
+    atomic_write(page, to_html(report), "--out")
     return page, md
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_bytes(data)
-    tmp.replace(path)

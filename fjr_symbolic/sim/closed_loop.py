@@ -188,15 +188,20 @@ def build_tick(robot: RobotDescription, law: LawName | str, scenario: Scenario,
         offset += size
     out = law_fn.call(args)
     tau_raw = out["tau"]
-    tau = ca.fmin(ca.fmax(tau_raw, -limit), limit)
-    saturated = ca.fabs(tau_raw) > limit
+    # written so that a non-finite law output stays non-finite (fmin/fmax would turn NaN into
+    # -limit and hide a diverged run) and counts as saturated
+    within = ca.fabs(tau_raw) <= limit
+    tau = ca.if_else(within, tau_raw, ca.sign(tau_raw) * limit)
+    saturated = ca.logic_not(within)
 
     # plant, zero-order hold
     tau_m, tau_e = ca.SX.sym("tau_m", n), ca.SX.sym("tau_ext", n)
     rhs = named_function("fjr_plant_rhs", {"x": plant.state, "tau_m": tau_m, "tau_ext": tau_e, "plant": plant.params},
                          {"xdot": plant.rhs(tau_m, tau_e)})
-    # ticks with start <= t_k < start + duration; half a period of margin against round-off in k dt
-    on = ca.logic_and(t >= dist[n] - dt / 2, t < dist[n] + dist[n + 1] - dt / 2)
+    # ticks with start <= t_k < start + duration (t_k = k dt), compared with a margin of 1e-9 of a
+    # period against round-off in k dt, so that the first tick on is the first at or after start
+    eps = 1e-9 * dt
+    on = ca.logic_and(t >= dist[n] - eps, t < dist[n] + dist[n + 1] - eps)
     tau_ext = ca.if_else(on, dist[:n], ca.SX.zeros(n))
     x = ca.vertcat(blk["q"], blk["theta"], blk["dq"], blk["dtheta"])
     substeps = scenario.substeps_for(law)

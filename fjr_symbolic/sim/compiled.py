@@ -34,6 +34,8 @@ from pathlib import Path
 
 import casadi as ca
 
+from fjr_symbolic.errors import FJRInputError
+
 CFLAGS = ("-O3", "-shared", "-fPIC")
 """Compiler flags of the horizon library (others change the speed by <= 5 %)."""
 
@@ -150,7 +152,8 @@ def obtain(name: str, description: Mapping[str, object], build: Callable[[], ca.
     compiler = find_compiler()
     if compiler is None:
         if backend is Backend.COMPILED:
-            raise RuntimeError("no C compiler found ($CC, gcc, cc): cannot use the compiled backend")
+            raise FJRInputError("<api>", "backend", "no C compiler found ($CC, gcc, cc): cannot use the compiled "
+                                "backend (use 'auto' or 'interpreted')")
         fn = build()
         return fn, LoadInfo(Backend.INTERPRETED, False, time.perf_counter() - start, None, "no C compiler found")
     target = (directory or cache_dir()) / f"{name}_{cache_key(description, compiler)}.so"

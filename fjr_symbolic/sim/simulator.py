@@ -257,9 +257,20 @@ class Simulator:
                 "resolution": resolution_vector(self.robot), "filter_tc": np.array([sc.velocity_filter])}
 
     # ----------------------------------------------------------------- running
+    def _check_overrides(self, overrides: dict[str, object]) -> None:
+        """The time axis and the RK4 substeps are built from ``scenario.dt``: refuse another dt."""
+        unknown = sorted(set(overrides) - set(HORIZON_INPUTS))
+        if unknown:
+            raise FJRInputError("<api>", unknown[0], f"is not an input of the horizon ({', '.join(HORIZON_INPUTS)})")
+        if "dt" in overrides and not np.allclose(np.asarray(overrides["dt"], dtype=float), self.scenario.dt,
+                                                 rtol=0, atol=1e-15):
+            raise FJRInputError("<api>", "dt", f"the simulator was built for dt = {self.scenario.dt} s; "
+                                "use a Simulator with scenario.with_(dt=...) for another period")
+
     def run(self, gains: GainsLike, plant: RobotDescription | np.ndarray | None = None,
             **overrides: np.ndarray) -> SimResult:
         """One run.  ``overrides`` replace horizon inputs by name (e.g. ``tau_limit=...``, ``x0=...``)."""
+        self._check_overrides(overrides)
         call = self._single
         inputs = {**self.default_inputs(), "gains": self.gains_vector(gains), "plant": self.plant_vector(plant),
                   **overrides}
@@ -278,6 +289,7 @@ class Simulator:
         vectors / robots (or ``None``: the nominal robot); ``overrides`` are (rows,) or
         (rows, B) arrays for other inputs (e.g. ``qd``).  B is the longest of the lists.
         """
+        self._check_overrides(overrides)
         glist = list(gains) if isinstance(gains, (list, tuple)) else [gains]
         plist = list(plants) if plants is not None else [None]
         B = max(len(glist), len(plist))
