@@ -13,7 +13,10 @@ Definitions (the paper names the indexes but not their windows; these are the wo
   end of the record, ``band = 0.02`` (2 % of the step) unless configured; linear
   interpolation between the samples around the last exit from the band; ``inf`` if the
   response is outside the band anywhere in the final ``ss_window`` of the record (it has
-  not settled within the record); 0 if never outside.
+  not settled within the record); 0 if never outside.  For a joint with a zero step
+  (``A = 0``) the band is empty: ``t_s`` is 0 only if the joint never moves, else ``inf``,
+  and ``amp`` uses an absolute ``tol`` of ``extremum_tol`` rad.  A run with a non-finite
+  sample (a diverged loop) has every index NaN (:func:`index_arrays`).
 * ``e_ss`` (e_q, steady-state error): the mean of ``|y - yd|`` over the last
   ``ss_window = 10 %`` of the record (at least one sample).
 * ``amp`` (Amp, residual vibration): half the difference between the first crest and
