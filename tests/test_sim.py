@@ -339,7 +339,7 @@ def test_cache_and_fallback(robot2: RobotDescription, gains2: GainSet, short: Sc
     monkeypatch.setattr(compiled, "find_compiler", lambda: None)
     fallback = Simulator(robot2, "pbc", short.with_(duration=0.05))
     assert fallback.load_info.backend is compiled.Backend.INTERPRETED and "compiler" in fallback.load_info.note
-    with pytest.raises(RuntimeError, match="compiler"):
+    with pytest.raises(FJRInputError, match="no C compiler found"):
         Simulator(robot2, "pbc", short.with_(duration=0.05), backend="compiled")
 
 
