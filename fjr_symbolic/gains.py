@@ -11,9 +11,11 @@ from __future__ import annotations
 import math
 import tomllib
 from dataclasses import MISSING, dataclass, field, fields
+from collections.abc import Mapping
 from enum import Enum
 from importlib import resources
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any, ClassVar
 
 import numpy as np
@@ -195,7 +197,7 @@ class PIDGains(_LawGains):
 
 
 LawGains = PBCLSEGains | PBCGains | EGCGains | PIDGains
-GAIN_CLASSES: dict[LawName, type] = {c.LAW: c for c in (PBCLSEGains, PBCGains, EGCGains, PIDGains)}
+GAIN_CLASSES: Mapping[LawName, type] = MappingProxyType({c.LAW: c for c in (PBCLSEGains, PBCGains, EGCGains, PIDGains)})
 
 
 @dataclass(frozen=True)

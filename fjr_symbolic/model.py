@@ -28,6 +28,7 @@ import casadi as ca
 import numpy as np
 
 from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.functions import named_function
 from fjr_symbolic.robot import DriveSpec, RobotDescription, SensorSpec, validate_drive
 
 COULOMB_WIDTH = 0.01
@@ -314,7 +315,7 @@ def build_model_from_expressions(
             raise FJRInputError(src, label, f"depends on symbols other than q: {free}")
     g = ca.gradient(U_g, q)
     J_g = ca.jacobian(g, q)
-    check = ca.Function("check", [q], [M, J_g])
+    check = named_function("check", {"q": q}, {"M": M, "J_g": J_g})
     rng = np.random.default_rng(seed)
     worst_jg = 0.0
     for qs in rng.uniform(-np.pi, np.pi, (samples, n)):

@@ -12,6 +12,9 @@ PID        (53)        :mod:`fjr_symbolic.laws.pid`
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from types import MappingProxyType
+
 import casadi as ca
 
 from fjr_symbolic.energy import NEWTON_CAP, newton_qbar
@@ -21,7 +24,7 @@ from fjr_symbolic.laws import egc, pbc, pbc_lse, pid
 from fjr_symbolic.laws.common import LawOutput, LawSignals, LawSpec, ProxyScheme, sat
 from fjr_symbolic.model import FJRModel
 
-LAWS: dict[LawName, LawSpec] = {spec.name: spec for spec in (pbc_lse.SPEC, pbc.SPEC, egc.SPEC, pid.SPEC)}
+LAWS: Mapping[LawName, LawSpec] = MappingProxyType({s.name: s for s in (pbc_lse.SPEC, pbc.SPEC, egc.SPEC, pid.SPEC)})
 """Every law by name."""
 
 __all__ = ["LAWS", "LawName", "LawOutput", "LawSignals", "LawSpec", "ProxyScheme", "build_law_function",
