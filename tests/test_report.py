@@ -68,3 +68,10 @@ def test_page_renders_with_its_images_in_headless_chromium(report_dir, tmp_path)
                              (report_dir / "index.html").read_text()))
     without = _coloured_pixels(_screenshot(broken, tmp_path / "broken.png", tmp_path / "profile2"))
     assert with_images > 20 * max(without, 1000), (with_images, without)
+
+
+def test_markdown_blocks_of_the_text_reports():
+    from fjr_symbolic.report.document import Paragraph, Table, markdown_blocks
+    blocks = markdown_blocks("## law\nfirst line\nsecond line\n\n| a | b |\n|---|---|\n| 1 | 2 |\nafter")
+    assert blocks == [Paragraph("law"), Paragraph("first line"), Paragraph("second line"),
+                      Table(("a", "b"), (("1", "2"),)), Paragraph("after")]

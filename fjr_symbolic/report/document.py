@@ -101,7 +101,7 @@ def markdown_blocks(text: str) -> list[Block]:
     """Blocks from the Markdown the library's text reports emit: ``|`` tables, headings, paragraphs.
 
     Consecutive lines starting with ``|`` become a :class:`Table` (the ``|---|`` row is
-    dropped); ``#`` headings and other lines become paragraphs, one per run of lines.
+    dropped); every other non-empty line (a ``#`` heading or a statement) becomes a paragraph.
     """
     blocks: list[Block] = []
     rows: list[list[str]] = []
@@ -126,8 +126,7 @@ def markdown_blocks(text: str) -> list[Block]:
         elif not stripped:
             flush()
         else:
-            if rows:
-                flush()
+            flush()
             para.append(stripped.lstrip("#").strip())
     flush()
     return blocks
