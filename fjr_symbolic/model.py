@@ -20,7 +20,7 @@ Two builders return a model:
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -164,6 +164,21 @@ class FJRModel:
         """Plant right-hand side dx/dt of (1) for x = (q, theta, dq, dtheta)."""
         return ca.vertcat(self.dq, self.dtheta, self.link_acceleration(tau_ext),
                           self.motor_acceleration(tau_m))
+
+
+def rk4_hold(rhs: Callable[..., ca.SX], x: ca.SX, h: ca.SX | float, substeps: int, *held: ca.SX) -> ca.SX:
+    """``substeps`` classical RK4 steps of ``dx/dt = rhs(x, *held)`` with ``held`` constant (ZOH).
+
+    The fixed-step integrator of the plant (1) between control ticks, shared by the
+    simulator and the generated controller's closed-loop checks.
+    """
+    for _ in range(substeps):
+        k1 = rhs(x, *held)
+        k2 = rhs(x + h / 2 * k1, *held)
+        k3 = rhs(x + h / 2 * k2, *held)
+        k4 = rhs(x + h * k3, *held)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x
 
 
 def coriolis_matrix(M: ca.SX, q: ca.SX, dq: ca.SX) -> ca.SX:

@@ -18,7 +18,7 @@ import casadi as ca
 import numpy as np
 
 from fjr_symbolic.functions import named_function
-from fjr_symbolic.model import FJRModel
+from fjr_symbolic.model import FJRModel, rk4_hold
 
 STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
 """The warning flags the generated code must pass."""
@@ -187,12 +187,5 @@ def rk4_plant_step(model: FJRModel, dt: float, substeps: int = 2) -> ca.Function
     x = model.state
     tau = ca.SX.sym("tau", model.n)
     rhs = named_function("rhs", {"x": x, "tau": tau}, {"dx": model.rhs(tau)})
-    h = dt / substeps
-    xk = x
-    for _ in range(substeps):
-        k1 = rhs(xk, tau)
-        k2 = rhs(xk + h / 2 * k1, tau)
-        k3 = rhs(xk + h / 2 * k2, tau)
-        k4 = rhs(xk + h * k3, tau)
-        xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return named_function("plant_step", {"x": x, "tau": tau}, {"x_next": xk})
+    x_next = rk4_hold(rhs, x, dt / substeps, substeps, tau)
+    return named_function("plant_step", {"x": x, "tau": tau}, {"x_next": x_next})

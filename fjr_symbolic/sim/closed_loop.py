@@ -44,7 +44,7 @@ import numpy as np
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.gains import GAIN_CLASSES, LawName
 from fjr_symbolic.laws import LAWS, build_law_function
-from fjr_symbolic.model import build_model
+from fjr_symbolic.model import build_model, rk4_hold
 from fjr_symbolic.robot import RobotDescription
 from fjr_symbolic.sim.plant import simulation_plant
 from fjr_symbolic.sim.scenario import Scenario
@@ -205,13 +205,7 @@ def build_tick(robot: RobotDescription, law: LawName | str, scenario: Scenario,
     tau_ext = ca.if_else(on, dist[:n], ca.SX.zeros(n))
     x = ca.vertcat(blk["q"], blk["theta"], blk["dq"], blk["dtheta"])
     substeps = scenario.substeps_for(law)
-    h = dt / substeps
-    for _ in range(substeps):
-        k1 = rhs(x, tau, tau_ext, p)
-        k2 = rhs(x + h / 2 * k1, tau, tau_ext, p)
-        k3 = rhs(x + h / 2 * k2, tau, tau_ext, p)
-        k4 = rhs(x + h * k3, tau, tau_ext, p)
-        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    x = rk4_hold(rhs, x, dt / substeps, substeps, tau, tau_ext, p)
 
     z_next = blk["z"] + dt * out["z_dot"]
     xc_next = ca.vertcat(x, z_next, out["qbar"], *mem)
