@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import MISSING, dataclass, field, fields
 from collections.abc import Mapping
+from dataclasses import MISSING, dataclass, field, fields
 from enum import Enum
 from importlib import resources
 from pathlib import Path
@@ -198,6 +198,15 @@ class PIDGains(_LawGains):
 
 LawGains = PBCLSEGains | PBCGains | EGCGains | PIDGains
 GAIN_CLASSES: Mapping[LawName, type] = MappingProxyType({c.LAW: c for c in (PBCLSEGains, PBCGains, EGCGains, PIDGains)})
+
+
+def law_gain_names(law: LawName | str) -> tuple[str, ...]:
+    """A law's gains as Function inputs: the per-joint ones, then the scalars.
+
+    ``newton_tol`` is left out: it is an input of Newton (11), not of the law.
+    """
+    cls = GAIN_CLASSES[LawName(law)]
+    return (*cls.VECTOR, *(k for k in cls.SCALAR if k != "newton_tol"))
 
 
 @dataclass(frozen=True)

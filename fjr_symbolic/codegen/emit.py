@@ -37,7 +37,7 @@ from fjr_symbolic.codegen.options import CodegenOptions, Precision
 from fjr_symbolic.codegen.trig import lift_trig
 from fjr_symbolic.energy import static_residual
 from fjr_symbolic.functions import named_function
-from fjr_symbolic.gains import GAIN_CLASSES, LawName
+from fjr_symbolic.gains import LawName, law_gain_names
 from fjr_symbolic.laws import LAWS, ProxyScheme, law_signals
 from fjr_symbolic.model import FJRModel
 
@@ -78,12 +78,6 @@ class CasadiCode:
     """Kernel name -> :class:`Kernel`."""
     n_angles: int = 0
     """Number of trigonometric arguments (length of ``fjr_cg_angles``'s output) [-]."""
-
-
-def law_gain_names(law: str) -> tuple[str, ...]:
-    """Gain inputs of the law kernel, in the ``fjr_params`` order (vectors, then ``KH``)."""
-    cls = GAIN_CLASSES[LawName(law)]
-    return tuple(cls.VECTOR) + tuple(k for k in cls.SCALAR if k != "newton_tol")
 
 
 def controller_functions(model: FJRModel, law: str) -> list[ca.Function]:

@@ -15,13 +15,13 @@ from pathlib import Path
 import casadi as ca
 
 from fjr_symbolic import __version__
-from fjr_symbolic.codegen.emit import generate_kernels, law_gain_names
+from fjr_symbolic.codegen.emit import generate_kernels
 from fjr_symbolic.codegen.options import CodegenOptions
 from fjr_symbolic.codegen.templates import HeaderInfo, header
 from fjr_symbolic.codegen.wrapper_c import wrapper
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write
-from fjr_symbolic.gains import GainSet
+from fjr_symbolic.gains import GainSet, law_gain_names
 from fjr_symbolic.model import FJRModel, build_model
 from fjr_symbolic.robot import RobotDescription
 

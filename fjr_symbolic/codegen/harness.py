@@ -18,6 +18,7 @@ import casadi as ca
 import numpy as np
 
 from fjr_symbolic.functions import named_function
+from fjr_symbolic.gains import GAIN_CLASSES, LawName, law_gain_names
 from fjr_symbolic.model import FJRModel, rk4_hold
 
 STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
@@ -73,8 +74,8 @@ _SCALARS = ("KH", "dt", "newton_tol")
 
 def param_fields(law: str, n: int) -> list[tuple[str, int]]:
     """``fjr_params`` fields in declaration order, as (name, length); length 0 = the int."""
-    vec = ["Kp", "Kd", "S", "Gamma", "Km"] + (["rho"] if law == "pbc_lse" else [])
-    fields = [(k, n) for k in vec] + ([("KH", 1)] if law == "pbc_lse" else [])
+    vector = GAIN_CLASSES[LawName(law)].VECTOR
+    fields = [(k, n if k in vector else 1) for k in law_gain_names(law)]
     return fields + [("qd", n), ("dt", 1), ("newton_tol", 1), ("newton_max_iter", 0), ("torque_limit", n)]
 
 

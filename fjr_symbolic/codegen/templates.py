@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from fjr_symbolic.gains import GAIN_CLASSES, LawName
 
 
 @dataclass(frozen=True)
@@ -50,7 +51,7 @@ def c_literal(x: float, c_type: str) -> str:
 
 
 def _vector_fields(info: HeaderInfo) -> tuple[str, ...]:
-    return ("Kp", "Kd", "S", "Gamma", "Km", "rho") if info.law == "pbc_lse" else ("Kp", "Kd", "S", "Gamma", "Km")
+    return GAIN_CLASSES[LawName(info.law)].VECTOR
 
 
 _UNITS = {"Kp": "proxy-link stiffness [Nm/rad]", "Kd": "proxy-link damping [Nm s/rad]",

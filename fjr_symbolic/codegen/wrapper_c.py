@@ -18,6 +18,7 @@ import re
 from fjr_symbolic.codegen.emit import Kernel
 from fjr_symbolic.codegen.templates import HeaderInfo, c_literal
 from fjr_symbolic.codegen.trig import SHIFT_MAX, SHIFT_SMALL, SHIFT_TINY, TERMS, taylor_coefficients
+from fjr_symbolic.gains import GAIN_CLASSES, LawName
 
 __all__ = ["SHIFT_MAX", "SHIFT_SMALL", "SHIFT_TINY", "TERMS", "TRIG_REFRESH", "trig_polynomials", "wrapper"]
 
@@ -348,7 +349,7 @@ int fjr_law(const fjr_params *p, const fjr_real q[FJR_NJ], const fjr_real theta[
 
 
 def _vector_fields(law: str) -> tuple[str, ...]:
-    return ("Kp", "Kd", "S", "Gamma", "Km", "rho") if law == "pbc_lse" else ("Kp", "Kd", "S", "Gamma", "Km")
+    return GAIN_CLASSES[LawName(law)].VECTOR
 
 
 def wrapper(info: HeaderInfo, kernels: dict[str, Kernel], casadi_source: str, n_angles: int) -> str:

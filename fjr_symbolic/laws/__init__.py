@@ -19,7 +19,7 @@ import casadi as ca
 
 from fjr_symbolic.energy import NEWTON_CAP, newton_qbar
 from fjr_symbolic.functions import named_function
-from fjr_symbolic.gains import GAIN_CLASSES, LawName
+from fjr_symbolic.gains import GAIN_CLASSES, LawName, law_gain_names
 from fjr_symbolic.laws import egc, pbc, pbc_lse, pid
 from fjr_symbolic.laws.common import LawOutput, LawSignals, LawSpec, ProxyScheme, sat
 from fjr_symbolic.model import FJRModel
@@ -33,10 +33,8 @@ __all__ = ["LAWS", "LawName", "LawOutput", "LawSignals", "LawSpec", "ProxyScheme
 
 def gain_symbols(law: LawName | str, n: int) -> dict[str, ca.SX]:
     """Fresh SX symbols for a law's gains: per-joint gains length n, scalars 1x1."""
-    cls = GAIN_CLASSES[LawName(law)]
-    syms = {k: ca.SX.sym(k, n) for k in cls.VECTOR}
-    syms.update({k: ca.SX.sym(k) for k in cls.SCALAR if k != "newton_tol"})
-    return syms
+    vector = GAIN_CLASSES[LawName(law)].VECTOR
+    return {k: ca.SX.sym(k, n) if k in vector else ca.SX.sym(k) for k in law_gain_names(law)}
 
 
 def law_signals(model: FJRModel, law: LawName | str) -> LawSignals:

@@ -42,7 +42,7 @@ import casadi as ca
 import numpy as np
 
 from fjr_symbolic.functions import named_function
-from fjr_symbolic.gains import GAIN_CLASSES, LawName
+from fjr_symbolic.gains import GAIN_CLASSES, LawName, law_gain_names
 from fjr_symbolic.laws import LAWS, build_law_function
 from fjr_symbolic.model import build_model, rk4_hold
 from fjr_symbolic.robot import RobotDescription
@@ -91,8 +91,7 @@ def plant_parameters(robot: RobotDescription) -> np.ndarray:
 
 def gain_names(law: LawName | str) -> tuple[str, ...]:
     """Names of the law's gains in the ``gains`` input (vectors of n first, then scalars)."""
-    cls = GAIN_CLASSES[LawName(law)]
-    names = [*cls.VECTOR, *(k for k in cls.SCALAR if k != "newton_tol")]
+    names = list(law_gain_names(law))
     if LAWS[LawName(law)].uses_qbar:
         names += ["newton_tol", "newton_max_iter"]
     return tuple(names)
