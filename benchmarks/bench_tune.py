@@ -25,7 +25,7 @@ from fjr_symbolic.tune.objective import TuneProblem
 from fjr_symbolic.tune.optimise import optimise
 from fjr_symbolic.tune.perturb import robot_sets
 from fjr_symbolic.tune.run import TuneOutcome, search_space, study_for_law, tune
-from fjr_symbolic.tune.study import load_study, vector_from_gains
+from fjr_symbolic.tune import load_study, vector_from_gains
 
 
 def _joint1(o: TuneOutcome, which: str, index: str) -> list[float]:

@@ -10,11 +10,9 @@ from __future__ import annotations
 
 import casadi as ca
 
+from fjr_symbolic.defaults import NEWTON_CAP
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.model import FJRModel
-
-NEWTON_CAP = 8
-"""Default number of unrolled Newton iterations (the worst case fixed at generation time)."""
 
 
 def static_residual(model: FJRModel, qbar: ca.SX, theta: ca.SX) -> ca.SX:

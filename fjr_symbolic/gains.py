@@ -9,7 +9,6 @@ gains (PAPER.md section 7) are the built-in default, :func:`paper_gains`.
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import MISSING, dataclass, field, fields
 from enum import Enum
@@ -20,6 +19,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from fjr_symbolic.checks import read_toml, take
+from fjr_symbolic.defaults import NEWTON_MAX_ITER, NEWTON_TOL
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write
 
@@ -40,8 +41,8 @@ class LawName(str, Enum):
 
 
 @dataclass(frozen=True)
-class _LawGains:
-    """Common validation; subclasses list their per-joint and scalar gains."""
+class LawGains:
+    """Gains of one law (the base class): common validation; subclasses list their per-joint and scalar gains."""
 
     VECTOR: ClassVar[tuple[str, ...]] = ()
     SCALAR: ClassVar[tuple[str, ...]] = ()
@@ -109,7 +110,7 @@ def _check_positive(src: str, where: str, x: Any) -> None:
 
 
 @dataclass(frozen=True)
-class PBCLSEGains(_LawGains):
+class PBCLSEGains(LawGains):
     """Gains of PBC-LSE, eq. (29) with (25) and (32)."""
 
     VECTOR: ClassVar[tuple[str, ...]] = ("Kp", "Kd", "S", "Gamma", "Km", "rho")
@@ -130,16 +131,16 @@ class PBCLSEGains(_LawGains):
     """Energy-rate gains rho_i of (32) [Nm s^3/rad^3]."""
     KH: float
     """Link-side energy feedback gain K_H of (29) [1/J]."""
-    newton_tol: float = 1e-3
+    newton_tol: float = NEWTON_TOL
     """Newton (11) stops when the step norm is below this [rad]."""
-    newton_max_iter: int = 5
+    newton_max_iter: int = NEWTON_MAX_ITER
     """Largest number of Newton (11) iterations per control tick [-]."""
     source: str = field(default=_API, compare=False)
     """Where the gains came from, for error messages."""
 
 
 @dataclass(frozen=True)
-class PBCGains(_LawGains):
+class PBCGains(LawGains):
     """Gains of PBC, eq. (28) with (25)."""
 
     VECTOR: ClassVar[tuple[str, ...]] = ("Kp", "Kd", "S", "Gamma", "Km")
@@ -156,16 +157,16 @@ class PBCGains(_LawGains):
     """Sliding-mode torque bound [Nm]."""
     Km: tuple[float, ...]
     """Motor velocity damping [Nm s/rad]."""
-    newton_tol: float = 1e-3
+    newton_tol: float = NEWTON_TOL
     """Newton (11) stops when the step norm is below this [rad]."""
-    newton_max_iter: int = 5
+    newton_max_iter: int = NEWTON_MAX_ITER
     """Largest number of Newton (11) iterations per control tick [-]."""
     source: str = field(default=_API, compare=False)
     """Where the gains came from, for error messages."""
 
 
 @dataclass(frozen=True)
-class EGCGains(_LawGains):
+class EGCGains(LawGains):
     """Gains of PD with exact gravity cancellation, eq. (52)."""
 
     VECTOR: ClassVar[tuple[str, ...]] = ("Kp", "Kd")
@@ -180,7 +181,7 @@ class EGCGains(_LawGains):
 
 
 @dataclass(frozen=True)
-class PIDGains(_LawGains):
+class PIDGains(LawGains):
     """Gains of the PID with gravity feed-forward, eq. (53)."""
 
     VECTOR: ClassVar[tuple[str, ...]] = ("Kp", "Ki", "Kd")
@@ -197,7 +198,7 @@ class PIDGains(_LawGains):
 
 
 LawGains = PBCLSEGains | PBCGains | EGCGains | PIDGains
-GAIN_CLASSES: Mapping[LawName, type] = MappingProxyType({c.LAW: c for c in (PBCLSEGains, PBCGains, EGCGains, PIDGains)})
+GAIN_CLASSES: Mapping[LawName, type[LawGains]] = MappingProxyType({c.LAW: c for c in (PBCLSEGains, PBCGains, EGCGains, PIDGains)})
 
 
 def law_gain_names(law: LawName | str) -> tuple[str, ...]:
@@ -255,17 +256,9 @@ def parse_gains(data: dict[str, Any], source: str = _API) -> GainSet:
     for law, cls in GAIN_CLASSES.items():
         if law.value not in data:
             continue
-        table = data[law.value]
-        if not isinstance(table, dict):
-            raise FJRInputError(source, law.value, "must be a table")
         allowed = [f.name for f in fields(cls) if f.name != "source"]
         required = [f.name for f in fields(cls) if f.default is MISSING]
-        for key in table:
-            if key not in allowed:
-                raise FJRInputError(source, f"{law.value}.{key}", f"unknown gain (allowed: {', '.join(allowed)})")
-        for key in required:
-            if key not in table:
-                raise FJRInputError(source, f"{law.value}.{key}", "required gain is missing")
+        table = take(data[law.value], allowed, required, source, f"{law.value}.", word="gain")
         kwargs = {}
         for key, value in table.items():
             if key in cls.VECTOR:
@@ -283,14 +276,7 @@ def load_gains(path: str | Path | None = None) -> GainSet:
     if path is None:
         path = Path(str(resources.files("fjr_symbolic") / "data" / "gains" / "paper.toml"))
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise FJRInputError(str(path), "<file>", f"cannot be read: {exc.strerror}") from None
-    except UnicodeDecodeError:
-        raise FJRInputError(str(path), "<file>", "is not UTF-8 text") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise FJRInputError(str(path), "<file>", f"is not valid TOML: {exc}") from None
+    data = read_toml(path)
     return parse_gains(data, str(path))
 
 

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import tomllib
 from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
@@ -28,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from fjr_symbolic.checks import is_number, read_toml, take
 from fjr_symbolic.errors import FJRInputError
 
 _API = "<api>"
@@ -173,7 +173,7 @@ def _validate(robot: RobotDescription) -> None:
     src = robot.source
     if not isinstance(robot.name, str) or not robot.name.strip():
         raise FJRInputError(src, "name", "must be a non-empty string")
-    if not _is_number(robot.gravity) or not math.isfinite(robot.gravity) or robot.gravity < 0:
+    if not is_number(robot.gravity) or not math.isfinite(robot.gravity) or robot.gravity < 0:
         raise FJRInputError(src, "gravity", f"must be a finite number >= 0 m/s^2, got {robot.gravity!r}")
     if len(robot.joints) == 0:
         raise FJRInputError(src, "joint", "at least one [[joint]] table is required")
@@ -215,7 +215,7 @@ def validate_drive(drive: DriveSpec, source: str, prefix: str) -> None:
 def _check_values(values: dict[str, Any], src: str, prefix: str) -> None:
     for key, value in values.items():
         where = prefix + key
-        if not _is_number(value) or math.isnan(value):
+        if not is_number(value) or math.isnan(value):
             raise FJRInputError(src, where, f"must be a number, got {value!r}")
         if key != "torque_limit" and not math.isfinite(value):
             raise FJRInputError(src, where, f"must be finite, got {value!r}")
@@ -225,22 +225,6 @@ def _check_values(values: dict[str, Any], src: str, prefix: str) -> None:
             raise FJRInputError(src, where, f"must be >= 0, got {value!r}")
         if key == "torque_limit" and value <= 0:
             raise FJRInputError(src, where, f"must be > 0 (or omitted for unbounded), got {value!r}")
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
-def _take(table: dict[str, Any], allowed: tuple[str, ...], required: tuple[str, ...],
-          source: str, prefix: str) -> dict[str, Any]:
-    unknown = sorted(set(table) - set(allowed))
-    if unknown:
-        raise FJRInputError(source, f"{prefix}{unknown[0]}",
-                            f"unknown field (allowed: {', '.join(allowed)})")
-    for key in required:
-        if key not in table:
-            raise FJRInputError(source, f"{prefix}{key}", "required field is missing")
-    return dict(table)
 
 
 def parse_robot(data: dict[str, Any], source: str = _API) -> RobotDescription:
@@ -258,15 +242,15 @@ def parse_robot(data: dict[str, Any], source: str = _API) -> RobotDescription:
     FJRInputError
         Naming the source, the field and the reason.
     """
-    top = _take(data, ("name", "gravity", "joint", "sensors"), ("name", "gravity", "joint"), source, "")
+    top = take(data, ("name", "gravity", "joint", "sensors"), ("name", "gravity", "joint"), source, "", word="field")
     if not isinstance(top["joint"], list) or not all(isinstance(j, dict) for j in top["joint"]):
         raise FJRInputError(source, "joint", "must be an array of tables ([[joint]])")
     joints = []
     for i, table in enumerate(top["joint"], start=1):
         prefix = f"joint[{i}]."
-        raw = _take(table, _JOINT_FIELDS + _DRIVE_FIELDS, _JOINT_FIELDS + _DRIVE_REQUIRED, source, prefix)
+        raw = take(table, _JOINT_FIELDS + _DRIVE_FIELDS, _JOINT_FIELDS + _DRIVE_REQUIRED, source, prefix, word="field")
         for key, value in raw.items():
-            if not _is_number(value):
+            if not is_number(value):
                 raise FJRInputError(source, prefix + key, f"must be a number, got {type(value).__name__} {value!r}")
         drive = DriveSpec(**{k: float(raw[k]) for k in _DRIVE_FIELDS if k in raw})
         joints.append(JointSpec(**{k: float(raw[k]) for k in _JOINT_FIELDS}, drive=drive))
@@ -275,7 +259,7 @@ def parse_robot(data: dict[str, Any], source: str = _API) -> RobotDescription:
         if not isinstance(top["sensors"], dict):
             raise FJRInputError(source, "sensors", "must be a table")
         keys = ("motor_counts_per_rev", "link_counts_per_rev")
-        raw = _take(top["sensors"], keys, keys, source, "sensors.")
+        raw = take(top["sensors"], keys, keys, source, "sensors.", word="field")
         for key in keys:
             if not isinstance(raw[key], list):
                 raise FJRInputError(source, f"sensors.{key}", "must be a list of integers")
@@ -295,16 +279,7 @@ def load_robot(path: str | Path | None = None) -> RobotDescription:
     if path is None:
         path = builtin_robot_path()
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise FJRInputError(str(path), "<file>", f"cannot be read: {exc.strerror}") from None
-    except UnicodeDecodeError:
-        raise FJRInputError(str(path), "<file>", "is not UTF-8 text") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise FJRInputError(str(path), "<file>", f"is not valid TOML: {exc}") from None
+    data = read_toml(path)
     return parse_robot(data, str(path))
 
 

@@ -1,6 +1,12 @@
-"""Shared fixtures: the built-in robot, a 3-joint robot, their models and the paper's gains."""
+"""Shared test plumbing: the robots, models and gains, a fresh compile cache per module, and
+skips by marker (a test marked ``needs_cc``, ``needs_clang``, ``needs_arm``, ``needs_chromium`` or
+``needs_qemu`` is skipped, with the reason, where that tool is absent; ``.ci/run`` installs them all)."""
 
 from __future__ import annotations
+
+import shutil
+from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,6 +14,35 @@ import pytest
 from fjr_symbolic.gains import GainSet, paper_gains
 from fjr_symbolic.model import FJRModel, build_model
 from fjr_symbolic.robot import RobotDescription, builtin_robot_path, load_robot
+
+
+TOOLS: dict[str, tuple[tuple[str, ...], str]] = {
+    "needs_cc": (("gcc",), "gcc is not installed"),
+    "needs_clang": (("clang",), "clang is not installed (apt-get install clang)"),
+    "needs_arm": (("arm-none-eabi-gcc", "arm-none-eabi-nm"),
+                  "arm-none-eabi-gcc is not installed (gcc-arm-none-eabi, libnewlib-arm-none-eabi)"),
+    "needs_chromium": (("chromium",), "needs Debian's chromium (.ci/run installs it)"),
+    "needs_qemu": (("qemu-system-arm",), "qemu-system-arm is not installed (apt-get install qemu-system-arm)"),
+}
+"""Marker -> (executables it needs on the PATH, skip reason)."""
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Skip the tests whose ``needs_*`` marker names a tool this machine lacks."""
+    missing = {m: reason for m, (tools, reason) in TOOLS.items() if any(shutil.which(t) is None for t in tools)}
+    for item in items:
+        for marker, reason in missing.items():
+            if item.get_closest_marker(marker) is not None:
+                item.add_marker(pytest.mark.skip(reason=reason))
+
+
+@pytest.fixture(scope="module")
+def fresh_cache(tmp_path_factory: pytest.TempPathFactory, request: pytest.FixtureRequest) -> Iterator[Path]:
+    """A fresh disk cache of compiled simulators (``$FJR_CACHE_DIR``) for one test module."""
+    path = tmp_path_factory.mktemp(f"fjr_cache_{request.module.__name__.rsplit('.', 1)[-1]}")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("FJR_CACHE_DIR", str(path))
+        yield path
 
 
 @pytest.fixture(scope="session")

@@ -16,7 +16,7 @@ from fjr_symbolic.codegen.measure import closed_loop
 from fjr_symbolic.model import build_model
 from fjr_symbolic.sim import Scenario, Simulator
 
-pytestmark = [pytest.mark.needs_cc, pytest.mark.skipif(find_tool("gcc") is None, reason="needs gcc")]
+pytestmark = pytest.mark.needs_cc
 
 QD = (0.6, 0.5)
 TICKS = 2001

@@ -9,7 +9,7 @@ import pytest
 
 from fjr_symbolic.cli import main
 from fjr_symbolic.robot import RobotDescription
-from fjr_symbolic.tune.report import law_modes
+from fjr_symbolic.sim.modes import law_modes
 
 QD = (0.6, 0.5)
 

@@ -56,7 +56,7 @@ def _coloured_pixels(img: np.ndarray) -> int:
     return int(np.count_nonzero(img.max(axis=2) - img.min(axis=2) > 0.35))
 
 
-@pytest.mark.skipif(CHROMIUM is None, reason="needs Debian's chromium (.ci/run installs it)")
+@pytest.mark.needs_chromium
 def test_page_renders_with_its_images_in_headless_chromium(report_dir, tmp_path):
     img = _screenshot(report_dir / "index.html", tmp_path / "page.png", tmp_path / "profile")
     assert img.shape[0] >= 1000

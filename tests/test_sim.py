@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Iterator
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -20,6 +21,7 @@ from fjr_symbolic.robot import RobotDescription
 from fjr_symbolic.sim import compiled
 from fjr_symbolic.sim.closed_loop import (StateLayout, equilibrium_state, plant_parameter_names, plant_parameters,
                                           resolution_vector)
+from fjr_symbolic.sim.linear import LinearStep
 from fjr_symbolic.sim.plant import plant_identity_residual, simulation_plant
 from fjr_symbolic.sim.scenario import Case, Scenario
 from fjr_symbolic.sim.sensors import encoder, quantise
@@ -28,13 +30,7 @@ from fjr_symbolic.sim.simulator import Simulator
 QD = (0.6, 0.5)
 
 
-@pytest.fixture(scope="module", autouse=True)
-def cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[object]:
-    """A fresh disk cache for this module (compiles once per structure)."""
-    path = tmp_path_factory.mktemp("fjr_cache")
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("FJR_CACHE_DIR", str(path))
-        yield path
+pytestmark = pytest.mark.usefixtures("fresh_cache")   # compiles once per structure, in a fresh cache
 
 
 @pytest.fixture(scope="module")
@@ -290,9 +286,12 @@ def test_equilibrium_is_a_fixed_point(robot2: RobotDescription, gains2: GainSet,
     shifted[0] += 1e-3
     out = sim.tick_function()(xc=shifted, **sim.tick_inputs(gains2))
     assert np.max(np.abs(np.array(out["xc_next"]).ravel() - shifted)) > 1e-9
-    A, _, blocks = sim.linearise(gains2)
-    assert A.shape == (2 * len(blocks), 2 * len(blocks))
-    assert np.max(np.abs(np.linalg.eigvals(A))) < 1.0       # the paper's gains: a stable sampled loop
+    step = LinearStep(robot2, law)                          # the package's one linearisation
+    lin = step.linearise(np.array(QD)[None], sim.gains_vector(gains2)[None], plant_parameters(robot2)[None],
+                         sim.scenario.dt, robot2.vector("torque_limit"))
+    assert lin.ok[0] and lin.A[0].shape == (step.m, step.m)
+    np.testing.assert_allclose(lin.x_eq[0][:2], QD, rtol=0, atol=1e-9)
+    assert np.max(np.abs(np.linalg.eigvals(lin.A[0]))) < 1.0  # the paper's gains: a stable sampled loop
 
 
 # ------------------------------------------------------------------ batch
@@ -323,10 +322,10 @@ def test_batch_equals_single_runs(robot2: RobotDescription, gains2: GainSet, sim
 
 # ------------------------------------------------------------------ compiled, cache, fallback
 def test_cache_and_fallback(robot2: RobotDescription, gains2: GainSet, short: Scenario, sims: dict,
-                            cache, monkeypatch: pytest.MonkeyPatch) -> None:
+                            fresh_cache: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     first = sims["pbc", False]
     assert first.load_info.backend is compiled.Backend.COMPILED
-    assert first.load_info.path is not None and first.load_info.path.parent == cache
+    assert first.load_info.path is not None and first.load_info.path.parent == fresh_cache
     start = time.perf_counter()
     again = Simulator(robot2, "pbc", short)
     assert again.load_info.cache_hit and time.perf_counter() - start < 1.0
@@ -343,11 +342,11 @@ def test_cache_and_fallback(robot2: RobotDescription, gains2: GainSet, short: Sc
         Simulator(robot2, "pbc", short.with_(duration=0.05), backend="compiled")
 
 
-def test_corrupt_cache_entry_is_rebuilt(cache) -> None:
+def test_corrupt_cache_entry_is_rebuilt(fresh_cache: Path) -> None:
     x = ca.SX.sym("x", 2)
     build = lambda: ca.Function("fjr_probe", [x], [3 * x], ["x"], ["y"])  # noqa: E731
     description = {"probe": "corrupt-entry test"}
-    target = cache / f"fjr_probe_{compiled.cache_key(description, compiled.find_compiler())}.so"
+    target = fresh_cache / f"fjr_probe_{compiled.cache_key(description, compiled.find_compiler())}.so"
     target.write_bytes(b"not a shared object")
     fn, info = compiled.obtain("fjr_probe", description, build)
     assert not info.cache_hit and info.backend is compiled.Backend.COMPILED

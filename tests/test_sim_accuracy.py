@@ -21,11 +21,7 @@ REFERENCE_SUBSTEPS = 64
 TOLERANCE = 1e-6
 
 
-@pytest.fixture(scope="module", autouse=True)
-def cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("FJR_CACHE_DIR", str(tmp_path_factory.mktemp("fjr_cache_acc")))
-        yield
+pytestmark = pytest.mark.usefixtures("fresh_cache")
 
 
 @pytest.fixture(scope="module")

@@ -16,13 +16,7 @@ from fjr_symbolic.sim.compare import LAW_ORDER, PAPER_TABLES
 SHORT = ["--duration", "0.5"]
 
 
-@pytest.fixture(scope="module", autouse=True)
-def cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
-    """A fresh disk cache; only this issue's subcommands registered (others may be work in progress)."""
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("FJR_CACHE_DIR", str(tmp_path_factory.mktemp("fjr_cache_cli")))
-        mp.setattr(cli, "SUBCOMMANDS", ("simulate", "compare"))
-        yield
+pytestmark = pytest.mark.usefixtures("fresh_cache")
 
 
 def main(argv: list[str]) -> int:

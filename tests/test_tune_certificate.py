@@ -9,7 +9,8 @@ import pytest
 import scipy.linalg
 
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.tune.certificate import certify, modes, spectral_decay_rate
+from fjr_symbolic.sim.modes import modes, spectral_decay_rate
+from fjr_symbolic.tune.certificate import certify
 
 DT = 1e-3
 

@@ -10,8 +10,9 @@ import pytest
 from fjr_symbolic.gains import LawName, paper_gains
 from fjr_symbolic.robot import RobotDescription
 from fjr_symbolic.sim.closed_loop import gain_names, gain_vector, plant_parameters
-from fjr_symbolic.tune.certificate import certify, modes
-from fjr_symbolic.tune.linear import LinearStep
+from fjr_symbolic.sim.modes import modes
+from fjr_symbolic.tune.certificate import certify
+from fjr_symbolic.sim.linear import LinearStep
 
 DT = 1e-3
 QD = np.array([0.6, 0.5])
@@ -108,7 +109,7 @@ def test_paper_gains_modes_and_certificate(steps: dict, robot2: RobotDescription
 
 
 def test_newton_steps_survive_singular_and_nan_columns() -> None:
-    from fjr_symbolic.tune.linear import _newton_steps
+    from fjr_symbolic.sim.linear import _newton_steps
     D = np.stack([np.eye(2) * 2, np.zeros((2, 2)), np.full((2, 2), np.nan)])
     r = np.array([[1.0, 2.0], [1.0, 1.0], [1.0, 1.0]])
     np.testing.assert_allclose(_newton_steps(D, r), [[-0.5, -1.0], [0.0, 0.0], [0.0, 0.0]], rtol=1e-15)

@@ -15,7 +15,9 @@ from fjr_symbolic.sim import Simulator
 from fjr_symbolic.sim.closed_loop import resolution_vector
 from fjr_symbolic.tune.objective import TuneProblem, score, sim_scenario
 from fjr_symbolic.tune.perturb import robot_sets
-from fjr_symbolic.tune.study import Study, load_study, vector_from_gains
+from fjr_symbolic.tune.space import vector_from_gains
+from fjr_symbolic.tune.study import Study
+from fjr_symbolic.tune.study_file import load_study
 
 TUNING = Path(__file__).resolve().parents[1] / "tuning"
 
@@ -98,8 +100,8 @@ def test_runs_are_the_simulator_runs(problem: TuneProblem, tiny: Study) -> None:
         gains = problem.gain_vectors(X[c:c + 1])[0]
         for r, robot in enumerate(problem.robots):
             for s, sc in enumerate(tiny.scenarios):
-                dist = np.zeros(4)
-                if sc.kind.value == "disturbance":
+                dist = np.zeros(4)                      # built by hand, not by Scenario.disturbance_input
+                if sc.case.value == "disturbance":
                     dist[sc.disturbance_joint - 1] = sc.disturbance_torque
                     dist[2:] = (sc.disturbance_start, sc.disturbance_duration)
                 m = sim.run(gains, robot, qd=np.array(sc.qd), disturbance=dist,
@@ -147,7 +149,7 @@ def test_torque_chatter_is_the_total_variation_per_second() -> None:
 
 
 def test_decay_rate_is_the_slowest_over_the_set_points(problem: TuneProblem, tiny: Study) -> None:
-    from fjr_symbolic.tune.study import set_points
+    from fjr_symbolic.tune.space import set_points
     G = problem.gain_vectors(vector_from_gains(tiny, paper_gains(2).pbc_lse)[None])
     one = problem.decay_rates(G)
     far = dataclasses.replace(tiny.scenarios[0], name="far", qd=(1.4, -0.8))

@@ -12,7 +12,8 @@ from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.model import build_model
 from fjr_symbolic.robot import RobotDescription
 from fjr_symbolic.tune.perturb import param_matrix, param_vector, perturb_robot, robot_sets
-from fjr_symbolic.tune.study import Uncertainty, load_study
+from fjr_symbolic.tune.study import Uncertainty
+from fjr_symbolic.tune.study_file import load_study
 
 TUNING = Path(__file__).resolve().parents[1] / "tuning"
 

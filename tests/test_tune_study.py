@@ -10,8 +10,8 @@ import pytest
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import LawName, paper_gains
-from fjr_symbolic.tune.study import (ScenarioKind, gains_from_vector, load_study, parse_study, search_bounds,
-                                     vector_from_gains)
+from fjr_symbolic.sim import Case, Scenario
+from fjr_symbolic.tune import gains_from_vector, load_study, parse_study, search_bounds, vector_from_gains
 
 TUNING = Path(__file__).resolve().parents[1] / "tuning"
 
@@ -29,7 +29,7 @@ def test_shipped_studies_load(name: str) -> None:
     lo, hi, log = search_bounds(study)
     assert lo.shape == hi.shape == log.shape == (study.dimension,)
     assert np.all(lo < hi)
-    assert study.scenarios[0].kind is ScenarioKind.NOMINAL
+    assert isinstance(study.scenarios[0], Scenario) and study.scenarios[0].case is Case.NOMINAL
 
 
 def test_paper_study_tunes_all_13_gains_and_contains_the_paper_gains() -> None:

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GainSet, load_gains, paper_gains
 from fjr_symbolic.robot import RobotDescription, load_robot
+from fjr_symbolic.sim.compiled import Backend, backend_status
 
 
 def add_robot_args(parser: argparse.ArgumentParser, gains: bool = True) -> None:
@@ -41,3 +43,8 @@ def parse_vector(text: str | None, n: int, option: str, default: tuple[float, ..
 def default_setpoint(n: int) -> tuple[float, ...]:
     """The paper's set point q_d = (0.6, 0.5) rad, continued by steps of -0.1 rad for n > 2."""
     return tuple(round(0.6 - 0.1 * i, 10) for i in range(n))
+
+
+def report_backend(backend: Backend | str = Backend.AUTO) -> None:
+    """Say once, on stderr, which simulator backend the command runs on and why (no silent fallback)."""
+    print(backend_status(Backend(backend)).message(), file=sys.stderr)

@@ -13,12 +13,12 @@ import argparse
 import json
 from pathlib import Path
 
-from fjr_symbolic.cli.common import add_robot_args, load_inputs
+from fjr_symbolic.cli.common import add_robot_args, load_inputs, report_backend
 from fjr_symbolic.cli.simulate_cmd import CLI, add_scenario_args, scenario_from_args
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.sim.compare import LAW_ORDER, format_tables, run_comparison, write_plots
 from fjr_symbolic.sim.scenario import Case
-from fjr_symbolic.tune.report import law_modes, modes_table
+from fjr_symbolic.sim.modes import law_modes, modes_table
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -42,6 +42,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json is not None and not Path(args.json).resolve().parent.is_dir():
         raise FJRInputError(CLI, "--json", f"directory of {args.json!r} does not exist")
     cases = [Case.NOMINAL, Case.DISTURBANCE] if args.case == "all" else [Case(args.case)]
+    report_backend(args.backend)
     results, metrics = run_comparison(robot, gains, lambda case: scenario_from_args(args, robot, case.value),
                                       cases, backend=args.backend)
     s0 = scenario_from_args(args, robot, cases[0].value)

@@ -5,10 +5,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from fjr_symbolic.cli.common import add_robot_args, default_setpoint, load_inputs, parse_vector
+from fjr_symbolic.cli.common import add_robot_args, default_setpoint, load_inputs, parse_vector, report_backend
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.report.build import ReportInputs, build_report
-from fjr_symbolic.tune.study import load_study
+from fjr_symbolic.report import ReportInputs, build_report
+from fjr_symbolic.tune import load_study
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -18,8 +18,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "the gain tuning and the generated C, with timings, into DIR/index.html "
                                    "(self-contained) and DIR/report.md.")
     add_robot_args(p)
-    p.add_argument("--study", metavar="FILE", help="tuning study (TOML); default: tuning/paper_2dof.toml")
+    p.add_argument("--study", metavar="FILE", help="tuning study (TOML); default: the shipped study of the built-in robot (tuning/paper_2dof.toml)")
     p.add_argument("--out", metavar="DIR", default="report", help="output directory (default: report)")
+    p.add_argument("--budget", type=int, help="tuning budget (overrides the study's; a quick look: --budget 30)")
     p.add_argument("--qd", metavar="Q1,Q2,...", help="set point q_d [rad]; default 0.6,0.5 (the paper's)")
     p.set_defaults(func=run)
 
@@ -29,9 +30,14 @@ def run(args: argparse.Namespace) -> int:
     robot, gains = load_inputs(args)
     qd = parse_vector(args.qd, robot.n, "--qd", default_setpoint(robot.n))
     study = load_study(args.study)
+    if args.budget is not None:
+        if args.budget < 1:
+            raise FJRInputError("<command line>", "--budget", f"must be >= 1, got {args.budget}")
+        study = study.with_overrides(budget=args.budget)
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise FJRInputError("<command line>", "--out", f"{out} exists and is not a directory")
+    report_backend()
     page, md = build_report(ReportInputs(robot=robot, gains=gains, study=study, qd=qd, out_dir=out))
     print(f"report written: {page.resolve()}\n               {md.resolve()}")
     return 0

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from fjr_symbolic.cli.common import add_robot_args, default_setpoint, load_inputs, parse_vector
+from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import LawName
 from fjr_symbolic.laws.common import ProxyScheme
@@ -30,7 +31,7 @@ def add_scenario_args(p: argparse.ArgumentParser, case_choices: tuple[str, ...])
     p.add_argument("--qd", metavar="Q1,Q2,...", help="set point [rad]; default 0.6,0.5 (the paper's)")
     p.add_argument("--q0", metavar="Q1,Q2,...", help="initial link and motor position [rad]; default 0")
     p.add_argument("--duration", type=float, default=4.0, help="simulated time [s] (default 4)")
-    p.add_argument("--dt", type=float, default=1e-3, help="control period [s] (default 0.001)")
+    p.add_argument("--dt", type=float, default=CONTROL_PERIOD, help=f"control period [s] (default {CONTROL_PERIOD:g})")
     p.add_argument("--ideal", action="store_true", help="exact state measurement (no encoder model)")
     p.add_argument("--scheme", choices=[s.value for s in ProxyScheme], default=ProxyScheme.EXPLICIT.value,
                    help="proxy discretisation (PBC, PBC-LSE): explicit (25) or implicit backward Euler")

@@ -11,15 +11,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import sys
 from pathlib import Path
 
-from fjr_symbolic.cli.common import add_robot_args, load_inputs
+from fjr_symbolic.cli.common import add_robot_args, load_inputs, report_backend
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import LawName, save_gains
-from fjr_symbolic.tune.objective import TuneProblem
-from fjr_symbolic.tune.report import plot_steps
-from fjr_symbolic.tune.run import outcome_report, study_for_law, tune
-from fjr_symbolic.tune.study import load_study
+from fjr_symbolic.tune import TuneProblem, load_study, outcome_report, plot_steps, study_for_law, tune
 
 CLI = "<command line>"
 
@@ -31,7 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "scenarios, with a saturation limit and a certified stability margin; "
                                    "reports paper vs tuned gains on the tuning and the held-out robots.")
     add_robot_args(p, gains=True)
-    p.add_argument("--study", metavar="FILE", help="study file (TOML); default: tuning/paper_2dof.toml")
+    p.add_argument("--study", metavar="FILE", help="study file (TOML); default: the shipped study of the built-in robot (tuning/paper_2dof.toml)")
     p.add_argument("--out", metavar="FILE", default="tuned_gains.toml",
                    help="gains file to write (default tuned_gains.toml); report <out>.md, plots <out>.png")
     p.add_argument("--budget", type=int, help="candidates the global search may evaluate (overrides the study)")
@@ -56,10 +54,15 @@ def run(args: argparse.Namespace) -> int:
             raise FJRInputError(CLI, flag, f"must be {'>= 1' if flag == '--budget' else '>= 0'}, got {value}")
     if args.workers < 1:
         raise FJRInputError(CLI, "--workers", f"must be >= 1, got {args.workers}")
+    popsize = study.optimiser.popsize
     study = study.with_overrides(budget=args.budget, seed=args.seed)
+    if study.optimiser.popsize != popsize:
+        print(f"note: --budget {study.budget} is less than two generations of {popsize} x {study.dimension} "
+              f"candidates; popsize reduced to {study.optimiser.popsize}", file=sys.stderr)
     out = Path(args.out)
     if not out.parent.exists():
         raise FJRInputError(CLI, "--out", f"directory {out.parent} does not exist")
+    report_backend()
     laws = [study.law] + ([LawName(args.compare)] if args.compare and LawName(args.compare) is not study.law else [])
     outcomes = []
     for law in laws:

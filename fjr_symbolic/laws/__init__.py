@@ -17,7 +17,8 @@ from types import MappingProxyType
 
 import casadi as ca
 
-from fjr_symbolic.energy import NEWTON_CAP, newton_qbar
+from fjr_symbolic.defaults import CONTROL_PERIOD, NEWTON_CAP, NEWTON_TOL
+from fjr_symbolic.energy import newton_qbar
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.gains import GAIN_CLASSES, LawName, law_gain_names
 from fjr_symbolic.laws import egc, pbc, pbc_lse, pid
@@ -85,7 +86,7 @@ def build_law_function(model: FJRModel, law: LawName | str,
                      for e in (out.tau, out.z_dot, out.terms.get("H", ca.SX(0))))
     # An input left out of a call defaults to 0 in CasADi; for these a 0 would be wrong
     # (newton_max_iter = 0 would silently skip Newton), so they default to safe values.
-    defaults = {"dt": 1e-3, "newton_tol": 1e-3, "newton_max_iter": float(newton_cap)}
+    defaults = {"dt": CONTROL_PERIOD, "newton_tol": NEWTON_TOL, "newton_max_iter": float(newton_cap)}
     return named_function(f"fjr_{spec.name.value}", inputs,
                           {"tau": tau, "z_dot": z_dot, "qbar": qbar, "converged": converged, "H": H},
                           default_in=[defaults.get(name, 0.0) for name in inputs])

@@ -19,7 +19,7 @@ from fjr_symbolic.report.document import Report, Section, table, write_report
 from fjr_symbolic.report.stages import codegen_section, compare_section, robot_section, verify_section
 from fjr_symbolic.report.tuning import tuning_section
 from fjr_symbolic.robot import RobotDescription
-from fjr_symbolic.tune.study import Study
+from fjr_symbolic.tune import Study
 
 
 @dataclass(frozen=True)

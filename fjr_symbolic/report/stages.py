@@ -21,8 +21,7 @@ from fjr_symbolic.metrics import RunMetrics
 from fjr_symbolic.model import build_model
 from fjr_symbolic.report.document import Block, Code, Image, Paragraph, Section, table
 from fjr_symbolic.robot import RobotDescription
-from fjr_symbolic.sim import Case, Scenario
-from fjr_symbolic.sim.compare import LAW_ORDER, PAPER_TABLES, TABLES, run_comparison, write_plots
+from fjr_symbolic.sim import LAW_ORDER, PAPER_TABLES, TABLES, Case, Scenario, run_comparison, write_plots
 from fjr_symbolic.verify import verify
 
 _INDEXES = (("amp", "Amp [rad]", "{:.4f}"), ("e_ss", "e_q [rad]", "{:.4f}"), ("t_s", "t_s [s]", "{:.3f}"),

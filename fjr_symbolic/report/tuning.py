@@ -11,10 +11,7 @@ import numpy as np
 from fjr_symbolic.gains import GainSet, LawName, save_gains
 from fjr_symbolic.report.document import Block, Image, Paragraph, Section, markdown_blocks, table
 from fjr_symbolic.robot import RobotDescription
-from fjr_symbolic.tune.objective import TuneProblem
-from fjr_symbolic.tune.report import plot_steps
-from fjr_symbolic.tune.run import TuneOutcome, outcome_report, study_for_law, tune
-from fjr_symbolic.tune.study import Study
+from fjr_symbolic.tune import Study, TuneOutcome, TuneProblem, outcome_report, plot_steps, study_for_law, tune
 
 LAWS = (LawName.PBC_LSE, LawName.PBC)
 """The laws tuned side by side (same budget, scenarios and robots, so the comparison is fair)."""

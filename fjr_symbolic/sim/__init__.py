@@ -17,14 +17,25 @@
                                   |
                                   v
                               fjr_symbolic.metrics          the paper's indexes
+
+    linear.LinearStep       the sampled closed loop linearised at its equilibrium (the package's
+                            one linearisation)  -->  modes.modes / law_modes / modes_table
+    compare.run_comparison  the paper's experiment: four laws, Tables 1-3, Figs. 2-9
+
+Callers outside the branch import from this face.
 """
 
 from fjr_symbolic.sim.closed_loop import (STATE_BLOCKS, StateLayout, build_horizon, build_tick, gain_names,
                                           gain_vector, plant_parameter_names, plant_parameters)
-from fjr_symbolic.sim.compiled import Backend, LoadInfo
+from fjr_symbolic.sim.compare import LAW_ORDER, PAPER_TABLES, TABLES, format_tables, run_comparison, write_plots
+from fjr_symbolic.sim.compiled import Backend, BackendStatus, LoadInfo, backend_status
+from fjr_symbolic.sim.linear import Linearisation, LinearStep, linear_step
+from fjr_symbolic.sim.modes import Mode, law_modes, modes, modes_table, spectral_decay_rate
 from fjr_symbolic.sim.scenario import Case, Scenario
 from fjr_symbolic.sim.simulator import BatchResult, SimResult, Simulator, simulate
 
-__all__ = ["STATE_BLOCKS", "Backend", "BatchResult", "Case", "LoadInfo", "Scenario", "SimResult", "Simulator",
-           "StateLayout", "build_horizon", "build_tick", "gain_names", "gain_vector", "plant_parameter_names",
-           "plant_parameters", "simulate"]
+__all__ = ["LAW_ORDER", "PAPER_TABLES", "STATE_BLOCKS", "TABLES", "Backend", "BackendStatus", "BatchResult", "Case",
+           "LinearStep", "Linearisation", "LoadInfo", "Mode", "Scenario", "SimResult", "Simulator", "StateLayout",
+           "backend_status", "build_horizon", "build_tick", "format_tables", "gain_names", "gain_vector", "law_modes",
+           "linear_step", "modes", "modes_table", "plant_parameter_names", "plant_parameters", "run_comparison",
+           "simulate", "spectral_decay_rate", "write_plots"]

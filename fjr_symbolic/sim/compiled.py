@@ -27,6 +27,7 @@ import subprocess
 import tempfile
 import time
 from collections.abc import Callable, Mapping
+import functools
 from dataclasses import dataclass
 from enum import Enum
 from importlib import resources
@@ -172,3 +173,47 @@ def obtain(name: str, description: Mapping[str, object], build: Callable[[], ca.
         return fn, LoadInfo(Backend.INTERPRETED, False, time.perf_counter() - start, None, str(exc))
     loaded = ca.external(name, str(target))
     return loaded, LoadInfo(Backend.COMPILED, False, time.perf_counter() - start, target)
+
+
+@dataclass(frozen=True)
+class BackendStatus:
+    """Which backend a run with ``Backend.AUTO`` gets on this machine, and why."""
+
+    backend: Backend
+    """``COMPILED`` or ``INTERPRETED``."""
+    reason: str
+    """The compiler used, or why there is none (e.g. ``"no C compiler found ($CC, gcc, cc)"``)."""
+
+    def message(self) -> str:
+        """One line for the user."""
+        if self.backend is Backend.COMPILED:
+            return f"simulator backend: compiled C ({self.reason})"
+        return (f"simulator backend: INTERPRETED, about 10x slower ({self.reason}); install gcc or set $CC "
+                "for the compiled backend")
+
+
+@functools.lru_cache(maxsize=4)
+def backend_status(backend: Backend = Backend.AUTO) -> BackendStatus:
+    """What :func:`obtain` will use for ``backend``: a trial compile of a one-line function.
+
+    Cached per process.  ``Backend.INTERPRETED`` is reported as requested; ``COMPILED`` and
+    ``AUTO`` look for a compiler and check that it builds and loads a shared object.
+    """
+    backend = Backend(backend)
+    if backend is Backend.INTERPRETED:
+        return BackendStatus(Backend.INTERPRETED, "requested with --backend interpreted")
+    compiler = find_compiler()
+    if compiler is None:
+        return BackendStatus(Backend.INTERPRETED, "no C compiler found ($CC, gcc, cc)")
+    x = ca.SX.sym("x")
+    probe = ca.Function("fjr_probe", [x], [2 * x], ["x"], ["y"])
+    with tempfile.TemporaryDirectory(prefix="fjr_probe_") as tmp:
+        target = Path(tmp) / "fjr_probe.so"
+        try:
+            compile_function(probe, target, compiler)
+            ok = float(ca.external("fjr_probe", str(target))(1.5)) == 3.0
+        except (RuntimeError, OSError) as exc:
+            return BackendStatus(Backend.INTERPRETED, f"the C compiler {compiler} does not work: {exc}"[:300])
+    if not ok:
+        return BackendStatus(Backend.INTERPRETED, f"code compiled by {compiler} gives wrong results")
+    return BackendStatus(Backend.COMPILED, compiler)

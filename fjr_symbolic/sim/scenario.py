@@ -24,11 +24,11 @@ from enum import Enum
 
 import numpy as np
 
+from fjr_symbolic.checks import API, enum_value, integer, is_finite, vector
+from fjr_symbolic.defaults import CONTROL_PERIOD, SIM_NEWTON_CAP
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import LawName
 from fjr_symbolic.laws.common import ProxyScheme
-
-_API = "<api>"
 
 
 class Case(str, Enum):
@@ -62,13 +62,15 @@ class Scenario:
 
     qd: tuple[float, ...]
     """Constant set point q_d [rad], one entry per joint."""
+    name: str = ""
+    """Label in tables and plots (a study's ``[[scenario]]`` name; empty for a one-off run)."""
     case: Case = Case.NOMINAL
     """Nominal step or step with the external torque."""
     q0: tuple[float, ...] | None = None
     """Initial link (and motor) position [rad]; ``None`` means q = theta = 0.  The arm starts at rest."""
     duration: float = 4.0
     """Simulated time [s]; the run has ``round(duration / dt)`` periods and ``ticks = that + 1`` samples."""
-    dt: float = 1e-3
+    dt: float = CONTROL_PERIOD
     """Control period [s] (zero-order hold of the torque over each period)."""
     disturbance_torque: float = 1.0
     """External torque on ``disturbance_joint`` in the disturbance case [Nm] (the workbench's choice)."""
@@ -88,7 +90,7 @@ class Scenario:
     substeps: int | None = None
     """Fixed RK4 steps of the plant (1) per control period [-]; ``None`` = the law's
     default (:data:`DEFAULT_SUBSTEPS`), scaled up with dt for periods above 1 ms."""
-    newton_cap: int = 3
+    newton_cap: int = SIM_NEWTON_CAP
     """Unrolled Newton (11) iterations in the compiled controller; the gains' ``newton_max_iter``
     (an input) applies at most this many [-].  Warm-started from the last tick, the paper's
     stopping rule (step < newton_tol) ends after 1-2 iterations, so 3 gives the same run
@@ -96,23 +98,22 @@ class Scenario:
     egc_exact_state: bool = True
     """EGC (52) needs q'' and q''' from exact model knowledge and the full state: it reads the
     true plant state (not the encoders) when True, as the paper assumes."""
-    source: str = _API
+    source: str = API
     """Where the scenario came from (for error messages)."""
 
     def __post_init__(self) -> None:
         src = self.source
-        object.__setattr__(self, "case", _enum(Case, self.case, src, "case"))
-        object.__setattr__(self, "scheme", _enum(ProxyScheme, self.scheme, src, "scheme"))
-        qd = _vector(self.qd, src, "qd")
+        if not isinstance(self.name, str):
+            raise FJRInputError(src, "name", f"must be a string, got {self.name!r}")
+        object.__setattr__(self, "case", enum_value(Case, self.case, src, "case"))
+        object.__setattr__(self, "scheme", enum_value(ProxyScheme, self.scheme, src, "scheme"))
+        qd = vector(self.qd, src, "qd")
         object.__setattr__(self, "qd", qd)
         if self.q0 is not None:
-            q0 = _vector(self.q0, src, "q0")
-            if len(q0) != len(qd):
-                raise FJRInputError(src, "q0", f"needs {len(qd)} entries (one per joint), got {len(q0)}")
-            object.__setattr__(self, "q0", q0)
+            object.__setattr__(self, "q0", vector(self.q0, src, "q0", len(qd)))
         for name in ("duration", "dt"):
             v = getattr(self, name)
-            if not _finite(v) or v <= 0:
+            if not is_finite(v) or v <= 0:
                 raise FJRInputError(src, name, f"must be a finite number > 0 s, got {v!r}")
         if self.dt > self.duration:
             raise FJRInputError(src, "dt", f"control period {self.dt} s is longer than the duration {self.duration} s")
@@ -120,16 +121,13 @@ class Scenario:
             raise FJRInputError(src, "duration", f"{self.duration / self.dt:.3g} ticks is too many (max 1e7)")
         for name in ("disturbance_torque", "disturbance_start", "disturbance_duration", "velocity_filter"):
             v = getattr(self, name)
-            if not _finite(v):
+            if not is_finite(v):
                 raise FJRInputError(src, name, f"must be a finite number, got {v!r}")
             if name != "disturbance_torque" and v < 0:
                 raise FJRInputError(src, name, f"must be >= 0, got {v!r}")
-        for name, lo in (("substeps", 1), ("newton_cap", 1)):
-            v = getattr(self, name)
-            if v is None and name == "substeps":
-                continue
-            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= 1000:
-                raise FJRInputError(src, name, f"must be an integer in [{lo}, 1000], got {v!r}")
+        if self.substeps is not None:
+            integer(self.substeps, src, "substeps", 1, 1000)
+        integer(self.newton_cap, src, "newton_cap", 1, 1000)
         j = self.disturbance_joint
         if j is not None and (isinstance(j, bool) or not isinstance(j, int) or not 1 <= j <= len(qd)):
             raise FJRInputError(src, "disturbance_joint", f"must be a joint number in 1..{len(qd)}, got {j!r}")
@@ -154,7 +152,7 @@ class Scenario:
         if self.substeps is not None:
             return self.substeps
         base = dict(DEFAULT_SUBSTEPS)[LawName(law)]
-        return max(base, int(math.ceil(base * self.dt / 1e-3 - 1e-9)))
+        return max(base, int(math.ceil(base * self.dt / CONTROL_PERIOD - 1e-9)))
 
     def q0_array(self) -> np.ndarray:
         """Initial position as an array [rad]."""
@@ -167,28 +165,11 @@ class Scenario:
             out[(self.disturbance_joint or self.n) - 1] = self.disturbance_torque
         return out
 
+    def disturbance_input(self) -> np.ndarray:
+        """The simulator's ``disturbance`` input, shape (n + 2,): the torque per joint [Nm], then the
+        start [s] and the length [s] of the pulse.  In the nominal case the torque is zero."""
+        return np.concatenate([self.disturbance_vector(), [self.disturbance_start, self.disturbance_duration]])
+
     def with_(self, **changes: object) -> Scenario:
         """A copy with some fields changed (validated again)."""
         return replace(self, **changes)
-
-
-def _enum(cls: type[Enum], value: object, src: str, name: str) -> Enum:
-    try:
-        return cls(value)
-    except ValueError:
-        allowed = ", ".join(m.value for m in cls)  # type: ignore[attr-defined]
-        raise FJRInputError(src, name, f"must be one of {allowed}, got {value!r}") from None
-
-
-def _finite(v: object) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
-def _vector(v: object, src: str, name: str) -> tuple[float, ...]:
-    try:
-        out = tuple(float(x) for x in v)  # type: ignore[union-attr]
-    except (TypeError, ValueError):
-        raise FJRInputError(src, name, f"must be a list of numbers, got {v!r}") from None
-    if len(out) == 0 or not all(math.isfinite(x) for x in out):
-        raise FJRInputError(src, name, f"must be a non-empty list of finite numbers, got {v!r}")
-    return out

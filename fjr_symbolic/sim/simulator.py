@@ -27,10 +27,8 @@ from fjr_symbolic.gains import GAIN_CLASSES, GainSet, LawName
 from fjr_symbolic.metrics import MetricConfig, RunMetrics, index_arrays, run_metrics
 from fjr_symbolic.robot import RobotDescription
 from fjr_symbolic.sim.batch import DEFAULT_THREADS, BufferedCall, mapped
-from fjr_symbolic.energy import energy_functions
-from fjr_symbolic.model import build_model
-from fjr_symbolic.sim.closed_loop import (HORIZON_INPUTS, StateLayout, active_blocks, build_horizon, build_tick,
-                                          equilibrium_state, gain_names, gain_vector, plant_parameters,
+from fjr_symbolic.sim.closed_loop import (HORIZON_INPUTS, StateLayout, build_horizon, build_tick, gain_names,
+                                          gain_vector, plant_parameters,
                                           resolution_vector, uses_ideal_sensors)
 from fjr_symbolic.sim.compiled import Backend, LoadInfo, obtain
 from fjr_symbolic.sim.scenario import Scenario
@@ -170,8 +168,8 @@ class Simulator:
         """The one-tick step ``fjr_tick_<law>`` (SX, named I/O, see :func:`~fjr_symbolic.sim.closed_loop.build_tick`).
 
         State layout: :class:`~fjr_symbolic.sim.closed_loop.StateLayout` (q, theta, dq,
-        dtheta, z, qbar, q_meas, theta_meas, dq_meas, dtheta_meas).  For linearising the
-        sampled closed loop: ``ca.jacobian`` of ``xc_next`` w.r.t. ``xc`` at the equilibrium.
+        dtheta, z, qbar, q_meas, theta_meas, dq_meas, dtheta_meas).  The sampled closed loop
+        linearised at its equilibrium is :class:`fjr_symbolic.sim.linear.LinearStep`.
         """
         if self._tick is None:
             self._tick = build_tick(self.robot, self.law, self.scenario)
@@ -183,34 +181,6 @@ class Simulator:
         inputs = {**self.default_inputs(), "gains": self.gains_vector(gains), "plant": self.plant_vector(plant)}
         inputs.pop("x0")
         return {"t": np.array([t]), **inputs}
-
-    def linearise(self, gains: GainsLike, plant: RobotDescription | np.ndarray | None = None
-                  ) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
-        """Jacobian of the sampled closed loop at the equilibrium (51) of the scenario's q_d.
-
-        With encoders the quantiser is left out (its derivative is 0 almost everywhere);
-        the backward differences, the filter and the one-tick memory stay in.
-
-        Returns
-        -------
-        A : (m, m) array
-            ``d xc_next / d xc`` restricted to the active blocks (:func:`~fjr_symbolic.sim.closed_loop.active_blocks`).
-        xc_eq : (10 n,) array
-            The equilibrium closed-loop state (a fixed point of the tick when sensors are ideal).
-        blocks : tuple of str
-            The blocks of ``A``'s rows and columns, n entries each, in order.
-        """
-        tick = self.tick_function() if self.ideal else build_tick(self.robot, self.law, self.scenario, quantised=False)
-        qd = np.asarray(self.scenario.qd, dtype=float)
-        th = np.array(energy_functions(build_model(self.robot))["theta_d"](qd=qd)["theta_d"]).ravel()
-        xc_eq = equilibrium_state(qd, th)
-        sym = {name: tick.sx_in(i) for i, name in enumerate(tick.name_in())}
-        jac = ca.jacobian(tick.call(sym)["xc_next"], sym["xc"])
-        fn = ca.Function("fjr_tick_jacobian", list(sym.values()), [jac], list(sym), ["A"])
-        A = np.array(fn(xc=xc_eq, **self.tick_inputs(gains, plant))["A"])
-        blocks = active_blocks(self.law, self.ideal)
-        idx = np.concatenate([np.arange(self.layout.size)[self.layout.block(b)] for b in blocks])
-        return A[np.ix_(idx, idx)], xc_eq, blocks
 
     def _build_horizon(self) -> ca.Function:
         return build_horizon(self.tick_function(), self.robot.n, self.scenario.ticks, self.ideal)
@@ -252,7 +222,7 @@ class Simulator:
         q0 = sc.q0_array()
         return {"x0": np.concatenate([q0, q0, np.zeros(2 * n)]), "qd": np.asarray(sc.qd),
                 "plant": plant_parameters(self.robot),
-                "disturbance": np.concatenate([sc.disturbance_vector(), [sc.disturbance_start, sc.disturbance_duration]]),
+                "disturbance": sc.disturbance_input(),
                 "dt": np.array([sc.dt]), "tau_limit": self.robot.vector("torque_limit"),
                 "resolution": resolution_vector(self.robot), "filter_tc": np.array([sc.velocity_filter])}
 

@@ -2,30 +2,38 @@
 
 ::
 
-    study.py      the study file (TOML): law, tuned gains and bounds, scenarios, uncertainty,
-                  objective, budget, seed, optimiser settings  ->  Study (frozen, validated)
-    perturb.py    seeded perturbed robots: tuning set (nominal first) and held-out set,
-                  and their plant parameter vectors (the simulator's ``plant`` input)
-    objective.py  TuneProblem: candidates x robots x scenarios in one batched, compiled
-                  simulator call (fjr_symbolic.sim) -> indexes (fjr_symbolic.metrics) ->
-                  weighted worst case / mean + saturation and stability-margin penalties
-    linear.py     the one-tick closed loop linearised at each plant's equilibrium
-    certificate.py  modes (frequency, damping, decay rate, participation) and the LMI:
-                  a common quadratic Lyapunov function over the tuning robots (cvxpy)
-    optimise.py   seeded differential evolution over the (log-)scaled box, populations
-                  through a concurrent.futures.Executor, tqdm, atomic checkpoint, --resume
-    report.py     certified selection, the before/after table, the modes table, the plots
-    run.py        tune(): the whole run; study_for_law() for a fair comparison of laws
+    study.py       the study's types: tuned gains and bounds, uncertainty, objective, optimiser
+                   settings, the scenarios (fjr_symbolic.sim.Scenario)  ->  Study (frozen, validated)
+    study_file.py  the study file (TOML) -> Study; the shipped study (package data)
+    space.py       the search box of a study and the gains its scalars stand for
+    perturb.py     seeded perturbed robots: tuning set (nominal first) and held-out set,
+                   and their plant parameter vectors (the simulator's ``plant`` input)
+    objective.py   TuneProblem: candidates x robots x scenarios in one batched, compiled
+                   simulator call (fjr_symbolic.sim) -> indexes (fjr_symbolic.metrics) ->
+                   weighted worst case / mean + saturation and stability-margin penalties
+                   (decay rates from fjr_symbolic.sim.linear / sim.modes)
+    certificate.py the LMI: a common quadratic Lyapunov function over the tuning robots (cvxpy)
+    optimise.py    seeded differential evolution over the (log-)scaled box, populations
+                   through a concurrent.futures.Executor, tqdm, atomic checkpoint, --resume
+    report.py      certified selection, the before/after table, the plots
+    run.py         tune(): the whole run; study_for_law() for a fair comparison of laws
 
 The branch imports robot, gains, model, energy, laws, functions, errors, sim and metrics;
-never verify or codegen.
+never verify or codegen.  Callers outside the branch import from this face.
 """
 
-from fjr_symbolic.tune.certificate import Certificate, Mode, certify, modes, spectral_decay_rate
+from fjr_symbolic.tune.certificate import Certificate, certify
+from fjr_symbolic.tune.objective import Evaluation, TuneProblem
 from fjr_symbolic.tune.optimise import OptimResult, SearchSpace, optimise
 from fjr_symbolic.tune.perturb import RobotSets, param_vector, perturb_robot, robot_sets
-from fjr_symbolic.tune.study import Study, load_study, parse_study
+from fjr_symbolic.tune.report import pareto_mask, plot_steps, tradeoffs
+from fjr_symbolic.tune.run import TuneOutcome, outcome_report, search_space, study_for_law, tune
+from fjr_symbolic.tune.space import gains_from_vector, search_bounds, set_points, vector_from_gains
+from fjr_symbolic.tune.study import GainBounds, Objective, OptimiserSettings, Study, Uncertainty
+from fjr_symbolic.tune.study_file import default_study_path, load_study, parse_study
 
-__all__ = ["Certificate", "Mode", "OptimResult", "RobotSets", "SearchSpace", "Study", "certify", "load_study",
-           "modes", "optimise", "param_vector", "parse_study", "perturb_robot", "robot_sets",
-           "spectral_decay_rate"]
+__all__ = ["Certificate", "Evaluation", "GainBounds", "Objective", "OptimResult", "OptimiserSettings", "RobotSets",
+           "SearchSpace", "Study", "TuneOutcome", "TuneProblem", "Uncertainty", "certify", "default_study_path",
+           "gains_from_vector", "load_study", "optimise", "outcome_report", "param_vector", "pareto_mask",
+           "parse_study", "perturb_robot", "plot_steps", "robot_sets", "search_bounds", "search_space",
+           "set_points", "study_for_law", "tradeoffs", "tune", "vector_from_gains"]

@@ -1,22 +1,16 @@
-"""Linear analysis of the sampled closed loop and the common-Lyapunov certificate (an LMI).
+"""The common-Lyapunov certificate of the sampled closed loop (an LMI).
 
 Near the equilibrium (51) every saturation of the laws is the identity, so the sampled
 closed loop ``x+ = F(x)`` is, to first order, ``dx+ = A dx`` with ``A = dF/dx`` at the
-equilibrium.  Two analyses of such matrices live here:
-
-* :func:`modes`: the eigenvalues ``lambda`` of ``A`` as continuous-time equivalents
-  ``s = ln(lambda) / dt`` -- frequency ``|Im s| / 2 pi`` [Hz], damping ratio
-  ``-Re s / |s|``, decay rate ``-Re s`` [1/s] -- and which states each mode lives in,
-  from the participation factors ``p_k = |v_k w_k| / sum_k |v_k w_k|`` (``v``, ``w`` the
-  right and left eigenvectors), summed over labelled state groups (motor, link, proxy...).
-* :func:`certify`: one quadratic Lyapunov function ``V = dx^T P dx`` common to a set of
-  matrices ``A_i`` (the tuning robots), found by cvxpy::
+equilibrium (:mod:`fjr_symbolic.sim.linear`; its modes: :mod:`fjr_symbolic.sim.modes`).
+:func:`certify` looks for one quadratic Lyapunov function ``V = dx^T P dx`` common to a set
+of such matrices ``A_i`` (the tuning robots), found by cvxpy::
 
       P > 0,   A_i^T P A_i <= r^2 P   for every i,
 
-  i.e. ``V`` shrinks by at least ``r^2`` per tick on every robot.  The smallest feasible
-  ``r`` is found by bisection (the problem is quasi-convex in ``r``) and reported as the
-  certified continuous decay rate ``-ln(r) / dt`` [1/s] of ``||dx||_P``.
+i.e. ``V`` shrinks by at least ``r^2`` per tick on every robot.  The smallest feasible
+``r`` is found by bisection (the problem is quasi-convex in ``r``) and reported as the
+certified continuous decay rate ``-ln(r) / dt`` [1/s] of ``||dx||_P``.
 
 Numerics: at 1 kHz ``A = I + dt B`` and ``r^2 = 1 - c dt`` with ``c`` of order 1, so the
 LMI is posed as ``(A^T P A - P) / dt + c P <= -eps I``, i.e.
@@ -29,37 +23,14 @@ not change the certificate).  ``P`` is normalised by ``P >= I``.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
 import scipy.linalg
 
-from fjr_symbolic.errors import FJRInputError
-
-_API = "<api>"
-
-
-@dataclass(frozen=True)
-class Mode:
-    """One eigenvalue of a sampled closed loop, as a continuous-time mode."""
-
-    eigenvalue: complex
-    """Discrete-time eigenvalue lambda of A [-]."""
-    frequency: float
-    """Damped frequency |Im s| / (2 pi), s = ln(lambda) / dt [Hz]."""
-    damping: float
-    """Damping ratio -Re s / |s| [-] (1 for a real mode)."""
-    decay_rate: float
-    """-Re s [1/s]; negative for a growing mode."""
-    participation: tuple[tuple[str, float], ...]
-    """(state group, share of the participation factors) pairs, summing to 1 [-]."""
-
-    @property
-    def dominant(self) -> str:
-        """The state group with the largest participation."""
-        return max(self.participation, key=lambda kv: kv[1])[0]
+from fjr_symbolic.sim.modes import check_matrices, spectral_decay_rate
 
 
 @dataclass(frozen=True)
@@ -80,74 +51,6 @@ class Certificate:
     """Control period [s]."""
     solves: int
     """SDP solves spent in the bisection [-]."""
-
-
-def _check_matrices(A: Sequence[np.ndarray], dt: float) -> list[np.ndarray]:
-    if not isinstance(dt, (int, float)) or not math.isfinite(dt) or dt <= 0:
-        raise FJRInputError(_API, "dt", f"must be a finite number > 0 s, got {dt!r}")
-    mats = [np.asarray(a, dtype=float) for a in A]
-    if not mats:
-        raise FJRInputError(_API, "A", "needs at least one matrix")
-    m = mats[0].shape[0]
-    for i, a in enumerate(mats):
-        if a.ndim != 2 or a.shape != (m, m):
-            raise FJRInputError(_API, f"A[{i}]", f"must be square {m} x {m}, got shape {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise FJRInputError(_API, f"A[{i}]", "has non-finite entries")
-    return mats
-
-
-def spectral_decay_rate(A: np.ndarray, dt: float) -> float:
-    """``-ln(max |eig A|) / dt`` [1/s]: the slowest mode's decay rate (negative if unstable)."""
-    rho = float(np.max(np.abs(np.linalg.eigvals(np.asarray(A, dtype=float)))))
-    return -math.log(rho) / dt if rho > 0 else math.inf
-
-
-def modes(A: np.ndarray, dt: float, groups: Mapping[str, Sequence[int]] | None = None) -> tuple[Mode, ...]:
-    """Modes of a sampled closed loop ``dx+ = A dx``, slowest decay first.
-
-    Parameters
-    ----------
-    A : numpy.ndarray
-        ``m x m`` discrete-time closed-loop matrix.
-    dt : float
-        Sampling period [s].
-    groups : mapping str -> sequence of int, optional
-        State indices of each named group (e.g. ``{"link": [0, 1, 4, 5], "motor": ...}``);
-        they must partition ``range(m)``.  Default: one group per state, ``"x0"``, ``"x1"``...
-
-    Returns
-    -------
-    tuple of Mode
-        One per eigenvalue; a complex pair appears once (the one with ``Im lambda > 0``).
-    """
-    (A,) = _check_matrices([A], dt)
-    m = A.shape[0]
-    if groups is None:
-        groups = {f"x{i}": [i] for i in range(m)}
-    flat = sorted(i for idx in groups.values() for i in idx)
-    if flat != list(range(m)):
-        raise FJRInputError(_API, "groups", f"must partition the {m} states, got {dict(groups)}")
-    lam, W, V = scipy.linalg.eig(A, left=True, right=True)
-    out = []
-    for k in range(m):
-        if lam[k].imag < -1e-12 * max(1.0, abs(lam[k])):
-            continue
-        p = np.abs(V[:, k] * W[:, k].conj())
-        total = p.sum()
-        share = p / total if total > 0 else np.full(m, 1.0 / m)
-        part = tuple((name, float(share[list(idx)].sum())) for name, idx in groups.items())
-        mag = abs(lam[k])
-        if mag == 0:
-            s = complex(-math.inf, 0.0)
-            freq, zeta, rate = 0.0, 1.0, math.inf
-        else:
-            s = complex(math.log(mag), float(np.angle(lam[k]))) / dt
-            freq = abs(s.imag) / (2 * math.pi)
-            rate = -s.real
-            zeta = -s.real / abs(s) if abs(s) > 0 else 1.0
-        out.append(Mode(complex(lam[k]), freq, zeta, rate, part))
-    return tuple(sorted(out, key=lambda md: md.decay_rate))
 
 
 def _lmi_feasible(Bs: list[np.ndarray], dt: float, c: float, eps: float) -> np.ndarray | None:
@@ -208,7 +111,7 @@ def certify(A: Sequence[np.ndarray], dt: float, tol: float = 1e-3, max_solves: i
         ``certified=False`` (decay rate 0) when no common P exists with ``r < 1``, in
         particular whenever some ``A_i`` has an eigenvalue on or outside the unit circle.
     """
-    mats = _check_matrices(A, dt)
+    mats = check_matrices(A, dt)
     m = mats[0].shape[0]
     spec = min(spectral_decay_rate(a, dt) for a in mats)
     fail = Certificate(False, 1.0, 0.0, spec, None, dt, 0)

@@ -20,7 +20,7 @@ residual amplitude is 0 -- does not look good).  The candidate's objective is th
   a run during which some joint sat at its torque limit;
 * stability margin: ``penalty * max(0, (r_min - r) / r_min)`` with ``r`` the slowest
   decay rate of the linearised closed loops of the robots (their eigenvalues,
-  :mod:`fjr_symbolic.tune.linear`) and ``r_min`` the study's ``min_decay_rate``; a loop
+  :mod:`fjr_symbolic.sim.linear`) and ``r_min`` the study's ``min_decay_rate``; a loop
   whose equilibrium cannot be found, or saturates there, counts as ``r = -r_min``.  The
   eigenvalue rate is an upper bound of the LMI-certified rate (a common Lyapunov function
   cannot decay faster than the slowest mode), cheap enough for every candidate; the LMI
@@ -36,34 +36,30 @@ import numpy as np
 
 from fjr_symbolic.gains import LawName
 from fjr_symbolic.robot import RobotDescription
-from fjr_symbolic.sim import Scenario as SimScenario
-from fjr_symbolic.sim import Simulator
+from fjr_symbolic.gains import LawGains
+from fjr_symbolic.sim import Scenario, Simulator
 from fjr_symbolic.sim.closed_loop import gain_vector, resolution_vector
-from fjr_symbolic.tune.certificate import spectral_decay_rate
-from fjr_symbolic.tune.linear import LinearStep
+from fjr_symbolic.sim.linear import linear_step
+from fjr_symbolic.sim.modes import spectral_decay_rate
 from fjr_symbolic.tune.perturb import param_matrix
-from fjr_symbolic.tune.study import ScenarioKind, Study, gains_from_vector, set_points
+from fjr_symbolic.tune.space import gains_from_vector, set_points
+from fjr_symbolic.tune.study import Study
 
 PER_JOINT = ("amp", "e_ss", "t_s", "overshoot", "chatter")
 """Indexes reported per joint (``overshoot`` is the metrics module's ``overshoot_pct``;
 ``chatter`` = ``sum_k |tau_{k+1} - tau_k| / duration`` over the control periods [Nm/s])."""
 
 
-def sim_scenario(study: Study) -> SimScenario:
-    """The simulator's structural scenario of a study (numeric fields are overridden per run)."""
-    return SimScenario(qd=study.scenarios[0].qd, duration=study.duration, dt=study.dt)
+def sim_scenario(study: Study) -> Scenario:
+    """The simulator's structural scenario of a study: its first scenario (the numeric fields -- set
+    point, disturbance -- are inputs, set per run from each scenario)."""
+    return study.scenarios[0]
 
 
 @functools.lru_cache(maxsize=4)
-def _simulator(robot: RobotDescription, law: LawName, scenario: SimScenario, threads: int) -> Simulator:
+def _simulator(robot: RobotDescription, law: LawName, scenario: Scenario, threads: int) -> Simulator:
     """One simulator per process (compiled horizon from the disk cache after the first build)."""
     return Simulator(robot, law, scenario, threads=threads)
-
-
-@functools.lru_cache(maxsize=4)
-def linear_step(robot: RobotDescription, law: LawName, substeps: int, newton_cap: int) -> LinearStep:
-    """The linearisable one-tick map of a law on a robot, built once per process."""
-    return LinearStep(robot, law, substeps=substeps, newton_cap=newton_cap)
 
 
 @dataclass(frozen=True)
@@ -95,7 +91,7 @@ class TuneProblem:
     """The nominal robot (the controller's model, the simulator's compiled structure)."""
     study: Study
     """The study."""
-    base: object
+    base: LawGains
     """Start gains of ``study.law`` (gains neither tuned nor fixed come from here)."""
     robots: tuple[RobotDescription, ...]
     """The plants every candidate runs on (the tuning set, or the held-out set for reports)."""
@@ -128,13 +124,7 @@ class TuneProblem:
         plants = param_matrix(self.robots)                                   # (R, P)
         res = np.stack([resolution_vector(r) for r in self.robots])         # (R, 2n)
         qd = np.array([sc.qd for sc in study.scenarios])                    # (S, n)
-        dist = np.zeros((S, n + 2))
-        for s, sc in enumerate(study.scenarios):
-            if sc.kind is ScenarioKind.DISTURBANCE:
-                dist[s, sc.disturbance_joint - 1] = sc.disturbance_torque
-                dist[s, n:] = (sc.disturbance_start, sc.disturbance_duration)
-            else:
-                dist[s, n:] = (study.duration + 1.0, 0.0)
+        dist = np.stack([sc.disturbance_input() for sc in study.scenarios])  # (S, n + 2)
         # column order: candidate-major, then robot, then scenario
         ci, ri, si = (a.ravel() for a in np.meshgrid(np.arange(C), np.arange(R), np.arange(S), indexing="ij"))
         out: dict[str, list[np.ndarray]] = {}

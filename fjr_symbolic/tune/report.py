@@ -1,7 +1,7 @@
 """What a tuning run reports: the certificate of the result, the before/after table, the plots.
 
 * :func:`linear_analysis` linearises the closed loop of given gains on a set of robots
-  (:mod:`fjr_symbolic.tune.linear`), certifies a common quadratic Lyapunov function over
+  (:mod:`fjr_symbolic.sim.linear`), certifies a common quadratic Lyapunov function over
   them (:func:`fjr_symbolic.tune.certificate.certify`) and lists the nominal robot's modes.
 * :func:`select_certified` walks the evaluated candidates from the best objective down
   and returns the first whose certified decay rate on the tuning set meets the study's
@@ -20,14 +20,13 @@ from pathlib import Path
 
 import numpy as np
 
-from fjr_symbolic.gains import LawName
-from fjr_symbolic.robot import RobotDescription
-from fjr_symbolic.sim.closed_loop import gain_vector, plant_parameters
-from fjr_symbolic.sim.scenario import Scenario as SimScenario
-from fjr_symbolic.tune.certificate import Certificate, Mode, certify, modes, spectral_decay_rate
-from fjr_symbolic.tune.objective import PER_JOINT, Evaluation, TuneProblem, linear_step, sim_scenario
+from fjr_symbolic.sim.linear import linear_step
+from fjr_symbolic.sim.modes import Mode, modes, spectral_decay_rate
+from fjr_symbolic.tune.certificate import Certificate, certify
+from fjr_symbolic.tune.objective import PER_JOINT, Evaluation, TuneProblem, sim_scenario
 from fjr_symbolic.tune.perturb import param_matrix
-from fjr_symbolic.tune.study import Study, set_points
+from fjr_symbolic.tune.space import set_points
+from fjr_symbolic.tune.study import Study
 
 
 @dataclass(frozen=True)
@@ -47,7 +46,7 @@ class LinearReport:
 def linear_analysis(problem: TuneProblem, x: np.ndarray) -> LinearReport:
     """Linearise the loops of physical candidate ``x`` on ``problem.robots`` and certify them.
 
-    One matrix per robot and distinct set point (:func:`~fjr_symbolic.tune.study.set_points`);
+    One matrix per robot and distinct set point (:func:`~fjr_symbolic.tune.space.set_points`);
     the certificate is common to all of them; the modes are those of the first robot at the
     first set point.
     """
@@ -157,42 +156,6 @@ def compare_table(study: Study, columns: dict[str, Evaluation], certs: dict[str,
                                               else "not certified"))
     lines.append("| certified decay (common P) [1/s] | | | " + " | ".join(cells) + " |")
     return "\n".join(lines)
-
-
-def modes_table(modes_by_name: dict[str, Sequence[Mode]], count: int = 6) -> str:
-    """Markdown table of the slowest ``count`` modes of each named loop (e.g. gain sets or laws)."""
-    lines = ["| loop | # | frequency [Hz] | damping [-] | decay rate [1/s] | lives in (participation) |",
-             "|---|---|---|---|---|---|"]
-    for name, ms in modes_by_name.items():
-        for i, m in enumerate(ms[:count], start=1):
-            part = ", ".join(f"{g} {v:.2f}" for g, v in sorted(m.participation, key=lambda kv: -kv[1]) if v >= 0.05)
-            lines.append(f"| {name} | {i} | {m.frequency:.3f} | {m.damping:.3f} | {m.decay_rate:.4g} | {part} |")
-    return "\n".join(lines)
-
-
-def law_modes(robot: RobotDescription, law: LawName | str, gains: object, qd: Sequence[float],
-              dt: float = 1e-3) -> tuple[Mode, ...]:
-    """Modes of one law's sampled closed loop on the nominal robot, linearised at its equilibrium.
-
-    Parameters
-    ----------
-    robot : RobotDescription
-    law : LawName or str
-    gains : the law's gains dataclass
-    qd : set point [rad]
-    dt : control period [s]
-
-    Returns
-    -------
-    tuple of Mode
-        Slowest first; each says which states (link, motor, proxy, newton) it lives in.
-    """
-    law = LawName(law)
-    sc = SimScenario(qd=tuple(float(v) for v in qd), ideal_sensors=True, dt=dt)
-    step = linear_step(robot, law, sc.substeps_for(law), sc.newton_cap)
-    lin = step.linearise(np.atleast_2d(np.asarray(qd, dtype=float)), gain_vector(law, gains, robot.n)[None],
-                         plant_parameters(robot)[None], dt, robot.vector("torque_limit"))
-    return modes(lin.A[0], dt, lin.groups)
 
 
 def plot_steps(problem: TuneProblem, gains: dict[str, np.ndarray], path: Path) -> Path:

@@ -27,13 +27,15 @@ from pathlib import Path
 import numpy as np
 
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import GAIN_CLASSES, LawName
+from fjr_symbolic.gains import GAIN_CLASSES, LawGains, LawName
 from fjr_symbolic.robot import RobotDescription
 from fjr_symbolic.tune.objective import Evaluation, TuneProblem
 from fjr_symbolic.tune.optimise import OptimResult, SearchSpace, optimise
+from fjr_symbolic.sim.modes import modes_table
 from fjr_symbolic.tune.perturb import RobotSets, robot_sets
-from fjr_symbolic.tune.report import LinearReport, compare_table, linear_analysis, modes_table, select_certified
-from fjr_symbolic.tune.study import Study, gains_from_vector, search_bounds, vector_from_gains
+from fjr_symbolic.tune.report import LinearReport, compare_table, linear_analysis, select_certified
+from fjr_symbolic.tune.space import gains_from_vector, search_bounds, vector_from_gains
+from fjr_symbolic.tune.study import Study
 
 
 @dataclass(frozen=True, eq=False)
@@ -44,9 +46,9 @@ class TuneOutcome:
     """The study that was run (after --budget / --seed overrides)."""
     sets: RobotSets
     """Tuning and held-out robots."""
-    start: object
+    start: LawGains
     """Start gains of the law (the paper's by default)."""
-    tuned: object
+    tuned: LawGains
     """Tuned gains of the law (validated gains dataclass)."""
     x_start: np.ndarray
     """Start gains as tuned scalars (not clipped)."""
@@ -102,7 +104,7 @@ def search_space(study: Study) -> SearchSpace:
     return SearchSpace(tuple(lo.tolist()), tuple(hi.tolist()), tuple(bool(v) for v in log))
 
 
-def tune(robot: RobotDescription, study: Study, start: object, checkpoint: str | Path | None = None,
+def tune(robot: RobotDescription, study: Study, start: LawGains, checkpoint: str | Path | None = None,
          resume: bool = False, workers: int = 1, executor: Executor | None = None,
          progress: bool = True) -> TuneOutcome:
     """Tune ``study.law`` on ``robot``: search, certify, and evaluate before/after.

@@ -14,16 +14,22 @@ Newton's method on ``F(x) - x`` from ``q = q_d``, ``theta = q_d + K^{-1} g(q_d)`
 ``z = 0``, ``qbar = q_d`` -- the true equilibrium of the perturbed plant under the nominal
 controller, which need not be ``q = q_d`` exactly -- and ``A = dF/dx`` there.  Near that
 point every saturation is the identity (the ``saturated`` output is checked), so ``A``
-is the matrix :mod:`fjr_symbolic.tune.certificate` analyses.
+is the matrix whose modes :mod:`fjr_symbolic.sim.modes` reports and whose common Lyapunov
+function the tuner's certificate (:mod:`fjr_symbolic.tune.certificate`) searches.
+
+This is the package's one linearisation of the closed loop; :func:`linear_step` caches one
+:class:`LinearStep` per (robot, law, substeps, Newton cap) in a process.
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
+from fjr_symbolic.defaults import SIM_NEWTON_CAP
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.gains import LawName
 from fjr_symbolic.model import build_model
@@ -69,7 +75,7 @@ class LinearStep:
     """
 
     def __init__(self, robot: RobotDescription, law: LawName | str, substeps: int | None = None,
-                 newton_cap: int = 5) -> None:
+                 newton_cap: int = SIM_NEWTON_CAP) -> None:
         self.law = LawName(law)
         n = self.n = robot.n
         layout = StateLayout(n)
@@ -169,3 +175,9 @@ def _newton_steps(D: np.ndarray, r: np.ndarray) -> np.ndarray:
                 except np.linalg.LinAlgError:
                     step[i] = 0.0
     return np.where(np.isfinite(step), step, 0.0)
+
+
+@functools.lru_cache(maxsize=8)
+def linear_step(robot: RobotDescription, law: LawName, substeps: int, newton_cap: int) -> LinearStep:
+    """The linearisable one-tick map of a law on a robot, built once per process."""
+    return LinearStep(robot, law, substeps=substeps, newton_cap=newton_cap)

@@ -1,0 +1,157 @@
+"""Modes of the sampled closed loop: eigenvalues as frequency, damping, decay rate and where they live.
+
+Near the equilibrium (51) every saturation of the laws is the identity, so the sampled
+closed loop ``x+ = F(x)`` is, to first order, ``dx+ = A dx`` with ``A = dF/dx`` at the
+equilibrium (:mod:`fjr_symbolic.sim.linear`).  :func:`modes` reports the eigenvalues
+``lambda`` of ``A`` as continuous-time equivalents ``s = ln(lambda) / dt`` -- frequency
+``|Im s| / 2 pi`` [Hz], damping ratio ``-Re s / |s|``, decay rate ``-Re s`` [1/s] -- and
+which states each mode lives in, from the participation factors
+``p_k = |v_k w_k| / sum_k |v_k w_k|`` (``v``, ``w`` the right and left eigenvectors), summed
+over labelled state groups (motor, link, proxy, newton).  :func:`law_modes` does it for one
+law on one robot; :func:`modes_table` prints them.  Like python-control's ``poles``/``damp``,
+the analysis lives with the system (the simulation branch); the tuner only uses it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from fjr_symbolic.checks import API
+from fjr_symbolic.defaults import CONTROL_PERIOD
+from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.gains import LawGains, LawName
+from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.sim.closed_loop import gain_vector, plant_parameters
+from fjr_symbolic.sim.linear import linear_step
+from fjr_symbolic.sim.scenario import Scenario
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One eigenvalue of a sampled closed loop, as a continuous-time mode."""
+
+    eigenvalue: complex
+    """Discrete-time eigenvalue lambda of A [-]."""
+    frequency: float
+    """Damped frequency |Im s| / (2 pi), s = ln(lambda) / dt [Hz]."""
+    damping: float
+    """Damping ratio -Re s / |s| [-] (1 for a real mode)."""
+    decay_rate: float
+    """-Re s [1/s]; negative for a growing mode."""
+    participation: tuple[tuple[str, float], ...]
+    """(state group, share of the participation factors) pairs, summing to 1 [-]."""
+
+    @property
+    def dominant(self) -> str:
+        """The state group with the largest participation."""
+        return max(self.participation, key=lambda kv: kv[1])[0]
+
+
+def check_matrices(A: Sequence[np.ndarray], dt: float) -> list[np.ndarray]:
+    """The matrices as float arrays; an error unless dt > 0 and they are finite, square, of one size."""
+    if not isinstance(dt, (int, float)) or not math.isfinite(dt) or dt <= 0:
+        raise FJRInputError(API, "dt", f"must be a finite number > 0 s, got {dt!r}")
+    mats = [np.asarray(a, dtype=float) for a in A]
+    if not mats:
+        raise FJRInputError(API, "A", "needs at least one matrix")
+    m = mats[0].shape[0]
+    for i, a in enumerate(mats):
+        if a.ndim != 2 or a.shape != (m, m):
+            raise FJRInputError(API, f"A[{i}]", f"must be square {m} x {m}, got shape {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise FJRInputError(API, f"A[{i}]", "has non-finite entries")
+    return mats
+
+
+def spectral_decay_rate(A: np.ndarray, dt: float) -> float:
+    """``-ln(max |eig A|) / dt`` [1/s]: the slowest mode's decay rate (negative if unstable)."""
+    rho = float(np.max(np.abs(np.linalg.eigvals(np.asarray(A, dtype=float)))))
+    return -math.log(rho) / dt if rho > 0 else math.inf
+
+
+def modes(A: np.ndarray, dt: float, groups: Mapping[str, Sequence[int]] | None = None) -> tuple[Mode, ...]:
+    """Modes of a sampled closed loop ``dx+ = A dx``, slowest decay first.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        ``m x m`` discrete-time closed-loop matrix.
+    dt : float
+        Sampling period [s].
+    groups : mapping str -> sequence of int, optional
+        State indices of each named group (e.g. ``{"link": [0, 1, 4, 5], "motor": ...}``);
+        they must partition ``range(m)``.  Default: one group per state, ``"x0"``, ``"x1"``...
+
+    Returns
+    -------
+    tuple of Mode
+        One per eigenvalue; a complex pair appears once (the one with ``Im lambda > 0``).
+    """
+    (A,) = check_matrices([A], dt)
+    m = A.shape[0]
+    if groups is None:
+        groups = {f"x{i}": [i] for i in range(m)}
+    flat = sorted(i for idx in groups.values() for i in idx)
+    if flat != list(range(m)):
+        raise FJRInputError(API, "groups", f"must partition the {m} states, got {dict(groups)}")
+    lam, W, V = scipy.linalg.eig(A, left=True, right=True)
+    out = []
+    for k in range(m):
+        if lam[k].imag < -1e-12 * max(1.0, abs(lam[k])):
+            continue
+        p = np.abs(V[:, k] * W[:, k].conj())
+        total = p.sum()
+        share = p / total if total > 0 else np.full(m, 1.0 / m)
+        part = tuple((name, float(share[list(idx)].sum())) for name, idx in groups.items())
+        mag = abs(lam[k])
+        if mag == 0:
+            s = complex(-math.inf, 0.0)
+            freq, zeta, rate = 0.0, 1.0, math.inf
+        else:
+            s = complex(math.log(mag), float(np.angle(lam[k]))) / dt
+            freq = abs(s.imag) / (2 * math.pi)
+            rate = -s.real
+            zeta = -s.real / abs(s) if abs(s) > 0 else 1.0
+        out.append(Mode(complex(lam[k]), freq, zeta, rate, part))
+    return tuple(sorted(out, key=lambda md: md.decay_rate))
+
+
+def modes_table(modes_by_name: dict[str, Sequence[Mode]], count: int = 6) -> str:
+    """Markdown table of the slowest ``count`` modes of each named loop (e.g. gain sets or laws)."""
+    lines = ["| loop | # | frequency [Hz] | damping [-] | decay rate [1/s] | lives in (participation) |",
+             "|---|---|---|---|---|---|"]
+    for name, ms in modes_by_name.items():
+        for i, m in enumerate(ms[:count], start=1):
+            part = ", ".join(f"{g} {v:.2f}" for g, v in sorted(m.participation, key=lambda kv: -kv[1]) if v >= 0.05)
+            lines.append(f"| {name} | {i} | {m.frequency:.3f} | {m.damping:.3f} | {m.decay_rate:.4g} | {part} |")
+    return "\n".join(lines)
+
+
+def law_modes(robot: RobotDescription, law: LawName | str, gains: LawGains, qd: Sequence[float],
+              dt: float = CONTROL_PERIOD) -> tuple[Mode, ...]:
+    """Modes of one law's sampled closed loop on the nominal robot, linearised at its equilibrium.
+
+    Parameters
+    ----------
+    robot : RobotDescription
+    law : LawName or str
+    gains : the law's gains dataclass
+    qd : set point [rad]
+    dt : control period [s]
+
+    Returns
+    -------
+    tuple of Mode
+        Slowest first; each says which states (link, motor, proxy, newton) it lives in.
+    """
+    law = LawName(law)
+    sc = Scenario(qd=tuple(float(v) for v in qd), ideal_sensors=True, dt=dt)
+    step = linear_step(robot, law, sc.substeps_for(law), sc.newton_cap)
+    lin = step.linearise(np.atleast_2d(np.asarray(qd, dtype=float)), gain_vector(law, gains, robot.n)[None],
+                         plant_parameters(robot)[None], dt, robot.vector("torque_limit"))
+    return modes(lin.A[0], dt, lin.groups)
