@@ -101,7 +101,7 @@ def main() -> None:
         hist = np.bincount(iters)
         print(f"trajectory: {TICKS} ticks (3 s step response to q_d = {QD}); Newton iterations per tick: "
               + ", ".join(f"{k}: {c}" for k, c in enumerate(hist) if c) + f" (mean {iters.mean():.2f})")
-        cap = CodegenOptions().newton_cap
+        cap = generate(robot, gains, CodegenOptions(qd=QD)).info.newton_cap  # FJR_NEWTON_CAP of `ours`
         build_naive(work, cap)
         (work / "naive_step.c").write_text(NAIVE_SOURCE)
         exes = {"fjr_step (generated)": (compile_bench(work, ours, "ours", OURS, []), "fjr_step"),

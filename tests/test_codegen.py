@@ -94,7 +94,8 @@ def test_options_refuse_bad_values(kwargs, field):
 
 def test_options_accept_strings_and_defaults():
     o = CodegenOptions(precision="single", law="pbc")
-    assert o.precision is Precision.SINGLE and o.precision.c_type == "float" and o.newton_cap == 8
+    assert o.precision is Precision.SINGLE and o.precision.c_type == "float" and o.newton_cap is None
+    assert o.dt == 1e-3  # the paper's 1 kHz loop (defaults.CONTROL_PERIOD)
 
 
 def test_generate_refuses_mismatches():
@@ -219,7 +220,7 @@ def test_committed_codegen_is_up_to_date(dirname):
     for name in FILES:
         path = ROOT / "codegen" / dirname / name
         assert path.exists(), f"{path} is missing: run `fjr codegen --out codegen/{dirname}`"
-        assert path.read_text(encoding="utf-8") == g.files[name], (
+        assert path.read_bytes() == g.files[name].encode("utf-8"), (  # byte for byte
             f"{path} is out of date with the generator: run "
             f"`fjr codegen --out codegen/{dirname}"
             f"{' --precision single' if COMMITTED[dirname] is Precision.SINGLE else ''}`")

@@ -7,7 +7,7 @@ import re
 
 from fjr_symbolic.cli.common import add_robot_args, default_setpoint, load_inputs, parse_vector
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files
-from fjr_symbolic.energy import NEWTON_CAP
+from fjr_symbolic.defaults import CONTROL_PERIOD, NEWTON_CAP
 from fjr_symbolic.errors import FJRInputError
 
 
@@ -22,10 +22,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--precision", choices=("double", "single"), default="double",
                    help="fjr_real type: double (default) or single (float math only, e.g. Cortex-M4F)")
     p.add_argument("--law", choices=("pbc_lse", "pbc"), default="pbc_lse", help="control law (default pbc_lse)")
-    p.add_argument("--newton-cap", type=int, default=NEWTON_CAP, metavar="N",
-                   help=f"generation-time worst case of Newton iterations per call (default {NEWTON_CAP})")
+    p.add_argument("--newton-cap", type=int, default=None, metavar="N",
+                   help=f"FJR_NEWTON_CAP, the generation-time worst case of Newton (11) iterations per solve "
+                        f"(bounds the tick time; the run-time newton_max_iter must not exceed it). Default: "
+                        f"max({NEWTON_CAP}, the gains file's newton_max_iter). A gains file asking for more "
+                        f"than an explicit N is refused")
     p.add_argument("--qd", metavar="Q1,Q2,...", help="default set point [rad]; default 0.6,0.5 (the paper's)")
-    p.add_argument("--dt", type=float, default=1e-3, help="default control period [s] (default 0.001)")
+    p.add_argument("--dt", type=float, default=CONTROL_PERIOD,
+                   help=f"default control period [s] (default {CONTROL_PERIOD:g})")
     p.set_defaults(func=run)
 
 

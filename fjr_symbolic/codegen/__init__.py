@@ -9,11 +9,18 @@ Data flow::
                                                    |    one casadi.CodeGenerator, post-processed
                                                    |    (static kernels, -Wextra clean, cfloat)
                                                    v
-    GainSet (run-time defaults) --> templates: fjr_controller.h (the API contract),
-                                    the thin wrapper .c, Makefile, README.md
+    gains classes --> layout.ParamLayout (fjr_params: order, C type, unit, check, default source)
+                                                   |    also feeds harness.params_struct (ctypes)
+    GainSet (run-time defaults) -------------------+--> render: c_templates/*.in* filled with
+                                                        @NAME@ values: fjr_controller.h (the API
+                                                        contract), the thin wrapper .c, Makefile,
+                                                        README.md (and the benchmark driver)
+
+No C lives in Python strings: the text is in ``c_templates/``; a new generated file is one
+template there plus one ``render.render(name, values)`` call.
 
 This package imports only the foundation (robot, gains, model, energy, laws, functions,
-errors), never ``verify`` or ``sim``.
+errors, defaults), never ``verify`` or ``sim``.
 """
 
 from fjr_symbolic.codegen.generator import FILES, GeneratedController, generate, write_files

@@ -17,8 +17,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from fjr_symbolic.codegen.layout import param_layout
 from fjr_symbolic.functions import named_function
-from fjr_symbolic.gains import GAIN_CLASSES, LawName, law_gain_names
 from fjr_symbolic.model import FJRModel, rk4_hold
 
 STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
@@ -69,14 +69,18 @@ def data_symbols(obj: str | Path, nm: str = "nm") -> list[str]:
                   if len(line.split()) >= 2 and line.split()[-2] in "DdBbCGgSs")
 
 
-_SCALARS = ("KH", "dt", "newton_tol")
-
-
 def param_fields(law: str, n: int) -> list[tuple[str, int]]:
-    """``fjr_params`` fields in declaration order, as (name, length); length 0 = the int."""
-    vector = GAIN_CLASSES[LawName(law)].VECTOR
-    fields = [(k, n if k in vector else 1) for k in law_gain_names(law)]
-    return fields + [("qd", n), ("dt", 1), ("newton_tol", 1), ("newton_max_iter", 0), ("torque_limit", n)]
+    """``fjr_params`` fields in declaration order (:func:`fjr_symbolic.codegen.layout.param_layout`),
+    as (name, length); length 0 = an ``int``, 1 = a scalar ``fjr_real``."""
+    return [(f.name, 0 if f.c_type == "int" else (n if f.vector else 1)) for f in param_layout(law).fields]
+
+
+def params_struct(law: str, n: int, real: type = ctypes.c_double) -> type[ctypes.Structure]:
+    """The ctypes twin of ``fjr_params`` (:func:`fjr_symbolic.codegen.layout.param_layout`) for
+    ``n`` joints with ``fjr_real`` = ``real``."""
+    return type("Params", (ctypes.Structure,), {"_fields_": [
+        (f.name, ctypes.c_int if f.c_type == "int" else (real * n if f.vector else real))
+        for f in param_layout(law).fields]})
 
 
 @dataclass
@@ -100,9 +104,7 @@ class ControllerLib:
         self.np_real = np.float32 if self.single else np.float64
         n = self.n
 
-        class Params(ctypes.Structure):
-            _fields_ = [(k, ctypes.c_int if m == 0 else (real if k in _SCALARS else real * m))
-                        for k, m in param_fields(self.law, n)]
+        Params = params_struct(self.law, n, real)
 
         if not self.n_angles:
             header = (Path(self.path).parent / "fjr_controller.h").read_text()
@@ -145,7 +147,7 @@ class ControllerLib:
             if isinstance(cur, ctypes.Array):
                 for i, x in enumerate(np.atleast_1d(v)):
                     cur[i] = float(x)
-            elif k == "newton_max_iter":
+            elif isinstance(cur, int):
                 setattr(p, k, int(np.atleast_1d(v)[0]))
             else:
                 setattr(p, k, float(np.atleast_1d(v)[0]))

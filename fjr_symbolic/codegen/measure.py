@@ -16,58 +16,21 @@ from pathlib import Path
 import numpy as np
 
 from fjr_symbolic.codegen.harness import M4_FLAGS, ControllerLib, compile_shared, find_tool, rk4_plant_step, run
+from fjr_symbolic.codegen.render import render
+from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.model import FJRModel, build_model
 from fjr_symbolic.robot import RobotDescription
 
-HARNESS = r"""
-#define _POSIX_C_SOURCE 199309L
-#include <stdio.h>
-#include <stdlib.h>
-#include <time.h>
-#include "fjr_controller.h"
-#define NX (4 * FJR_NJ)
-@DECLS@
-int main(int argc, char **argv)
-{
-    FILE *f = fopen(argv[1], "rb");
-    int reps = atoi(argv[2]), T, r, k, i;
-    double *traj, acc = 0;
-    fjr_real x[NX], tau[FJR_NJ];
-    fjr_params P;
-    fjr_state S;
-    if (!f) return 2;
-    fseek(f, 0, SEEK_END);
-    T = (int)(ftell(f) / (long)(sizeof(double) * NX));
-    fseek(f, 0, SEEK_SET);
-    traj = malloc(sizeof(double) * NX * (size_t)T);
-    if (fread(traj, sizeof(double) * NX, (size_t)T, f) != (size_t)T) return 3;
-    fclose(f);
-    fjr_default_params(&P);
-    for (r = 0; r < reps; ++r) {
-        struct timespec t0, t1;
-        for (i = 0; i < NX; ++i) x[i] = (fjr_real)traj[i];
-        @INIT@;
-        clock_gettime(CLOCK_MONOTONIC, &t0);
-        for (k = 0; k < T; ++k) {
-            for (i = 0; i < NX; ++i) x[i] = (fjr_real)traj[k * NX + i];
-            @STEP@;
-            acc += (double)tau[0];
-        }
-        clock_gettime(CLOCK_MONOTONIC, &t1);
-        printf("%.3f\n", ((double)(t1.tv_sec - t0.tv_sec) * 1e9 + (double)(t1.tv_nsec - t0.tv_nsec)) / T);
-    }
-    fprintf(stderr, "checksum %.17g\n", acc);
-    (void)S;
-    return 0;
-}
-"""
+HARNESS = "bench_harness.in.c"
+"""The timing driver's template (``c_templates/``): ``@DECLS@``, ``@INIT@``, ``@STEP@`` are the
+variant's declarations, reset call and step call (:data:`OURS`)."""
 
 OURS = {"DECLS": "", "INIT": "fjr_reset(&S, &P, x, x + FJR_NJ)",
         "STEP": "fjr_step(&S, &P, x, x + FJR_NJ, x + 2 * FJR_NJ, x + 3 * FJR_NJ, tau)"}
 """Harness parts that time the generated ``fjr_step``."""
 
 
-def closed_loop(lib: ControllerLib, model: FJRModel, x0: np.ndarray, ticks: int, dt: float = 1e-3,
+def closed_loop(lib: ControllerLib, model: FJRModel, x0: np.ndarray, ticks: int, dt: float = CONTROL_PERIOD,
                 substeps: int = 2, params: object | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The compiled controller in the loop with the plant (1) (RK4, torque held over each period).
 
@@ -117,9 +80,7 @@ def record_trajectory(out: Path, robot: RobotDescription, ticks: int = 3000,
 
 
 def compile_bench(work: Path, ctl_dir: Path, name: str, parts: dict[str, str], extra_sources: list[Path]) -> Path:
-    text = HARNESS
-    for key, value in parts.items():
-        text = text.replace(f"@{key}@", value)
+    text = render(HARNESS, parts)
     (work / f"harness_{name}.c").write_text(text)
     exe = work / f"bench_{name}"
     run(["gcc", "-std=c99", "-O2", "-I", str(ctl_dir), "-I", str(work), str(work / f"harness_{name}.c"),

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from enum import Enum
 from typing import Literal
 
-from fjr_symbolic.energy import NEWTON_CAP
+from fjr_symbolic.defaults import CONTROL_PERIOD, NEWTON_CAP
 from fjr_symbolic.errors import FJRInputError
 
 _API = "<api>"
@@ -53,10 +53,11 @@ class CodegenOptions:
     """Floating-point type of ``fjr_real`` [-]."""
     law: CodegenLaw = "pbc_lse"
     """Control law: ``"pbc_lse"`` (29) or ``"pbc"`` (28, the same API without KH and rho) [-]."""
-    newton_cap: int = NEWTON_CAP
-    """Generation-time worst case of Newton (11) iterations per call; the run-time
-    ``newton_max_iter`` must lie in ``[1, newton_cap]`` [-]."""
-    dt: float = 1e-3
+    newton_cap: int | None = None
+    """Generation-time worst case of Newton (11) iterations per call (``FJR_NEWTON_CAP``); the
+    run-time ``newton_max_iter`` must lie in ``[1, newton_cap]``.  ``None``: follow the gains,
+    ``max(NEWTON_CAP, newton_max_iter)`` (:meth:`cap_for`) [-]."""
+    dt: float = CONTROL_PERIOD
     """Default control period baked into ``fjr_default_params`` [s] (the paper's 1 ms)."""
     qd: tuple[float, ...] | None = None
     """Default set point q_d baked into ``fjr_default_params`` [rad]; ``None`` = all zero."""
@@ -73,7 +74,7 @@ class CodegenOptions:
         if self.law not in ("pbc_lse", "pbc"):
             raise FJRInputError(src, "law", f"must be 'pbc_lse' or 'pbc', got {self.law!r}")
         cap = self.newton_cap
-        if isinstance(cap, bool) or not isinstance(cap, int) or not 1 <= cap <= MAX_NEWTON_CAP:
+        if cap is not None and (isinstance(cap, bool) or not isinstance(cap, int) or not 1 <= cap <= MAX_NEWTON_CAP):
             raise FJRInputError(src, "newton_cap", f"must be an integer in [1, {MAX_NEWTON_CAP}], got {cap!r}")
         if isinstance(self.dt, bool) or not isinstance(self.dt, (int, float)) or not math.isfinite(self.dt) \
                 or self.dt <= 0:
@@ -91,3 +92,16 @@ class CodegenOptions:
             raise FJRInputError(self.source, "robot", f"fjr codegen supports 1 to 4 joints, the robot has {n}")
         if self.qd is not None and len(self.qd) != n:
             raise FJRInputError(self.source, "qd", f"has {len(self.qd)} entries but the robot has {n} joints")
+
+    def cap_for(self, newton_max_iter: int) -> int:
+        """``FJR_NEWTON_CAP`` for gains asking for ``newton_max_iter`` iterations: the explicit
+        ``newton_cap``, else ``max(NEWTON_CAP, newton_max_iter)``.
+
+        The cap bounds the worst-case tick time, so a default never lowers it below
+        :data:`fjr_symbolic.defaults.NEWTON_CAP` (gains tuned with fewer iterations keep the
+        headroom to raise ``newton_max_iter`` at run time) and never refuses a gains file (a
+        file asking for more gets exactly what it asks).  An explicit cap is the embedded
+        engineer's time budget: it is kept, and gains that need more are refused by
+        :func:`fjr_symbolic.codegen.generator.build_info`.
+        """
+        return self.newton_cap if self.newton_cap is not None else max(NEWTON_CAP, int(newton_max_iter))
