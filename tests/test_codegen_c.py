@@ -21,6 +21,7 @@ import pytest
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files
 from fjr_symbolic.codegen.harness import (M4_FLAGS, ControllerLib, compile_object, compile_shared, data_symbols,
                                           find_tool, rk4_plant_step, run, undefined_symbols)
+from fjr_symbolic.defaults import NEWTON_CAP
 from fjr_symbolic.energy import energy_functions
 from fjr_symbolic.gains import paper_gains
 from fjr_symbolic.laws import build_law_function
@@ -67,7 +68,7 @@ def build(tmp_path_factory):
     """Generate and compile a controller (cached per robot/law/precision)."""
     cache: dict = {}
 
-    def make(n: int = 2, law: str = "pbc_lse", precision: str = "double", model=None, cap: int = 8) -> Built:
+    def make(n: int = 2, law: str = "pbc_lse", precision: str = "double", model=None, cap: int = NEWTON_CAP) -> Built:
         key = (n, law, precision, id(model), cap)
         if key not in cache:
             robot = load_robot(ROBOTS[n])

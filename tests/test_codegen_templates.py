@@ -145,6 +145,20 @@ def test_layout_is_the_header_struct_and_the_ctypes_struct(law):
     assert ("KH" in layout.names) == (law == "pbc_lse") and ("rho" in layout.names) == (law == "pbc_lse")
 
 
+@pytest.mark.parametrize("law", ["pbc_lse", "pbc"])
+def test_header_documents_every_layout_field(law):
+    """The comment above fjr_params states each field's doc and unit as the layout has them."""
+    hdr = _generate(2, law).files["fjr_controller.h"]
+    comment = hdr[hdr.index("/* Run-time parameters."):hdr.index("typedef struct {")]
+    layout = param_layout(law)
+    for f in layout.fields:
+        text = f.doc if f.unit == "-" else f"{f.doc} [{f.unit}]"
+        assert re.search(rf"\*   {re.escape(f.name)}\s+{re.escape(text)}", comment) or (
+            f.name == "dt" and f"dt  {text}" in comment), f.name
+    assert "rho" not in comment or law == "pbc_lse"
+    assert not re.search(r"\*   Kp\s+proxy-link stiffness \[Nm s/rad\]", comment)  # a wrong unit would not match
+
+
 def _gain_units() -> dict[str, set[str]]:
     """Units in brackets of the gain classes' field docstrings in fjr_symbolic/gains.py."""
     tree = ast.parse((ROOT / "fjr_symbolic" / "gains.py").read_text())

@@ -21,7 +21,7 @@ from fjr_symbolic.codegen.emit import generate_kernels
 from fjr_symbolic.codegen.layout import ParamLayout, Source, param_layout
 from fjr_symbolic.codegen.options import CodegenOptions
 from fjr_symbolic.codegen.render import render
-from fjr_symbolic.codegen.templates import HeaderInfo, banner_values, header
+from fjr_symbolic.codegen.templates import LAW_TITLES, HeaderInfo, banner_values, header
 from fjr_symbolic.codegen.wrapper_c import wrapper
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write
@@ -50,15 +50,14 @@ _PRECISION_NOTES = {
 }
 """The last line of the generated README, by ``fjr_real`` type."""
 
-_LAW_README = {"pbc_lse": "PBC-LSE (29)", "pbc": "PBC (28)"}
-
 
 def _makefile(info: HeaderInfo) -> str:
     return render("Makefile.in", banner_values(info))
 
 
 def _readme(info: HeaderInfo) -> str:
-    return render("README.in.md", {**banner_values(info), "LAW": _LAW_README[info.law],
+    short, _, eq = LAW_TITLES[info.law]
+    return render("README.in.md", {**banner_values(info), "LAW": f"{short} {eq}",
                                    "NEWTON_CAP": str(info.newton_cap), "PRECISION_NOTE": _PRECISION_NOTES[info.c_type]})
 
 

@@ -19,6 +19,7 @@ loops; the lines are one-statement patterns of one field each).
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from enum import Enum
 from typing import Literal
@@ -121,14 +122,14 @@ field docstrings in ``fjr_symbolic/gains.py``; a test compares them)."""
 _SETTINGS = (
     ParamField("qd", "fjr_real", True, "set point", "rad", Check.FINITE, Source.OPTIONS),
     ParamField("dt", "fjr_real", False, "control period", "s", Check.POSITIVE, Source.OPTIONS),
-    ParamField("newton_tol", "fjr_real", False, "Newton (11) stops when ||q_j - q_(j-1)|| < newton_tol", "rad",
+    ParamField("newton_tol", "fjr_real", False, "Newton stops when ||q_j - q_(j-1)|| < newton_tol", "rad",
                Check.POSITIVE, Source.GAINS),
-    ParamField("newton_max_iter", "int", False, "Newton (11) iterations per call", "-", Check.ITER_RANGE,
-               Source.GAINS),
-    ParamField("torque_limit", "fjr_real", True, "|tau| bound of fjr_step (INFINITY: none)", "Nm",
-               Check.POSITIVE_OR_INF, Source.ROBOT),
+    ParamField("newton_max_iter", "int", False, "iterations per call", "-", Check.ITER_RANGE, Source.GAINS),
+    ParamField("torque_limit", "fjr_real", True, "|tau| bound of fjr_step", "Nm", Check.POSITIVE_OR_INF,
+               Source.ROBOT),
 )
-"""The run-time settings after the gains, in declaration order."""
+"""The run-time settings after the gains, in declaration order (their header documentation is
+the template's text; a test checks that it states each doc and unit here)."""
 
 
 def param_layout(law: LawName | str) -> ParamLayout:
@@ -197,7 +198,7 @@ def c_checks(layout: ParamLayout) -> dict[str, str]:
     return {"INT_CHECKS": " & ".join(ints) or "1", "VECTOR_CHECKS": "\n".join(vec), "SCALAR_CHECKS": "\n".join(sca)}
 
 
-def c_defaults(layout: ParamLayout, values: dict[str, tuple[float, ...]], literal) -> str:
+def c_defaults(layout: ParamLayout, values: Mapping[str, tuple[float, ...]], literal: Callable[[float], str]) -> str:
     """The body of ``fjr_default_params``: the ``fjr_real`` fields in declaration order, then
     the ``int`` fields; ``literal(x)`` prints a real as C.
 

@@ -32,11 +32,14 @@ TEMPLATE_DIR = "c_templates"
 PLACEHOLDER = re.compile(r"@([A-Z][A-Z0-9_]*)@")
 """``@NAME@``."""
 
+TEMPLATE_NAME = re.compile(r"[^/]+\.in(\.[A-Za-z0-9]+)?")
+"""A template file name: ``<output>.in`` or ``<stem>.in.<ext>`` (the package-data patterns)."""
+
 
 def template_names() -> list[str]:
     """The template files shipped with the package, sorted."""
     root = resources.files(TEMPLATE_PACKAGE) / TEMPLATE_DIR
-    return sorted(p.name for p in root.iterdir() if p.is_file() and ".in" in p.name)
+    return sorted(p.name for p in root.iterdir() if p.is_file() and TEMPLATE_NAME.fullmatch(p.name))
 
 
 def template_text(name: str) -> str:

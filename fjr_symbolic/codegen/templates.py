@@ -16,9 +16,10 @@ from dataclasses import dataclass
 from fjr_symbolic.codegen.layout import ParamLayout, c_fields, c_gain_docs, param_layout
 from fjr_symbolic.codegen.render import render
 
-_LAW_TITLES = {"pbc_lse": ("PBC-LSE, proxy-based sliding mode control with link-side energy feedback", "(29)"),
-               "pbc": ("PBC, proxy-based sliding mode control", "(28)")}
-"""Banner title and equation number of each law the generator supports."""
+LAW_TITLES = {"pbc_lse": ("PBC-LSE", "PBC-LSE, proxy-based sliding mode control with link-side energy feedback",
+                          "(29)"),
+              "pbc": ("PBC", "PBC, proxy-based sliding mode control", "(28)")}
+"""Short name, banner title and equation number of each law the generator supports."""
 
 
 @dataclass(frozen=True)
@@ -73,7 +74,7 @@ def banner_values(info: HeaderInfo) -> dict[str, str]:
 
 def header(info: HeaderInfo) -> str:
     """``fjr_controller.h``: the public API (the contract of issue 5)."""
-    title, eq = _LAW_TITLES[info.law]
+    _, title, eq = LAW_TITLES[info.law]
     layout = info.layout
     return render("fjr_controller.in.h", {
         **banner_values(info), "LAW_TITLE": title, "EQ": eq, "NEWTON_CAP": str(info.newton_cap),
