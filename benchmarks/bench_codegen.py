@@ -1,4 +1,4 @@
-"""Benchmark of the generated C controller (issue 5): time and instructions per fjr_step, M4 size.
+"""Benchmark of the generated C controller: time and instructions per fjr_step, M4 size.
 
 Runs, for the built-in robot and the paper's gains:
 

@@ -1,4 +1,4 @@
-"""Benchmark of the firmware-rate simulation (issue 4), all numbers measured side by side in one run.
+"""Benchmark of the firmware-rate simulation, all numbers measured side by side in one run.
 
 Built-in robot, 4 s at 1 kHz, PBC-LSE with the paper's gains, nominal case.
 

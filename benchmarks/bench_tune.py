@@ -21,11 +21,11 @@ import numpy as np
 
 from fjr_symbolic.gains import LawName, paper_gains
 from fjr_symbolic.robot import load_robot
+from fjr_symbolic.tune import load_study, vector_from_gains
 from fjr_symbolic.tune.objective import TuneProblem
 from fjr_symbolic.tune.optimise import optimise
 from fjr_symbolic.tune.perturb import robot_sets
 from fjr_symbolic.tune.run import TuneOutcome, search_space, study_for_law, tune
-from fjr_symbolic.tune import load_study, vector_from_gains
 
 
 def _joint1(o: TuneOutcome, which: str, index: str) -> list[float]:
@@ -61,32 +61,32 @@ def main() -> None:
           f"{len(base.scenarios)} scenarios of {base.duration} s, aggregate {base.objective.aggregate}\n")
     laws = list(outcomes)
     _row("", [law.value for law in laws])
-    _row("wall time [s] (limit 180 for the shipped study)", [f"{outcomes[l].seconds:.1f}" for l in laws])
+    _row("wall time [s] (limit 180 for the shipped study)", [f"{outcomes[lw].seconds:.1f}" for lw in laws])
     _row("evaluations / s (each = tuning robots x scenarios)",
-         [f"{outcomes[l].result.evaluations / outcomes[l].seconds:.1f}" for l in laws])
+         [f"{outcomes[lw].result.evaluations / outcomes[lw].seconds:.1f}" for lw in laws])
     for which in ("tuning", "held-out"):
         _row(f"objective paper -> tuned ({which})",
-             [f"{float(outcomes[l].evaluations[f'start/{which}'].objective[0]):.4g} -> "
-              f"{float(outcomes[l].evaluations[f'tuned/{which}'].objective[0]):.4g}" for l in laws])
+             [f"{float(outcomes[lw].evaluations[f'start/{which}'].objective[0]):.4g} -> "
+              f"{float(outcomes[lw].evaluations[f'tuned/{which}'].objective[0]):.4g}" for lw in laws])
         _row(f"improvement over the paper's gains ({which}) [%]",
-             [f"{100 * outcomes[l].improvement(which):.1f}" for l in laws])
+             [f"{100 * outcomes[lw].improvement(which):.1f}" for lw in laws])
     for which in ("start", "tuned"):
         cells = []
-        for l in laws:
-            cert = outcomes[l].linear[f"{which}/tuning"].certificate
-            held = outcomes[l].linear[f"{which}/held-out"].certificate
+        for lw in laws:
+            cert = outcomes[lw].linear[f"{which}/tuning"].certificate
+            held = outcomes[lw].linear[f"{which}/held-out"].certificate
             cells.append(f"{cert.decay_rate:.3g} / {held.decay_rate:.3g}" if cert.certified else "not certified")
         _row(f"certified decay tuning/held-out [1/s] ({'paper' if which == 'start' else 'tuned'})", cells)
     names = [sc.name for sc in base.scenarios]
     print("\n  joint 1: nominal robot / worst tuning robot / worst held-out robot, per scenario")
     for index, unit, scale in (("amp", "mrad", 1e3), ("overshoot", "%", 1.0), ("e_ss", "mrad", 1e3),
                                ("t_s", "s", 1.0)):
-        for l in laws:
+        for lw in laws:
             for which in ("start", "tuned"):
-                v = _joint1(outcomes[l], which, index)
+                v = _joint1(outcomes[lw], which, index)
                 cells = "   ".join(f"{name}: " + " / ".join(f"{scale * x:.3g}" for x in v[3 * s:3 * s + 3])
                                    for s, name in enumerate(names))
-                label = f"{index} [{unit}] {l.value} {'paper' if which == 'start' else 'tuned'}"
+                label = f"{index} [{unit}] {lw.value} {'paper' if which == 'start' else 'tuned'}"
                 print(f"  {label:<34}{cells}")
     if args.executor:
         study = base.with_overrides(budget=10 * base.optimiser.popsize * base.dimension)
@@ -101,7 +101,7 @@ def main() -> None:
             dt = time.perf_counter() - t0
             print(f"  executor: {label:<36} {res.evaluations} evaluations in {dt:.1f} s "
                   f"({res.evaluations / dt:.1f} /s), best {res.fun:.5g}")
-    best = {l: np.round(outcomes[l].x_tuned, 4).tolist() for l in laws}
+    best = {lw: np.round(outcomes[lw].x_tuned, 4).tolist() for lw in laws}
     print(f"\n  tuned scalars: {best}")
 
 

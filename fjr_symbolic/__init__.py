@@ -14,12 +14,16 @@ Data flows one way::
                                v                                              v
             laws (PBC-LSE (29), PBC (28), EGC (52), PID (53)) as named casadi.Functions
                                |
-          +--------------------+----------------------+
-          v                    v                      v
-    verify/ (proof        sim/ -> metrics -> tune   codegen/ (C for the
-    obligations)          (closed loop at 1 kHz)     firmware)
+          +--------------------+-----------------------------+
+          v                    v                             v
+    verify/ (proof        sim/: Scenario -> closed loop    codegen/ (C from template
+    obligations)          at 1 kHz; linear -> modes;       files, one fjr_params
+                          metrics -> tune/ (study, space,  layout)
+                          objective, LMI certificate)
 
-The three branches never import each other; ``cli`` (and the report) sit on top.
+``checks`` (every input check) and ``defaults`` (the named default numbers) serve every
+stage.  The three branches never import each other; ``cli`` and ``report`` sit on top and
+reach the branches through their package faces.
 """
 
 from fjr_symbolic.errors import FJRInputError

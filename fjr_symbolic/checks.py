@@ -122,7 +122,7 @@ def vector(x: object, source: str, where: str, length: int | None = None) -> tup
     if isinstance(x, (str, bytes, Mapping)):
         raise FJRInputError(source, where, f"must be a list of numbers, got {x!r}")
     try:
-        out = tuple(float(v) for v in x)  # type: ignore[union-attr]
+        out = tuple(float(v) for v in x)  # type: ignore[attr-defined]
     except (TypeError, ValueError):
         raise FJRInputError(source, where, f"must be a list of numbers, got {x!r}") from None
     if len(out) == 0 or not all(math.isfinite(v) for v in out):
@@ -134,7 +134,7 @@ def vector(x: object, source: str, where: str, length: int | None = None) -> tup
 
 def numbers(x: object, source: str, where: str) -> tuple[float, ...]:
     """A number or a list of numbers (not checked for finiteness), as a tuple of floats."""
-    seq = x if isinstance(x, list) else [x]
+    seq: list[Any] = x if isinstance(x, list) else [x]
     for v in seq:
         if not is_number(v):
             raise FJRInputError(source, where, f"must be a number or a list of numbers, got {x!r}")

@@ -3,14 +3,14 @@
 A gains file has one table per law, ``[pbc_lse]``, ``[pbc]``, ``[egc]``, ``[pid]``; a
 table may be left out, and then that law cannot be run from the file.  Per-joint gains
 are lists with one entry per joint; all gains must be finite and positive.  The paper's
-gains (PAPER.md section 7) are the built-in default, :func:`paper_gains`.
+gains (the paper's section 7, Tables 1-3) are the built-in default, :func:`paper_gains`.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import MISSING, dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields, replace
 from enum import Enum
 from importlib import resources
 from pathlib import Path
@@ -41,7 +41,7 @@ class LawName(str, Enum):
 
 
 @dataclass(frozen=True)
-class LawGains:
+class _LawGains:
     """Gains of one law (the base class): common validation; subclasses list their per-joint and scalar gains."""
 
     VECTOR: ClassVar[tuple[str, ...]] = ()
@@ -110,7 +110,7 @@ def _check_positive(src: str, where: str, x: Any) -> None:
 
 
 @dataclass(frozen=True)
-class PBCLSEGains(LawGains):
+class PBCLSEGains(_LawGains):
     """Gains of PBC-LSE, eq. (29) with (25) and (32)."""
 
     VECTOR: ClassVar[tuple[str, ...]] = ("Kp", "Kd", "S", "Gamma", "Km", "rho")
@@ -140,7 +140,7 @@ class PBCLSEGains(LawGains):
 
 
 @dataclass(frozen=True)
-class PBCGains(LawGains):
+class PBCGains(_LawGains):
     """Gains of PBC, eq. (28) with (25)."""
 
     VECTOR: ClassVar[tuple[str, ...]] = ("Kp", "Kd", "S", "Gamma", "Km")
@@ -166,7 +166,7 @@ class PBCGains(LawGains):
 
 
 @dataclass(frozen=True)
-class EGCGains(LawGains):
+class EGCGains(_LawGains):
     """Gains of PD with exact gravity cancellation, eq. (52)."""
 
     VECTOR: ClassVar[tuple[str, ...]] = ("Kp", "Kd")
@@ -181,7 +181,7 @@ class EGCGains(LawGains):
 
 
 @dataclass(frozen=True)
-class PIDGains(LawGains):
+class PIDGains(_LawGains):
     """Gains of the PID with gravity feed-forward, eq. (53)."""
 
     VECTOR: ClassVar[tuple[str, ...]] = ("Kp", "Ki", "Kd")
@@ -198,7 +198,9 @@ class PIDGains(LawGains):
 
 
 LawGains = PBCLSEGains | PBCGains | EGCGains | PIDGains
-GAIN_CLASSES: Mapping[LawName, type[LawGains]] = MappingProxyType({c.LAW: c for c in (PBCLSEGains, PBCGains, EGCGains, PIDGains)})
+"""The gains of any one law (the type of a GainSet entry, of GAIN_CLASSES values' instances)."""
+GAIN_CLASSES: Mapping[LawName, type[LawGains]] = MappingProxyType(
+    {c.LAW: c for c in (PBCLSEGains, PBCGains, EGCGains, PIDGains)})
 
 
 def law_gain_names(law: LawName | str) -> tuple[str, ...]:
@@ -235,6 +237,11 @@ class GainSet:
             gains.check_joints(n)
         return gains
 
+    def with_gains(self, *gains: LawGains) -> GainSet:
+        """The same set with the tables of ``gains`` (one per law) replaced."""
+        changes: dict[str, Any] = {g.LAW.value: g for g in gains}
+        return replace(self, **changes)
+
     def to_toml(self) -> str:
         """The whole set in the gains-file format."""
         parts = [g.to_toml() for g in (self.pbc_lse, self.pbc, self.egc, self.pid) if g is not None]
@@ -251,7 +258,7 @@ def parse_gains(data: dict[str, Any], source: str = _API) -> GainSet:
     """
     unknown = sorted(set(data) - {law.value for law in LawName})
     if unknown:
-        raise FJRInputError(source, unknown[0], f"unknown table (allowed: {', '.join(l.value for l in LawName)})")
+        raise FJRInputError(source, unknown[0], f"unknown table (allowed: {', '.join(m.value for m in LawName)})")
     laws: dict[str, Any] = {}
     for law, cls in GAIN_CLASSES.items():
         if law.value not in data:
@@ -259,11 +266,12 @@ def parse_gains(data: dict[str, Any], source: str = _API) -> GainSet:
         allowed = [f.name for f in fields(cls) if f.name != "source"]
         required = [f.name for f in fields(cls) if f.default is MISSING]
         table = take(data[law.value], allowed, required, source, f"{law.value}.", word="gain")
-        kwargs = {}
+        kwargs: dict[str, Any] = {}
         for key, value in table.items():
             if key in cls.VECTOR:
                 if not isinstance(value, list):
-                    raise FJRInputError(source, f"{law.value}.{key}", f"must be a list with one entry per joint, got {value!r}")
+                    raise FJRInputError(source, f"{law.value}.{key}",
+                                        f"must be a list with one entry per joint, got {value!r}")
                 kwargs[key] = tuple(value)
             else:
                 kwargs[key] = value
@@ -281,7 +289,7 @@ def load_gains(path: str | Path | None = None) -> GainSet:
 
 
 def paper_gains(n: int = 2) -> GainSet:
-    """The paper's gains (PAPER.md section 7) for ``n`` joints.
+    """The paper's gains (the paper's section 7, Tables 1-3) for ``n`` joints.
 
     The paper's arm has two joints.  For ``n != 2`` joint 1 keeps the paper's joint-1
     gains and every further joint takes the paper's joint-2 gains: a starting point to

@@ -227,7 +227,7 @@ def build_model(robot: RobotDescription, symbolic: bool = False,
     names = ("link_mass", "link_length", "link_com", "link_inertia", "stiffness", "motor_inertia",
              "motor_viscous", "motor_coulomb", "link_viscous", "link_coulomb")
     values = {k: robot.vector(k) for k in names}
-    params, param_values, param_names = ca.SX(0, 1), np.zeros(0), ()
+    params, param_values, param_names = ca.SX(0, 1), np.zeros(0), tuple[str, ...]()
     if symbolic:
         syms = {k: ca.vertcat(*(ca.SX.sym(f"{k}_{i + 1}") for i in range(n))) for k in names}
         grav = ca.SX.sym("gravity")

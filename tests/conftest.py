@@ -15,7 +15,6 @@ from fjr_symbolic.gains import GainSet, paper_gains
 from fjr_symbolic.model import FJRModel, build_model
 from fjr_symbolic.robot import RobotDescription, builtin_robot_path, load_robot
 
-
 TOOLS: dict[str, tuple[tuple[str, ...], str]] = {
     "needs_cc": (("gcc",), "gcc is not installed"),
     "needs_clang": (("clang",), "clang is not installed (apt-get install clang)"),

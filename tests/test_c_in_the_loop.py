@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files
-from fjr_symbolic.codegen.harness import ControllerLib, compile_shared, find_tool
+from fjr_symbolic.codegen.harness import ControllerLib, compile_shared
 from fjr_symbolic.codegen.measure import closed_loop
 from fjr_symbolic.model import build_model
 from fjr_symbolic.sim import Scenario, Simulator

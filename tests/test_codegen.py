@@ -38,7 +38,7 @@ int  fjr_law(const fjr_params *p, const fjr_real q[FJR_NJ], const fjr_real theta
              const fjr_real dq[FJR_NJ], const fjr_real dtheta[FJR_NJ], const fjr_real ep[FJR_NJ],
              fjr_real qbar[FJR_NJ], fjr_real tau[FJR_NJ], fjr_real ep_dot[FJR_NJ]);
 """
-"""The public API of issue 5, verbatim (whitespace-insensitive)."""
+"""The public API of the generated header, verbatim (whitespace-insensitive)."""
 
 
 def _tokens(text: str) -> str:

@@ -19,8 +19,17 @@ import numpy as np
 import pytest
 
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files
-from fjr_symbolic.codegen.harness import (M4_FLAGS, ControllerLib, compile_object, compile_shared, data_symbols,
-                                          find_tool, rk4_plant_step, run, undefined_symbols)
+from fjr_symbolic.codegen.harness import (
+    M4_FLAGS,
+    ControllerLib,
+    compile_object,
+    compile_shared,
+    data_symbols,
+    find_tool,
+    rk4_plant_step,
+    run,
+    undefined_symbols,
+)
 from fjr_symbolic.defaults import NEWTON_CAP
 from fjr_symbolic.energy import energy_functions
 from fjr_symbolic.gains import paper_gains

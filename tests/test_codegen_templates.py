@@ -1,4 +1,4 @@
-"""fjr codegen's template files and the fjr_params layout (issue 15, parts 5 and 6).
+"""fjr codegen's template files and the fjr_params layout (C in template files, one parameter layout, the Newton cap default).
 
 * The template move changed no byte: the committed ``codegen/`` directories are compared byte
   for byte in ``test_codegen.py::test_committed_codegen_is_up_to_date``; the outputs for the

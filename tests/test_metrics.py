@@ -9,8 +9,17 @@ import pytest
 from scipy.optimize import brentq
 
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.metrics import (MetricConfig, control_effort, index_arrays, overshoot_pct, peak_torque,
-                                  residual_amplitude, run_metrics, settling_time, steady_state_error)
+from fjr_symbolic.metrics import (
+    MetricConfig,
+    control_effort,
+    index_arrays,
+    overshoot_pct,
+    peak_torque,
+    residual_amplitude,
+    run_metrics,
+    settling_time,
+    steady_state_error,
+)
 
 DT = 1e-4
 

@@ -16,7 +16,7 @@ BUILTIN = builtin_robot_path().read_text()
 
 
 def test_builtin_gravity_matches_paper_to_3_digits(robot2):
-    # PAPER.md section 7: g(q) = [6.17 sin q1 + 0.53 sin(q1+q2); 0.53 sin(q1+q2)].
+    # the paper, section 7: g(q) = [6.17 sin q1 + 0.53 sin(q1+q2); 0.53 sin(q1+q2)].
     c = robot2.gravity_coefficients()
     assert float(f"{c[0]:.3g}") == 6.17
     assert float(f"{c[1]:.3g}") == 0.53

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import casadi as ca
@@ -19,8 +18,13 @@ from fjr_symbolic.laws import ProxyScheme, build_law_function
 from fjr_symbolic.model import build_model
 from fjr_symbolic.robot import RobotDescription
 from fjr_symbolic.sim import compiled
-from fjr_symbolic.sim.closed_loop import (StateLayout, equilibrium_state, plant_parameter_names, plant_parameters,
-                                          resolution_vector)
+from fjr_symbolic.sim.closed_loop import (
+    StateLayout,
+    equilibrium_state,
+    plant_parameter_names,
+    plant_parameters,
+    resolution_vector,
+)
 from fjr_symbolic.sim.linear import LinearStep
 from fjr_symbolic.sim.plant import plant_identity_residual, simulation_plant
 from fjr_symbolic.sim.scenario import Case, Scenario
@@ -121,7 +125,7 @@ def test_zoh_plant_held_over_each_period(robot2: RobotDescription, gains2: GainS
     zero = np.zeros(2)
     for k in (0, 1, 57, 400, 999):
         x0 = np.concatenate([r.q[:, k], r.theta[:, k], r.dq[:, k], r.dtheta[:, k]])
-        sol = solve_ivp(lambda t, x: np.array(f(x, r.tau[:, k], zero)).ravel(), (0, 1e-3), x0,
+        sol = solve_ivp(lambda t, x, k=k: np.array(f(x, r.tau[:, k], zero)).ravel(), (0, 1e-3), x0,
                         rtol=1e-12, atol=1e-14)
         x1 = np.concatenate([r.q[:, k + 1], r.theta[:, k + 1], r.dq[:, k + 1], r.dtheta[:, k + 1]])
         # to the RK4 error of the sharpest tick (k = 0: Coulomb friction switches on within 0.2 ms)
@@ -129,7 +133,7 @@ def test_zoh_plant_held_over_each_period(robot2: RobotDescription, gains2: GainS
         np.testing.assert_allclose(sol.y[4:, -1], x1[4:], rtol=0, atol=2e-5)
         # holding the next tick's torque instead gives a different motor velocity
         if np.max(np.abs(r.tau[:, k + 1] - r.tau[:, k])) > 0.05:
-            alt = solve_ivp(lambda t, x: np.array(f(x, r.tau[:, k + 1], zero)).ravel(), (0, 1e-3), x0,
+            alt = solve_ivp(lambda t, x, k=k: np.array(f(x, r.tau[:, k + 1], zero)).ravel(), (0, 1e-3), x0,
                             rtol=1e-12, atol=1e-14)
             assert np.max(np.abs(alt.y[6:, -1] - x1[6:])) > 2e-4
 

@@ -7,8 +7,6 @@ encoder count cannot mask or fake an integration error.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
 import numpy as np
 import pytest
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import json
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -119,3 +118,23 @@ def test_compare_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture) -> Non
     assert "--plots" in capsys.readouterr().err
     assert main(["compare", "--qd", "1,2,3"]) == 2
     assert "--qd" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("has_cc", [True, False])
+def test_commands_say_which_backend_ran(has_cc: bool, monkeypatch: pytest.MonkeyPatch,
+                                        capsys: pytest.CaptureFixture) -> None:
+    """No silent fallback: compare (like tune and report) names the backend once, and why."""
+    from fjr_symbolic.sim import compiled
+    compiled.backend_status.cache_clear()
+    if not has_cc:
+        monkeypatch.setattr(compiled, "find_compiler", lambda: None)
+    try:
+        assert main(["compare", "--case", "nominal", "--duration", "0.05", "--ideal"]) == 0
+    finally:
+        compiled.backend_status.cache_clear()
+    err = capsys.readouterr().err
+    assert err.count("simulator backend:") == 1
+    if has_cc:
+        assert "simulator backend: compiled C (" in err
+    else:
+        assert "INTERPRETED" in err and "no C compiler found" in err

@@ -65,7 +65,7 @@ def test_resume_of_another_run_is_refused(run_dir: Path, tmp_path: Path, capsys:
 
 @pytest.mark.parametrize(("args", "message"), [
     (["--budget", "0"], "--budget"),
-    (["--budget", "20"], "budget"),          # less than two generations of the tiny study
+    (["--budget", "8"], "budget"),           # less than two generations even of the smallest population
     (["--workers", "0"], "--workers"),
     (["--seed", "-1"], "--seed"),
     (["--out", "/nonexistent/dir/g.toml"], "--out"),

@@ -10,9 +10,9 @@ import pytest
 from fjr_symbolic.gains import LawName, paper_gains
 from fjr_symbolic.robot import RobotDescription
 from fjr_symbolic.sim.closed_loop import gain_names, gain_vector, plant_parameters
+from fjr_symbolic.sim.linear import LinearStep
 from fjr_symbolic.sim.modes import modes
 from fjr_symbolic.tune.certificate import certify
-from fjr_symbolic.sim.linear import LinearStep
 
 DT = 1e-3
 QD = np.array([0.6, 0.5])

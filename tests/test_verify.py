@@ -16,8 +16,7 @@ from fjr_symbolic.laws.common import LawOutput
 from fjr_symbolic.laws.pbc_lse import pbc_lse
 from fjr_symbolic.model import build_model_from_expressions
 from fjr_symbolic.robot import DriveSpec, builtin_robot_path, load_robot
-from fjr_symbolic.verify import (Method, VerificationReport, VerifyOptions, assert_verified, obligation_names,
-                                 verify)
+from fjr_symbolic.verify import Method, VerificationReport, VerifyOptions, assert_verified, obligation_names, verify
 
 DATA = Path(__file__).parent / "data"
 

@@ -9,8 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from fjr_symbolic.cli import main
-from fjr_symbolic.cli import verify_cmd
+from fjr_symbolic.cli import main, verify_cmd
 from fjr_symbolic.laws.common import LawOutput
 from fjr_symbolic.laws.pbc_lse import pbc_lse
 from fjr_symbolic.verify import obligation_names

@@ -9,7 +9,7 @@ import sys
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GainSet, load_gains, paper_gains
 from fjr_symbolic.robot import RobotDescription, load_robot
-from fjr_symbolic.sim.compiled import Backend, backend_status
+from fjr_symbolic.sim import Backend, backend_status
 
 
 def add_robot_args(parser: argparse.ArgumentParser, gains: bool = True) -> None:

@@ -16,9 +16,7 @@ from pathlib import Path
 from fjr_symbolic.cli.common import add_robot_args, load_inputs, report_backend
 from fjr_symbolic.cli.simulate_cmd import CLI, add_scenario_args, scenario_from_args
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.sim.compare import LAW_ORDER, format_tables, run_comparison, write_plots
-from fjr_symbolic.sim.scenario import Case
-from fjr_symbolic.sim.modes import law_modes, modes_table
+from fjr_symbolic.sim import LAW_ORDER, Case, format_tables, law_modes, modes_table, run_comparison, write_plots
 
 
 def register(sub: argparse._SubParsersAction) -> None:

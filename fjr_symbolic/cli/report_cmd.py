@@ -18,7 +18,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "the gain tuning and the generated C, with timings, into DIR/index.html "
                                    "(self-contained) and DIR/report.md.")
     add_robot_args(p)
-    p.add_argument("--study", metavar="FILE", help="tuning study (TOML); default: the shipped study of the built-in robot (tuning/paper_2dof.toml)")
+    p.add_argument("--study", metavar="FILE",
+                   help="tuning study (TOML); default: the shipped study (tuning/paper_2dof.toml)")
     p.add_argument("--out", metavar="DIR", default="report", help="output directory (default: report)")
     p.add_argument("--budget", type=int, help="tuning budget (overrides the study's; a quick look: --budget 30)")
     p.add_argument("--qd", metavar="Q1,Q2,...", help="set point q_d [rad]; default 0.6,0.5 (the paper's)")

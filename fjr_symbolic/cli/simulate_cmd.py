@@ -17,9 +17,7 @@ from fjr_symbolic.gains import LawName
 from fjr_symbolic.laws.common import ProxyScheme
 from fjr_symbolic.metrics import RunMetrics
 from fjr_symbolic.robot import RobotDescription
-from fjr_symbolic.sim.compiled import Backend
-from fjr_symbolic.sim.scenario import Case, Scenario
-from fjr_symbolic.sim.simulator import SimResult, Simulator
+from fjr_symbolic.sim import Backend, Case, Scenario, SimResult, Simulator
 
 CLI = "<command line>"
 
@@ -84,7 +82,8 @@ def format_metrics(metrics: RunMetrics) -> str:
     lines = ["joint       Amp [rad]    e_ss [rad]    t_s [s]   overshoot [%]   peak |tau| [Nm]"]
     for i, j in enumerate(metrics.joints, start=1):
         ts = f"{j.t_s:9.3f}" if math.isfinite(j.t_s) else "    never"
-        lines.append(f"{i:5d}   {j.amp:11.4f}   {j.e_ss:11.5f}   {ts}   {j.overshoot_pct:13.3f}   {j.peak_torque:15.3f}")
+        lines.append(f"{i:5d}   {j.amp:11.4f}   {j.e_ss:11.5f}   {ts}   {j.overshoot_pct:13.3f}   "
+                     f"{j.peak_torque:15.3f}")
     lines.append(f"effort int tau^T tau dt = {metrics.effort:.4g} Nm^2 s, "
                  f"torque saturated in {100 * metrics.saturated_fraction:.2f} % of the periods")
     return "\n".join(lines)

@@ -10,7 +10,6 @@ tuning and held-out sets, certified decay rates, modes) and the step-response pl
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from pathlib import Path
 
@@ -29,7 +28,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "scenarios, with a saturation limit and a certified stability margin; "
                                    "reports paper vs tuned gains on the tuning and the held-out robots.")
     add_robot_args(p, gains=True)
-    p.add_argument("--study", metavar="FILE", help="study file (TOML); default: the shipped study of the built-in robot (tuning/paper_2dof.toml)")
+    p.add_argument("--study", metavar="FILE",
+                   help="study file (TOML); default: the shipped study (tuning/paper_2dof.toml)")
     p.add_argument("--out", metavar="FILE", default="tuned_gains.toml",
                    help="gains file to write (default tuned_gains.toml); report <out>.md, plots <out>.png")
     p.add_argument("--budget", type=int, help="candidates the global search may evaluate (overrides the study)")
@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
         ckpt = out.with_name(f"{out.name}.{law.value}.ckpt.npz")
         outcomes.append(tune(robot, st, start, checkpoint=ckpt, resume=args.resume, workers=args.workers,
                              progress=not args.quiet))
-    tuned_set = dataclasses.replace(gainset, **{o.study.law.value: o.tuned for o in outcomes})
+    tuned_set = gainset.with_gains(*(o.tuned for o in outcomes))
     save_gains(tuned_set, out)
     text = "\n".join(outcome_report(o) for o in outcomes)
     if not args.no_plot:

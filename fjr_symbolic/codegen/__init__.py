@@ -24,6 +24,9 @@ errors, defaults), never ``verify`` or ``sim``.
 """
 
 from fjr_symbolic.codegen.generator import FILES, GeneratedController, generate, write_files
+from fjr_symbolic.codegen.harness import ControllerLib, compile_shared, find_tool
+from fjr_symbolic.codegen.measure import closed_loop, m4_size, measure_controller
 from fjr_symbolic.codegen.options import CodegenOptions, Precision
 
-__all__ = ["FILES", "CodegenOptions", "GeneratedController", "Precision", "generate", "write_files"]
+__all__ = ["FILES", "CodegenOptions", "ControllerLib", "GeneratedController", "Precision", "closed_loop",
+           "compile_shared", "find_tool", "generate", "m4_size", "measure_controller", "write_files"]

@@ -135,7 +135,7 @@ class ControllerLib:
     def params_dict(self, p: ctypes.Structure) -> dict[str, np.ndarray]:
         """The struct as name -> float array (``newton_max_iter`` as a 1-array)."""
         out = {}
-        for k, m in param_fields(self.law, self.n):
+        for k, _ in param_fields(self.law, self.n):
             v = getattr(p, k)
             out[k] = np.array(list(v) if isinstance(v, ctypes.Array) else [v], dtype=float)
         return out

@@ -73,7 +73,7 @@ def banner_values(info: HeaderInfo) -> dict[str, str]:
 
 
 def header(info: HeaderInfo) -> str:
-    """``fjr_controller.h``: the public API (the contract of issue 5)."""
+    """``fjr_controller.h``: the public API (a contract: firmware links against it)."""
     _, title, eq = LAW_TITLES[info.law]
     layout = info.layout
     return render("fjr_controller.in.h", {

@@ -12,9 +12,15 @@ from pathlib import Path
 
 import numpy as np
 
-from fjr_symbolic.codegen import CodegenOptions, generate, write_files
-from fjr_symbolic.codegen.harness import find_tool
-from fjr_symbolic.codegen.measure import m4_size, measure_controller
+from fjr_symbolic.codegen import (
+    CodegenOptions,
+    Precision,
+    find_tool,
+    generate,
+    m4_size,
+    measure_controller,
+    write_files,
+)
 from fjr_symbolic.energy import energy_functions
 from fjr_symbolic.gains import GainSet
 from fjr_symbolic.metrics import RunMetrics
@@ -136,7 +142,7 @@ def codegen_section(robot: RobotDescription, gains: GainSet, qd: tuple[float, ..
         work = Path(tmp)
         double, single = work / "double", work / "single"
         paths = write_files(generate(robot, gains, CodegenOptions(qd=qd)), double)
-        write_files(generate(robot, gains, CodegenOptions(qd=qd, precision="single")), single)
+        write_files(generate(robot, gains, CodegenOptions(qd=qd, precision=Precision.SINGLE)), single)
         blocks.append(table(["file", "bytes"], [[p.name, p.stat().st_size] for p in paths],
                             caption="fjr codegen output (double precision)"))
         header = (double / "fjr_controller.h").read_text()

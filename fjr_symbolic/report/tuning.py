@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import tempfile
 from pathlib import Path
 
@@ -32,7 +31,7 @@ def tuning_section(robot: RobotDescription, gains: GainSet, study: Study, out_di
     """
     outcomes = [tune(robot, study_for_law(study, law), gains.for_law(law, robot.n), workers=workers)
                 for law in LAWS]
-    tuned = dataclasses.replace(gains, **{o.study.law.value: o.tuned for o in outcomes})
+    tuned = gains.with_gains(*(o.tuned for o in outcomes))
     out_dir.mkdir(parents=True, exist_ok=True)
     save_gains(tuned, out_dir / "tuned_gains.toml")
     rows = []

@@ -25,17 +25,26 @@
 Callers outside the branch import from this face.
 """
 
-from fjr_symbolic.sim.closed_loop import (STATE_BLOCKS, StateLayout, build_horizon, build_tick, gain_names,
-                                          gain_vector, plant_parameter_names, plant_parameters)
+from fjr_symbolic.sim.closed_loop import (
+                                          STATE_BLOCKS,
+                                          StateLayout,
+                                          build_horizon,
+                                          build_tick,
+                                          gain_names,
+                                          gain_vector,
+                                          plant_parameter_names,
+                                          plant_parameters,
+                                          resolution_vector,
+)
 from fjr_symbolic.sim.compare import LAW_ORDER, PAPER_TABLES, TABLES, format_tables, run_comparison, write_plots
 from fjr_symbolic.sim.compiled import Backend, BackendStatus, LoadInfo, backend_status
 from fjr_symbolic.sim.linear import Linearisation, LinearStep, linear_step
-from fjr_symbolic.sim.modes import Mode, law_modes, modes, modes_table, spectral_decay_rate
+from fjr_symbolic.sim.modes import Mode, check_matrices, law_modes, modes, modes_table, spectral_decay_rate
 from fjr_symbolic.sim.scenario import Case, Scenario
 from fjr_symbolic.sim.simulator import BatchResult, SimResult, Simulator, simulate
 
 __all__ = ["LAW_ORDER", "PAPER_TABLES", "STATE_BLOCKS", "TABLES", "Backend", "BackendStatus", "BatchResult", "Case",
            "LinearStep", "Linearisation", "LoadInfo", "Mode", "Scenario", "SimResult", "Simulator", "StateLayout",
-           "backend_status", "build_horizon", "build_tick", "format_tables", "gain_names", "gain_vector", "law_modes",
-           "linear_step", "modes", "modes_table", "plant_parameter_names", "plant_parameters", "run_comparison",
-           "simulate", "spectral_decay_rate", "write_plots"]
+           "backend_status", "build_horizon", "build_tick", "check_matrices", "format_tables", "gain_names",
+           "gain_vector", "law_modes", "linear_step", "modes", "modes_table", "plant_parameter_names",
+           "plant_parameters", "resolution_vector", "run_comparison", "simulate", "spectral_decay_rate", "write_plots"]

@@ -31,9 +31,9 @@ class BufferedCall:
         self.inputs = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
         self.outputs = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
         for i, a in enumerate(self.inputs):
-            self._buf.set_arg(i, memoryview(a))
+            self._buf.set_arg(i, a.data)
         for i, a in enumerate(self.outputs):
-            self._buf.set_res(i, memoryview(a))
+            self._buf.set_res(i, a.data)
         self._index = {name: i for i, name in enumerate(fn.name_in())}
         self._out_index = {name: i for i, name in enumerate(fn.name_out())}
 

@@ -102,7 +102,7 @@ def gain_vector(law: LawName | str, gains: object, n: int) -> np.ndarray:
     law = LawName(law)
     if not isinstance(gains, GAIN_CLASSES[law]):
         raise TypeError(f"gains for {law.value} must be {GAIN_CLASSES[law].__name__}, got {type(gains).__name__}")
-    gains.check_joints(n)  # type: ignore[attr-defined]
+    gains.check_joints(n)
     parts = []
     for k in gain_names(law):
         parts.append(np.atleast_1d(np.asarray(getattr(gains, k), dtype=float)))

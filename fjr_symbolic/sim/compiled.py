@@ -19,6 +19,7 @@ CasADi's virtual machine (``Backend.INTERPRETED``), about 10x slower, same numbe
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -27,7 +28,6 @@ import subprocess
 import tempfile
 import time
 from collections.abc import Callable, Mapping
-import functools
 from dataclasses import dataclass
 from enum import Enum
 from importlib import resources

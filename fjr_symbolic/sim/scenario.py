@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from enum import Enum
+from typing import Any
 
 import numpy as np
 
@@ -170,6 +171,6 @@ class Scenario:
         start [s] and the length [s] of the pulse.  In the nominal case the torque is zero."""
         return np.concatenate([self.disturbance_vector(), [self.disturbance_start, self.disturbance_duration]])
 
-    def with_(self, **changes: object) -> Scenario:
+    def with_(self, **changes: Any) -> Scenario:
         """A copy with some fields changed (validated again)."""
         return replace(self, **changes)

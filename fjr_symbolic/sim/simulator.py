@@ -16,7 +16,7 @@ gains may be the law's gain dataclass or a raw vector in the order of
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import casadi as ca
@@ -27,9 +27,17 @@ from fjr_symbolic.gains import GAIN_CLASSES, GainSet, LawName
 from fjr_symbolic.metrics import MetricConfig, RunMetrics, index_arrays, run_metrics
 from fjr_symbolic.robot import RobotDescription
 from fjr_symbolic.sim.batch import DEFAULT_THREADS, BufferedCall, mapped
-from fjr_symbolic.sim.closed_loop import (HORIZON_INPUTS, StateLayout, build_horizon, build_tick, gain_names,
-                                          gain_vector, plant_parameters,
-                                          resolution_vector, uses_ideal_sensors)
+from fjr_symbolic.sim.closed_loop import (
+    HORIZON_INPUTS,
+    StateLayout,
+    build_horizon,
+    build_tick,
+    gain_names,
+    gain_vector,
+    plant_parameters,
+    resolution_vector,
+    uses_ideal_sensors,
+)
 from fjr_symbolic.sim.compiled import Backend, LoadInfo, obtain
 from fjr_symbolic.sim.scenario import Scenario
 
@@ -227,7 +235,7 @@ class Simulator:
                 "resolution": resolution_vector(self.robot), "filter_tc": np.array([sc.velocity_filter])}
 
     # ----------------------------------------------------------------- running
-    def _check_overrides(self, overrides: dict[str, object]) -> None:
+    def _check_overrides(self, overrides: Mapping[str, object]) -> None:
         """The time axis and the RK4 substeps are built from ``scenario.dt``: refuse another dt."""
         unknown = sorted(set(overrides) - set(HORIZON_INPUTS))
         if unknown:
@@ -280,7 +288,8 @@ class Simulator:
         traj = call.get("traj").reshape(6 * n, B, T).transpose(1, 0, 2)
         qd = np.broadcast_to(np.asarray(base["qd"], dtype=float).reshape(n, -1).T, (B, n)).copy()
         q0 = np.broadcast_to(np.asarray(base["x0"], dtype=float).reshape(4 * n, -1)[:n].T, (B, n)).copy()
-        return BatchResult(self.law, self.scenario, self.t, *self._split(traj), qd, q0)
+        q, theta, dq, dtheta, tau, sat = self._split(traj)
+        return BatchResult(self.law, self.scenario, self.t, q, theta, dq, dtheta, tau, sat, qd, q0)
 
     def _split(self, traj: np.ndarray) -> tuple[np.ndarray, ...]:
         n = self.robot.n

@@ -1,3 +1,4 @@
+
 """The common-Lyapunov certificate of the sampled closed loop (an LMI).
 
 Near the equilibrium (51) every saturation of the laws is the identity, so the sampled
@@ -30,7 +31,7 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg
 
-from fjr_symbolic.sim.modes import check_matrices, spectral_decay_rate
+from fjr_symbolic.sim import check_matrices, spectral_decay_rate
 
 
 @dataclass(frozen=True)

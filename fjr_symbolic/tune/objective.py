@@ -34,13 +34,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fjr_symbolic.gains import LawName
+from fjr_symbolic.gains import LawGains, LawName
 from fjr_symbolic.robot import RobotDescription
-from fjr_symbolic.gains import LawGains
-from fjr_symbolic.sim import Scenario, Simulator
-from fjr_symbolic.sim.closed_loop import gain_vector, resolution_vector
-from fjr_symbolic.sim.linear import linear_step
-from fjr_symbolic.sim.modes import spectral_decay_rate
+from fjr_symbolic.sim import (
+    BatchResult,
+    Scenario,
+    Simulator,
+    gain_vector,
+    linear_step,
+    resolution_vector,
+    spectral_decay_rate,
+)
 from fjr_symbolic.tune.perturb import param_matrix
 from fjr_symbolic.tune.space import gains_from_vector, set_points
 from fjr_symbolic.tune.study import Study
@@ -116,9 +120,13 @@ class TuneProblem:
         rates = self.decay_rates(G)
         return score(self.study, ind, rates)
 
-    def simulate(self, G: np.ndarray, return_batches: bool = False) -> dict[str, np.ndarray] | tuple:
+    def simulate(self, G: np.ndarray) -> dict[str, np.ndarray]:
         """Indexes of gain vectors ``G`` (C, G) on every robot x scenario, arrays (C, R, S, ...)."""
-        study, n = self.study, self.robot.n
+        return self.simulate_batches(G, keep=False)[0]
+
+    def simulate_batches(self, G: np.ndarray, keep: bool = True) -> tuple[dict[str, np.ndarray], list[BatchResult]]:
+        """The indexes of :meth:`simulate` and, with ``keep``, the simulator's batches (in column order)."""
+        study = self.study
         sim = _simulator(self.robot, study.law, sim_scenario(study), self.threads)
         C, R, S = G.shape[0], len(self.robots), len(study.scenarios)
         plants = param_matrix(self.robots)                                   # (R, P)
@@ -136,11 +144,11 @@ class TuneProblem:
             for k, v in b.indexes().items():
                 out.setdefault(k, []).append(v)
             out.setdefault("chatter", []).append(torque_chatter(b.tau, study.duration))
-            if return_batches:
+            if keep:
                 batches.append(b)
         ind = {k: np.concatenate(v).reshape(C, R, S, *v[0].shape[1:]) for k, v in out.items()}
         ind["overshoot"] = ind.pop("overshoot_pct")
-        return (ind, batches) if return_batches else ind
+        return ind, batches
 
     def decay_rates(self, G: np.ndarray) -> np.ndarray:
         """Slowest decay rate of the linearised loop of each candidate x robot, (C, R) [1/s].

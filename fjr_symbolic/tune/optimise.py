@@ -330,7 +330,7 @@ def optimise(objective: BatchObjective, space: SearchSpace, settings: OptimiserS
                 x_best, f_best = space.to_physical(np.clip(pol.x, *np.array(bounds).T)), float(pol.fun)
     finally:
         bar.close()
-        if own_pool:
+        if own_pool and pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
     X = np.concatenate(ev.X) if ev.X else np.zeros((0, d))
     F = np.concatenate(ev.F) if ev.F else np.zeros(0)

@@ -14,14 +14,12 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from fjr_symbolic.sim.linear import linear_step
-from fjr_symbolic.sim.modes import Mode, modes, spectral_decay_rate
+from fjr_symbolic.sim import Mode, linear_step, modes, spectral_decay_rate
 from fjr_symbolic.tune.certificate import Certificate, certify
 from fjr_symbolic.tune.objective import PER_JOINT, Evaluation, TuneProblem, sim_scenario
 from fjr_symbolic.tune.perturb import param_matrix
@@ -178,7 +176,7 @@ def plot_steps(problem: TuneProblem, gains: dict[str, np.ndarray], path: Path) -
     S, n = len(study.scenarios), study.n
     fig, axes = plt.subplots(n + 1, S, figsize=(5.5 * S, 2.6 * (n + 1)), squeeze=False, sharex=True)
     for name, x in gains.items():
-        _, batches = nominal.simulate(nominal.gain_vectors(np.asarray(x)[None]), return_batches=True)
+        _, batches = nominal.simulate_batches(nominal.gain_vectors(np.asarray(x)[None]))
         b = batches[0]
         for s in range(S):
             for j in range(n):

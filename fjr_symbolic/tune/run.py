@@ -29,9 +29,9 @@ import numpy as np
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GAIN_CLASSES, LawGains, LawName
 from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.sim import modes_table
 from fjr_symbolic.tune.objective import Evaluation, TuneProblem
 from fjr_symbolic.tune.optimise import OptimResult, SearchSpace, optimise
-from fjr_symbolic.sim.modes import modes_table
 from fjr_symbolic.tune.perturb import RobotSets, robot_sets
 from fjr_symbolic.tune.report import LinearReport, compare_table, linear_analysis, select_certified
 from fjr_symbolic.tune.space import gains_from_vector, search_bounds, vector_from_gains
@@ -174,7 +174,8 @@ def outcome_summary(o: TuneOutcome) -> list[str]:
     if "start/held-out" in ev:
         lines.append(f"objective on the held-out set ({len(o.sets.held_out)} robots, never seen by the search): "
                      f"start {float(ev['start/held-out'].objective[0]):.4g} -> tuned "
-                     f"{float(ev['tuned/held-out'].objective[0]):.4g}  ({100 * o.improvement('held-out'):.1f} % better)")
+                     f"{float(ev['tuned/held-out'].objective[0]):.4g}  "
+                     f"({100 * o.improvement('held-out'):.1f} % better)")
     cert = o.linear["tuned/tuning"].certificate
     bound = s.objective.min_decay_rate
     if cert.certified:

@@ -11,6 +11,7 @@ from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GAIN_CLASSES, LawGains
 from fjr_symbolic.tune.study import Study
 
+
 def search_bounds(study: Study) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Flattened (lower, upper, log-flag) arrays of the tuned scalars, in :attr:`Study.tune` order."""
     lo = np.concatenate([np.asarray(b.lower) for b in study.tune])

@@ -18,10 +18,10 @@ from fjr_symbolic.checks import API, integer, number
 from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GAIN_CLASSES, LawName
-from fjr_symbolic.sim.scenario import Case, Scenario
+from fjr_symbolic.sim import Case, Scenario
 
 INDEXES: tuple[str, ...] = ("amp", "e_ss", "t_s", "overshoot", "effort", "chatter")
-"""The indexes an objective may weigh: the paper's four (PAPER.md section 7), the control
+"""The indexes an objective may weigh: the paper's four (the paper's section 7), the control
 effort ``int tau^T tau dt`` and the torque chatter (total variation of tau_m per second,
 per joint: ``sum_k |tau_{k+1} - tau_k| / duration``), which catches gains that buy small
 indexes with a torque that flips at the control rate on the encoder quantisation."""
@@ -129,7 +129,8 @@ class Objective:
         for label, pairs in (("weights", self.weights), ("scales", self.scales)):
             for key, value in pairs:
                 if key not in INDEXES:
-                    raise FJRInputError(src, f"objective.{label}.{key}", f"unknown index (allowed: {', '.join(INDEXES)})")
+                    raise FJRInputError(src, f"objective.{label}.{key}",
+                                        f"unknown index (allowed: {', '.join(INDEXES)})")
                 number(value, src, f"objective.{label}.{key}", 0.0, lo_open=(label == "scales"))
         if not any(w > 0 for _, w in self.weights):
             raise FJRInputError(src, "objective.weights", "at least one weight must be > 0")

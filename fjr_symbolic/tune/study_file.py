@@ -62,9 +62,16 @@ from fjr_symbolic.checks import API, boolean, enum_value, integer, is_number, nu
 from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GAIN_CLASSES, LawName
-from fjr_symbolic.sim.scenario import Case, Scenario
-from fjr_symbolic.tune.study import (INDEXES, GainBounds, Objective, OptimiserSettings, Study, Uncertainty,
-                                     check_simulation)
+from fjr_symbolic.sim import Case, Scenario
+from fjr_symbolic.tune.study import (
+    INDEXES,
+    GainBounds,
+    Objective,
+    OptimiserSettings,
+    Study,
+    Uncertainty,
+    check_simulation,
+)
 
 _TOP = ("name", "law", "budget", "seed", "simulation", "tune", "fixed", "scenario", "uncertainty", "objective",
         "optimiser")
@@ -139,8 +146,8 @@ def parse_study(data: dict[str, Any], source: str = API) -> Study:
     unc_tab = take(top.get("uncertainty", {}), tuple(f.name for f in fields(Uncertainty) if f.name != "source"),
                    (), source, "uncertainty.")
     _number_keys(unc_tab, Uncertainty.SPREADS, source, "uncertainty.")
-    unc = Uncertainty(**{k: (float(v) if k in Uncertainty.SPREADS else v) for k, v in unc_tab.items()},
-                      source=source)
+    unc_kw: dict[str, Any] = {k: (float(v) if k in Uncertainty.SPREADS else v) for k, v in unc_tab.items()}
+    unc = Uncertainty(**unc_kw, source=source)
     obj_tab = take(top.get("objective", {}), ("aggregate", "weights", "scales", "saturation_fraction",
                                               "min_decay_rate", "penalty"), ("weights",), source, "objective.")
     pairs = {}
@@ -149,9 +156,9 @@ def parse_study(data: dict[str, Any], source: str = API) -> Study:
         _number_keys(tab, tuple(tab), source, f"objective.{label}.")
         pairs[label] = tuple((k, float(v)) for k, v in tab.items())
     _number_keys(obj_tab, ("saturation_fraction", "min_decay_rate", "penalty"), source, "objective.")
-    objective = Objective(weights=pairs["weights"], scales=pairs["scales"], source=source,
-                          **{k: (float(v) if is_number(v) else v) for k, v in obj_tab.items()
-                             if k not in ("weights", "scales")})
+    obj_kw: dict[str, Any] = {k: (float(v) if is_number(v) else v) for k, v in obj_tab.items()
+                              if k not in ("weights", "scales")}
+    objective = Objective(weights=pairs["weights"], scales=pairs["scales"], source=source, **obj_kw)
     opt_kw = take(top.get("optimiser", {}), tuple(f.name for f in fields(OptimiserSettings) if f.name != "source"),
                   (), source, "optimiser.")
     if "mutation" in opt_kw:
