@@ -136,7 +136,9 @@ def _mark_unused(block: str) -> str:
     """Insert ``(void)p;`` for each unused parameter of a kernel (CasADi's -Wextra issue)."""
     lines = block.splitlines()
     head = next(k for k, line in enumerate(lines) if _FUNC_START.match(line))
-    params = [p.split()[-1].lstrip("*") for p in _FUNC_START.match(lines[head]).group(4).split(",")]
+    start = _FUNC_START.match(lines[head])
+    assert start is not None  # found by the same pattern just above
+    params = [p.split()[-1].lstrip("*") for p in start.group(4).split(",")]
     body = "\n".join(lines[head + 1:])
     unused = [p for p in params if not re.search(rf"\b{p}\b", body)]
     k = head + 1

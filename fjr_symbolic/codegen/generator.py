@@ -94,6 +94,8 @@ def build_info(robot: RobotDescription, gains: GainSet, options: CodegenOptions)
     n = robot.n
     options.check_joints(n)
     g = gains.for_law(options.law, n)
+    if not isinstance(g, (PBCLSEGains, PBCGains)):
+        raise FJRInputError(gains.source, "law", f"fjr codegen generates PBC-LSE or PBC, not {options.law}")
     cap = options.cap_for(g.newton_max_iter)
     if g.newton_max_iter > cap:
         raise FJRInputError(getattr(g, "source", "<api>"), f"{options.law}.newton_max_iter",

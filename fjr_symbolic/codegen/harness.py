@@ -75,7 +75,8 @@ def param_fields(law: str, n: int) -> list[tuple[str, int]]:
     return [(f.name, 0 if f.c_type == "int" else (n if f.vector else 1)) for f in param_layout(law).fields]
 
 
-def params_struct(law: str, n: int, real: type = ctypes.c_double) -> type[ctypes.Structure]:
+def params_struct(law: str, n: int, real: type[ctypes.c_double] | type[ctypes.c_float] = ctypes.c_double
+                  ) -> type[ctypes.Structure]:
     """The ctypes twin of ``fjr_params`` (:func:`fjr_symbolic.codegen.layout.param_layout`) for
     ``n`` joints with ``fjr_real`` = ``real``."""
     return type("Params", (ctypes.Structure,), {"_fields_": [
@@ -108,7 +109,10 @@ class ControllerLib:
 
         if not self.n_angles:
             header = (Path(self.path).parent / "fjr_controller.h").read_text()
-            self.n_angles = int(re.search(r"#define FJR_NA (\d+)", header).group(1))
+            found = re.search(r"#define FJR_NA (\d+)", header)
+            if found is None:
+                raise RuntimeError(f"{self.path}: fjr_controller.h defines no FJR_NA")
+            self.n_angles = int(found.group(1))
         na = self.n_angles
 
         class State(ctypes.Structure):

@@ -9,6 +9,7 @@ and ``valgrind --tool=callgrind`` instructions per call (repeatable where a time
 
 from __future__ import annotations
 
+import ctypes
 import re
 import subprocess
 from pathlib import Path
@@ -31,7 +32,7 @@ OURS = {"DECLS": "", "INIT": "fjr_reset(&S, &P, x, x + FJR_NJ)",
 
 
 def closed_loop(lib: ControllerLib, model: FJRModel, x0: np.ndarray, ticks: int, dt: float = CONTROL_PERIOD,
-                substeps: int = 2, params: object | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                substeps: int = 2, params: ctypes.Structure | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The compiled controller in the loop with the plant (1) (RK4, torque held over each period).
 
     Parameters

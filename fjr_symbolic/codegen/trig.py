@@ -1,6 +1,7 @@
 """Trigonometry as kernel inputs, so the wrapper can reuse sin/cos across Newton and the law.
 
-libm's ``sincos`` is two thirds of a naive controller call (measured with callgrind, README "Dropping the C into firmware").  A Newton iteration
+libm's ``sincos`` is two thirds of a naive controller call (measured with callgrind; README,
+"Dropping the C into firmware").  A Newton iteration
 (11) evaluates sin/cos at the link angles of q_{j-1}, the law at those of q_bar and of q;
 these points are close to each other (a warm-started Newton step is ~1e-3 rad, the spring
 deflection q - q_bar ~1e-1 rad).  :func:`lift_trig` rewrites a CSE'd SX Function so that
