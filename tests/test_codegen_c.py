@@ -43,17 +43,9 @@ GCC, CLANG = find_tool("gcc"), find_tool("clang")
 ARM_GCC, ARM_NM = find_tool("arm-none-eabi-gcc"), find_tool("arm-none-eabi-nm")
 ROBOTS = {1: DATA / "one_joint.toml", 2: None, 3: builtin_robot_path("planar_3dof"), 4: DATA / "four_joint.toml"}
 
-needs_gcc = pytest.mark.skipif(GCC is None, reason="gcc is not installed")
-needs_clang = pytest.mark.skipif(CLANG is None, reason="clang is not installed (apt-get install clang)")
-_skip_arm = pytest.mark.skipif(ARM_GCC is None or ARM_NM is None,
-                               reason="arm-none-eabi-gcc is not installed (gcc-arm-none-eabi, libnewlib-arm-none-eabi)")
+needs_arm = pytest.mark.needs_arm      # skipped without the cross tools (tests/conftest.py)
 
-
-def needs_arm(f):
-    """Skip without the ARM cross-compiler; marked ``needs_arm``."""
-    return pytest.mark.needs_arm(_skip_arm(f))
-
-pytestmark = [needs_gcc, pytest.mark.needs_cc]
+pytestmark = pytest.mark.needs_cc
 
 FORBIDDEN = {"malloc", "calloc", "realloc", "free", "printf", "fprintf", "sprintf", "snprintf", "puts", "putchar",
              "fputs", "fwrite", "fopen", "abort", "exit", "__assert_fail", "memalign", "posix_memalign"}
@@ -95,7 +87,7 @@ def build(tmp_path_factory):
 
 # ---- compilers and symbols ------------------------------------------------------------------
 
-@pytest.mark.parametrize("cc", ["gcc", pytest.param("clang", marks=needs_clang)])
+@pytest.mark.parametrize("cc", ["gcc", pytest.param("clang", marks=pytest.mark.needs_clang)])
 @pytest.mark.parametrize("n", [1, 2, 3, 4])
 @pytest.mark.parametrize("precision", ["double", "single"])
 @pytest.mark.parametrize("law", ["pbc_lse", "pbc"])
