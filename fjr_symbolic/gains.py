@@ -102,7 +102,7 @@ def _num(x: float | int) -> str:
     return repr(int(x)) if isinstance(x, int) else repr(float(x))
 
 
-def _check_positive(src: str, where: str, x: Any) -> None:
+def _check_positive(src: str, where: str, x: object) -> None:
     if isinstance(x, bool) or not isinstance(x, (int, float)):
         raise FJRInputError(src, where, f"must be a number, got {x!r}")
     if not math.isfinite(x) or x <= 0:
@@ -297,11 +297,11 @@ def paper_gains(n: int = 2) -> GainSet:
     """
     base = load_gains(None)
 
-    def extend(g: Any) -> Any:
+    def extend(g: LawGains) -> LawGains:
         kw = {k: tuple((list(getattr(g, k)) + [getattr(g, k)[-1]] * n)[:n]) for k in g.VECTOR}
         return type(g)(**{**{f.name: getattr(g, f.name) for f in fields(g)}, **kw})
 
-    return GainSet(**{law.value: extend(getattr(base, law.value)) for law in LawName}, source=base.source)
+    return GainSet(source=base.source).with_gains(*(extend(base.for_law(law)) for law in LawName))
 
 
 def save_gains(gains: GainSet, path: str | Path) -> None:

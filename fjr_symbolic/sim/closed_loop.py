@@ -42,7 +42,7 @@ import casadi as ca
 import numpy as np
 
 from fjr_symbolic.functions import named_function
-from fjr_symbolic.gains import GAIN_CLASSES, LawName, law_gain_names
+from fjr_symbolic.gains import GAIN_CLASSES, LawGains, LawName, law_gain_names
 from fjr_symbolic.laws import LAWS, build_law_function
 from fjr_symbolic.model import build_model, rk4_hold
 from fjr_symbolic.robot import RobotDescription
@@ -97,7 +97,7 @@ def gain_names(law: LawName | str) -> tuple[str, ...]:
     return tuple(names)
 
 
-def gain_vector(law: LawName | str, gains: object, n: int) -> np.ndarray:
+def gain_vector(law: LawName | str, gains: LawGains, n: int) -> np.ndarray:
     """Pack a law's gain dataclass (e.g. :class:`~fjr_symbolic.gains.PBCLSEGains`) as the ``gains`` input."""
     law = LawName(law)
     if not isinstance(gains, GAIN_CLASSES[law]):

@@ -18,12 +18,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import casadi as ca
 import numpy as np
 
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import GAIN_CLASSES, GainSet, LawName
+from fjr_symbolic.gains import GAIN_CLASSES, GainSet, LawGains, LawName
 from fjr_symbolic.metrics import MetricConfig, RunMetrics, index_arrays, run_metrics
 from fjr_symbolic.robot import RobotDescription
 from fjr_symbolic.sim.batch import DEFAULT_THREADS, BufferedCall, mapped
@@ -41,7 +42,7 @@ from fjr_symbolic.sim.closed_loop import (
 from fjr_symbolic.sim.compiled import Backend, LoadInfo, obtain
 from fjr_symbolic.sim.scenario import Scenario
 
-GainsLike = object
+GainsLike = LawGains | GainSet | Sequence[float] | np.ndarray
 """A law's gain dataclass, a :class:`~fjr_symbolic.gains.GainSet`, or a raw gain vector."""
 
 
@@ -268,7 +269,7 @@ class Simulator:
         (rows, B) arrays for other inputs (e.g. ``qd``).  B is the longest of the lists.
         """
         self._check_overrides(overrides)
-        glist = list(gains) if isinstance(gains, (list, tuple)) else [gains]
+        glist: list[GainsLike] = list(gains) if isinstance(gains, (list, tuple)) else [cast(GainsLike, gains)]
         plist = list(plants) if plants is not None else [None]
         B = max(len(glist), len(plist))
         for label, lst in (("gains", glist), ("plants", plist)):
