@@ -23,27 +23,48 @@ from __future__ import annotations
 from dataclasses import replace
 
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import GainSet, PBCLSEGains, paper_gains
+from fjr_symbolic.gains import GainSet, LawName, PBCGains, PBCLSEGains, paper_gains
 from fjr_symbolic.model import FJRModel, build_model
 from fjr_symbolic.robot import RobotDescription
-from fjr_symbolic.verify.context import DEFAULT_SAMPLES, Context, VerifyOptions, load_gainset
-from fjr_symbolic.verify.law_checks import LAW_CHECKS
+from fjr_symbolic.verify.context import DEFAULT_SAMPLES, VERIFIED_LAWS, Context, VerifyOptions, load_gainset
+from fjr_symbolic.verify.discrete import DISCRETE_PROXY_NEWTON
+from fjr_symbolic.verify.law_checks import LAW_CHECKS, energy_rate_term_dissipative
 from fjr_symbolic.verify.model_checks import MODEL_CHECKS
+from fjr_symbolic.verify.precision import single_precision
+from fjr_symbolic.verify.proof_rest import PBC_V_CHECKS, REST_CHECKS
 from fjr_symbolic.verify.report import Method, ObligationResult, VerificationReport
+from fjr_symbolic.verify.sampled import sampled_data_stable
 
-OBLIGATIONS = MODEL_CHECKS + LAW_CHECKS
-"""Every obligation check, in the order of the paper's argument."""
+DISCRETE_CHECKS = DISCRETE_PROXY_NEWTON + (sampled_data_stable, single_precision)
+"""The obligations on the controller as the firmware runs it (``equation = "discrete"``)."""
+OBLIGATIONS = MODEL_CHECKS + LAW_CHECKS + REST_CHECKS + DISCRETE_CHECKS
+"""Every obligation check for PBC-LSE (29), in the order of the argument."""
+PBC_OBLIGATIONS = (MODEL_CHECKS + tuple(c for c in LAW_CHECKS if c is not energy_rate_term_dissipative)
+                   + PBC_V_CHECKS + REST_CHECKS + DISCRETE_CHECKS)
+"""For PBC (28): every obligation that applies ((33) does not: PBC has no u), plus the chain of the
+Lyapunov function derived for PBC (``*_pbc``)."""
 
-__all__ = ["DEFAULT_SAMPLES", "OBLIGATIONS", "Method", "ObligationResult", "VerificationReport",
-           "VerifyOptions", "assert_verified", "obligation_names", "verify"]
+__all__ = ["DEFAULT_SAMPLES", "DISCRETE_CHECKS", "OBLIGATIONS", "PBC_OBLIGATIONS", "Method", "ObligationResult",
+           "VerificationReport", "VerifyOptions", "assert_verified", "obligation_names", "obligations", "verify"]
 
 
-def obligation_names() -> tuple[str, ...]:
-    """Names of all obligations, in order."""
-    return tuple(f.obligation for f in OBLIGATIONS)
+def obligations(law: LawName | str = LawName.PBC_LSE) -> tuple:
+    """The obligation checks run for ``law`` (PBC-LSE or PBC), in order."""
+    try:
+        law = LawName(law)
+    except ValueError:
+        law = None
+    if law not in VERIFIED_LAWS:
+        raise FJRInputError("<api>", "law_name", f"must be one of {[x.value for x in VERIFIED_LAWS]}, got {law!r}")
+    return PBC_OBLIGATIONS if law is LawName.PBC else OBLIGATIONS
 
 
-def verify(robot_or_model: RobotDescription | FJRModel, gains: GainSet | PBCLSEGains | None = None,
+def obligation_names(law: LawName | str = LawName.PBC_LSE) -> tuple[str, ...]:
+    """Names of all obligations run for ``law``, in order."""
+    return tuple(f.obligation for f in obligations(law))
+
+
+def verify(robot_or_model: RobotDescription | FJRModel, gains: GainSet | PBCLSEGains | PBCGains | None = None,
            options: VerifyOptions | None = None, only: tuple[str, ...] | None = None,
            **overrides: object) -> VerificationReport:
     """Check every proof obligation of section 5 for one robot and one set of PBC-LSE gains.
@@ -53,10 +74,12 @@ def verify(robot_or_model: RobotDescription | FJRModel, gains: GainSet | PBCLSEG
     robot_or_model : RobotDescription or FJRModel
         A robot description (exact checks then use ``build_model(robot, symbolic=True)``),
         or a model, e.g. from ``build_model_from_expressions`` (exact checks run on it as it is).
-    gains : GainSet or PBCLSEGains, optional
-        The gains (``GainSet.pbc_lse`` is used); default: the paper's gains for n joints.
+    gains : GainSet, PBCLSEGains or PBCGains, optional
+        The gains (``GainSet.pbc_lse``, or ``.pbc`` with ``law_name=LawName.PBC``); default: the
+        paper's gains for n joints.
     options : VerifyOptions, optional
-        Samples, seed, and the overrides for negative tests.
+        Samples, seed, the law (``law_name``), the discrete-time settings (``dt``,
+        ``newton_max_iter``, ``dtheta_max``, ``scheme``) and the overrides for negative tests.
     only : tuple of str, optional
         Run only the obligations with these names (premises of a proof that were not run
         count as not established).
@@ -91,24 +114,29 @@ def verify(robot_or_model: RobotDescription | FJRModel, gains: GainSet | PBCLSEG
     if options.model_variant is not None:
         numeric, symbolic = options.model_variant(numeric), options.model_variant(symbolic)
     gains = paper_gains(numeric.n) if gains is None else gains
-    ctx = Context(name=name, numeric=numeric, symbolic=symbolic, gains=load_gainset(gains, numeric.n),
-                  options=options)
+    ctx = Context(name=name, numeric=numeric, symbolic=symbolic,
+                  gains=load_gainset(gains, numeric.n, options.law_name), options=options)
+    names = obligation_names(options.law_name)
     if only is not None:
-        unknown = sorted(set(only) - set(obligation_names()))
+        unknown = sorted(set(only) - set(names))
         if unknown:
             raise FJRInputError("<api>", "only", f"unknown obligation {unknown[0]!r} "
-                                f"(known: {', '.join(obligation_names())})")
+                                f"(known: {', '.join(names)})")
     done: dict[str, ObligationResult] = {}
-    for check in OBLIGATIONS:
+    for check in obligations(options.law_name):
         if only is None or check.obligation in only:
             done[check.obligation] = check(ctx, done)
     return VerificationReport(robot=name, obligations=tuple(done.values()), samples=options.samples,
                               seed=options.seed, source=source)
 
 
-def assert_verified(robot_or_model: RobotDescription | FJRModel, gains: GainSet | PBCLSEGains | None = None,
+def assert_verified(robot_or_model: RobotDescription | FJRModel,
+                    gains: GainSet | PBCLSEGains | PBCGains | None = None,
                     options: VerifyOptions | None = None, **overrides: object) -> VerificationReport:
     """Raise ``AssertionError`` naming every failed obligation; return the report otherwise.
+
+    Takes the options of :func:`verify` (``law_name=``, ``dt=``, ``newton_max_iter=``, ...).
+    Assumptions that do not hold (A3 (44)) are findings and do not raise.
 
     For a user's own test suite::
 

@@ -18,10 +18,12 @@ import casadi as ca
 import numpy as np
 
 from fjr_symbolic import energy
+from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import GainSet, LawName, PBCLSEGains
+from fjr_symbolic.gains import GainSet, LawName, PBCGains, PBCLSEGains, paper_gains
 from fjr_symbolic.laws import LawSignals, gain_symbols, sat
 from fjr_symbolic.laws.common import LawExpr, ProxyScheme
+from fjr_symbolic.laws.pbc import pbc
 from fjr_symbolic.laws.pbc_lse import pbc_lse
 from fjr_symbolic.model import FJRModel
 from fjr_symbolic.verify.report import Method, ObligationResult
@@ -30,6 +32,12 @@ DEFAULT_SAMPLES = 10_000
 """Random points per numeric check (issue 3: at least 10^4)."""
 RTOL = 1e-9
 """Relative tolerance of a numeric identity: ``|residual| <= RTOL (1 + scale)``."""
+DTHETA_MAX = 10.0
+"""Default largest motor speed |theta'|_max the Newton-cap obligation must cover [rad/s]."""
+LINK_COUNTS_PER_REV = 65536
+"""Link encoder resolution when the robot file has no ``[sensors]``: the paper's 65536 PPR (section 7)."""
+VERIFIED_LAWS = (LawName.PBC_LSE, LawName.PBC)
+"""The laws whose proof obligations ``verify`` runs."""
 
 
 @dataclass(frozen=True)
@@ -56,12 +64,43 @@ class VerifyOptions:
     """Selection of the set-valued sgn (16) the code uses (default ``casadi.sign``) for (41)."""
     theta_d: Callable[[FJRModel, ca.SX], ca.SX] | None = None
     """Replacement of :func:`fjr_symbolic.energy.theta_d` (51)."""
+    law_name: LawName = LawName.PBC_LSE
+    """The law whose proof is checked: PBC-LSE (29) or PBC (28)."""
+    scheme: ProxyScheme = ProxyScheme.EXPLICIT
+    """The proxy discretisation the firmware runs (explicit (25) or the implicit scheme)."""
+    dt: float = CONTROL_PERIOD
+    """Control period of the discrete-time obligations [s]."""
+    newton_max_iter: int | None = None
+    """Newton (11) iteration cap of the discrete-time obligations [-] (None: the gains file's)."""
+    dtheta_max: float = DTHETA_MAX
+    """Largest motor speed |theta'|_max the Newton cap must cover [rad/s]."""
+    qd: tuple[float, ...] | None = None
+    """Set point of the step for A3 (44) [rad] (None: the paper's 0.6, 0.5, then -0.1 rad per joint)."""
 
     def __post_init__(self) -> None:
         if isinstance(self.samples, bool) or not isinstance(self.samples, int) or self.samples < 1:
             raise FJRInputError("<api>", "samples", f"must be a positive integer, got {self.samples!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise FJRInputError("<api>", "seed", f"must be an integer >= 0, got {self.seed!r}")
+        try:
+            law = LawName(self.law_name)
+        except ValueError:
+            law = None
+        if law not in VERIFIED_LAWS:
+            raise FJRInputError("<api>", "law_name", f"must be one of {[x.value for x in VERIFIED_LAWS]}, "
+                                f"got {self.law_name!r}")
+        object.__setattr__(self, "law_name", law)
+        if not isinstance(self.scheme, ProxyScheme):
+            raise FJRInputError("<api>", "scheme", f"must be a ProxyScheme, got {self.scheme!r}")
+        for name in ("dt", "dtheta_max"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
+                raise FJRInputError("<api>", name, f"must be a finite number > 0, got {v!r}")
+        cap = self.newton_max_iter
+        if cap is not None and (isinstance(cap, bool) or not isinstance(cap, int) or cap < 1):
+            raise FJRInputError("<api>", "newton_max_iter", f"must be an integer >= 1, got {cap!r}")
+        if self.qd is not None and not all(np.isfinite(np.asarray(self.qd, dtype=float))):
+            raise FJRInputError("<api>", "qd", f"must be finite numbers, got {self.qd!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -113,7 +152,34 @@ class Context:
     @property
     def law(self) -> LawExpr:
         """The law expression builder under verification."""
-        return self.options.law or pbc_lse
+        return self.options.law or (pbc if self.options.law_name is LawName.PBC else pbc_lse)
+
+    @property
+    def law_name(self) -> LawName:
+        """Which law's proof is checked."""
+        return self.options.law_name
+
+    @property
+    def newton_max_iter(self) -> int:
+        """The Newton cap of the discrete-time obligations (option, else the gains file's)."""
+        return self.options.newton_max_iter or int(self.gains.newton_max_iter)
+
+    @property
+    def qd(self) -> np.ndarray:
+        """The set point of the step for A3 (44) [rad]."""
+        if self.options.qd is not None:
+            qd = np.asarray(self.options.qd, dtype=float).ravel()
+            if qd.size != self.n:
+                raise FJRInputError("<api>", "qd", f"needs {self.n} values, got {qd.size}")
+            return qd
+        return np.round(0.6 - 0.1 * np.arange(self.n), 10)
+
+    @property
+    def link_resolution(self) -> np.ndarray:
+        """Link encoder count [rad] per joint (the robot's ``[sensors]``, else the paper's 65536 PPR)."""
+        sensors = self.numeric.sensors
+        counts = np.asarray(sensors.link_counts_per_rev, float) if sensors else np.full(self.n, LINK_COUNTS_PER_REV)
+        return 2 * np.pi / counts
 
     @property
     def newton(self) -> Callable:
@@ -174,14 +240,33 @@ class Context:
         return ca.substitute([expr], old, new)[0]
 
 
-def load_gainset(gains: GainSet | PBCLSEGains, n: int) -> PBCLSEGains:
-    """The PBC-LSE gains of a :class:`GainSet` (or the gains themselves), checked for ``n`` joints."""
-    if isinstance(gains, PBCLSEGains):
-        gains.check_joints(n)
-        return gains
-    if isinstance(gains, GainSet):
-        return gains.for_law(LawName.PBC_LSE, n)
-    raise FJRInputError("<api>", "gains", f"must be a GainSet or PBCLSEGains, got {type(gains).__name__}")
+def load_gainset(gains: GainSet | PBCLSEGains | PBCGains, n: int,
+                 law: LawName = LawName.PBC_LSE) -> PBCLSEGains:
+    """The gains under verification, checked for ``n`` joints, as :class:`PBCLSEGains`.
+
+    For PBC (28) the proxy gains (Kp, Kd, S, Gamma, Km) and the Newton settings are PBC's;
+    K_H and rho, which only the V of (35) reads (PBC has no energy terms), come from the
+    file's ``[pbc_lse]`` table (the paper's when absent), so that the (35)-based chain can be
+    run with the PBC law in place of (29).
+    """
+    if law is LawName.PBC_LSE:
+        if isinstance(gains, PBCLSEGains):
+            gains.check_joints(n)
+            return gains
+        if isinstance(gains, GainSet):
+            return gains.for_law(LawName.PBC_LSE, n)
+        raise FJRInputError("<api>", "gains", f"must be a GainSet or PBCLSEGains, got {type(gains).__name__}")
+    if isinstance(gains, PBCGains):
+        p, lse = gains, paper_gains(n).pbc_lse
+    elif isinstance(gains, GainSet):
+        p = gains.for_law(LawName.PBC, n)
+        lse = gains.pbc_lse if gains.pbc_lse is not None else paper_gains(n).pbc_lse
+    else:
+        raise FJRInputError("<api>", "gains", f"must be a GainSet or PBCGains, got {type(gains).__name__}")
+    p.check_joints(n)
+    lse.check_joints(n)
+    return PBCLSEGains(Kp=p.Kp, Kd=p.Kd, S=p.S, Gamma=p.Gamma, Km=p.Km, rho=lse.rho, KH=lse.KH,
+                       newton_tol=p.newton_tol, newton_max_iter=p.newton_max_iter, source=p.source)
 
 
 def evaluate(exprs: Mapping[str, ca.SX], symbols: list, values: np.ndarray) -> dict[str, np.ndarray]:
@@ -195,15 +280,17 @@ def evaluate(exprs: Mapping[str, ca.SX], symbols: list, values: np.ndarray) -> d
     return {k: np.array(v) for k, v in zip(names, out)}
 
 
-def timed(name: str, equation: str, statement: str) -> Callable:
-    """Decorator: run a check ``f(ctx, done) -> (method, max_residual, passed, detail)``, time it."""
+def timed(name: str, equation: str, statement: str, required: bool = True) -> Callable:
+    """Decorator: run a check ``f(ctx, done) -> (method, max_residual, passed, detail)``, time it.
+
+    ``required=False`` marks a reported assumption (see :attr:`ObligationResult.required`)."""
     def wrap(f: Callable) -> Callable:
         def run(ctx: Context, done: Mapping[str, ObligationResult]) -> ObligationResult:
             t0 = time.perf_counter()
             method, res, ok, detail = f(ctx, done)
             return ObligationResult(name=name, equation=equation, statement=statement, method=Method(method),
                                     max_residual=float(res), passed=bool(ok),
-                                    seconds=time.perf_counter() - t0, detail=detail)
+                                    seconds=time.perf_counter() - t0, detail=detail, required=required)
         run.obligation = name
         run.__doc__ = f.__doc__
         run.__name__ = f.__name__

@@ -21,6 +21,7 @@ import numpy as np
 import sympy as sp
 
 from fjr_symbolic.energy import J_qbar, link_energy, lyapunov, static_residual
+from fjr_symbolic.gains import LawName
 from fjr_symbolic.laws.common import psi as psi_of
 from fjr_symbolic.model import FJRModel
 from fjr_symbolic.verify.cas import exact_zero, to_sympy
@@ -227,8 +228,23 @@ def energy_rate(ctx: Context, done: Done):
 
 
 # ---------------------------------------------------------------------------------------------- (36)-(40)
-def _closed_loop(ctx: Context, m: FJRModel, exact: bool) -> dict:
-    """V' along the closed loop (1) + (29) + (25), and the right-hand sides of (40) and (42)."""
+def lyapunov_pbc(m: FJRModel, s, H: ca.SX) -> ca.SX:
+    """``V_PBC = H + 1/2 theta'^T J theta' + 1/2 e_p^T Kp e_p + ||Gamma e_sigma||_1`` [J]: (35) with H for 1/2 K_H H^2.
+
+    Derived here for PBC (28) (the paper's ref. [38] is not in the repo): by (9) and the
+    envelope theorem ``d/dt U_t(q_bar(theta), theta) = theta'^T tau_c(theta - q_bar) = theta'^T g(q_bar)``,
+    so ``H + 1/2 theta'^T J theta'`` has the rate ``-q'^T tau_fl - theta'^T tau_fm + theta'^T (tau_m - g(q_bar))``
+    and the g(q_bar) of (28) cancels; the proxy terms then follow (39)-(41) unchanged.
+    """
+    es = s.qd - s.qbar - s.z
+    return (H + 0.5 * ca.dot(m.dtheta, m.J * m.dtheta) + 0.5 * ca.dot(s.z, s.gains["Kp"] * s.z)
+            + ca.sum1(ca.fabs(s.gains["Gamma"] * es)))
+
+
+def _closed_loop(ctx: Context, m: FJRModel, exact: bool, pbc_v: bool = False) -> dict:
+    """V' along the closed loop (1) + law + (25), and the right-hand sides of (40) and (42).
+
+    ``pbc_v``: use :func:`lyapunov_pbc` instead of (35) (the H-weight K_H H becomes 1)."""
     pm = abstract_jqbar(m) if exact else m
     n = pm.n
     s = ctx.signals(pm)
@@ -238,40 +254,54 @@ def _closed_loop(ctx: Context, m: FJRModel, exact: bool) -> dict:
     ddth = (out.tau - pm.tau_fm - pm.tau_c(pm.phi)) / pm.J
     qbd = ca.mtimes(pm.Jq, s.dtheta) if exact else ca.mtimes(J_qbar(m, s.qbar), s.dtheta)
     epd = out.z_dot
-    V = lyapunov(pm, pm.q, pm.dq, pm.theta, pm.dtheta, s.qbar, s.z, s.qd, g["Kp"], g["Gamma"], g["KH"])
+    H = link_energy(pm, pm.q, pm.dq, pm.theta, s.qbar)
+    if pbc_v:
+        V, weight = lyapunov_pbc(pm, s, H), ca.SX(1)
+    else:
+        V = lyapunov(pm, pm.q, pm.dq, pm.theta, pm.dtheta, s.qbar, s.z, s.qd, g["Kp"], g["Gamma"], g["KH"])
+        weight = g["KH"] * H
     x = ca.vertcat(pm.q, pm.dq, pm.theta, pm.dtheta, s.qbar, s.z)
     xd = ca.vertcat(pm.dq, a, pm.dtheta, ddth, qbd, epd)
     Vd = ca.jtimes(V, x, xd)
-    H = link_energy(pm, pm.q, pm.dq, pm.theta, s.qbar)
     f = _plant_force(pm)
-    w = ca.jacobian(Vd, a).T - g["KH"] * H * ca.mtimes(pm.M, pm.dq)
+    w = ca.jacobian(Vd, a).T - weight * ca.mtimes(pm.M, pm.dq)
     es = s.qd - s.qbar - s.z
     esd = -qbd - epd
     y = out.terms.get("sat", ca.SX.zeros(n))
     u = out.terms.get("u", ca.SX.zeros(n))
-    base = (-g["KH"] * H * ca.dot(pm.dq, pm.tau_fl) - ca.dot(pm.dtheta, pm.tau_fm)
+    base = (-weight * ca.dot(pm.dq, pm.tau_fl) - ca.dot(pm.dtheta, pm.tau_fm)
             - ca.dot(pm.dtheta, g["Km"] * pm.dtheta) - ca.dot(epd, g["Kd"] * epd))
     sgn_es = ca.sign(g["Gamma"] * es)  # the selection of sgn(e_sigma) that AD of |Gamma e_sigma| makes
     rhs40 = base + ca.dot(pm.dtheta, u) - ca.dot(esd, g["Gamma"] * y) + ca.dot(esd, g["Gamma"] * sgn_es)
-    rhs42 = base - ca.dot(g["rho"], pm.dtheta ** 2) * ca.sumsqr(pm.dq)
-    Vd_free = ca.substitute(Vd, a, ca.SX.zeros(n)) + g["KH"] * H * ca.dot(pm.dq, f)
-    scale = (_abs(Vd_free) + ca.fabs(g["KH"] * H) * _abs(pm.dq * f) + _abs(pm.dtheta * out.tau)
+    rhs42 = base + (ca.dot(pm.dtheta, u) if pbc_v else -ca.dot(g["rho"], pm.dtheta ** 2) * ca.sumsqr(pm.dq))
+    Vd_free = ca.substitute(Vd, a, ca.SX.zeros(n)) + weight * ca.dot(pm.dq, f)
+    scale = (_abs(Vd_free) + ca.fabs(weight) * _abs(pm.dq * f) + _abs(pm.dtheta * out.tau)
              + _abs(esd * g["Gamma"]) + _abs(epd * g["Kd"] * epd) + ca.fabs(base))
     return {"s": s, "qbar": s.qbar, "Vd_free": Vd_free, "w": w, "rhs40": rhs40, "rhs42": rhs42,
             "scale": scale, "model": pm, "H": H, "ddq": ca.solve(pm.M, f) if not exact else None, "Vd": Vd, "a": a}
+
+
+def rate_identity(ctx: Context, pbc_v: bool = False):
+    """(36)-(40) as an identity check (see :func:`lyapunov_rate`)."""
+    def build(ctx, m, exact):
+        cl = _closed_loop(ctx, m, exact, pbc_v)
+        res, scale, H = _on_static_manifold(m, cl["qbar"], ca.vertcat(cl["Vd_free"] - cl["rhs40"], cl["w"]),
+                                            cl["scale"], cl["H"])
+        return res, scale, {"signals": cl["s"], "atoms": (H,)}
+    return check_identity(ctx, build, 40, opaque_minmax=True,
+                          ranges={"ep": 0.5, "dq": 2.0, "dtheta": 2.0})
 
 
 @timed("lyapunov_rate", "(36)-(40)", "V' along the closed loop with (29) equals the right-hand side of (40)")
 def lyapunov_rate(ctx: Context, done: Done):
     """(36)-(40), using (34) implicitly (the plant), (9) imposed exactly, q_bar' = J_qbar theta' (13),
     (24) through the law's e_p', and sgn(e_sigma + S e_sigma') taken at the law's sat term (27)."""
-    def build(ctx, m, exact):
-        cl = _closed_loop(ctx, m, exact)
-        res, scale, H = _on_static_manifold(m, cl["qbar"], ca.vertcat(cl["Vd_free"] - cl["rhs40"], cl["w"]),
-                                            cl["scale"], cl["H"])
-        return res, scale, {"signals": cl["s"], "atoms": (H,)}
-    return check_identity(ctx, build, 40, opaque_minmax=True,
-                          ranges={"ep": 0.5, "dq": 2.0, "dtheta": 2.0})
+    method, worst, ok, detail = rate_identity(ctx)
+    if ctx.law_name is LawName.PBC and not ok:
+        detail = ("with PBC (28) in place of (29) the term K_H H H' = K_H H (-q'^T tau_fl + theta'^T tau_c - "
+                  "theta'^T g(q_bar)) of (36) is not cancelled: the terms -K_H H tau_c + K_H H g(q_bar) + tau_c of "
+                  "(29) are what cancel it (see lyapunov_rate_pbc for PBC's own V); " + detail)
+    return method, worst, ok, detail
 
 
 # ---------------------------------------------------------------------------------------------- (41)
@@ -346,12 +376,17 @@ def sign_lemma(ctx: Context, done: Done):
 def lyapunov_nonincreasing(ctx: Context, done: Done):
     """(42) from (40), (41) with z = e_sigma, y = S e_sigma', X = Gamma S^{-1}, (27) (sat in
     sgn(sigma), checked as (25)), (33), (31) (H >= 0) and A2; and V' sampled along the closed loop."""
-    ok_prem, why = _premises(done, ("lyapunov_rate", "sign_lemma", "proxy_solves_implicit",
-                                    "energy_rate_term_dissipative", "energy_nonnegative",
-                                    "friction_dissipative"))
-    notes = [why] if why else ["premises (40), (41), (25)/(27), (33), (31), A2 hold"]
+    return nonincreasing(ctx, done, ("lyapunov_rate", "sign_lemma", "proxy_solves_implicit",
+                                     "energy_rate_term_dissipative", "energy_nonnegative", "friction_dissipative"),
+                         "(40), (41), (25)/(27), (33), (31), A2")
+
+
+def nonincreasing(ctx: Context, done: Done, premises: tuple[str, ...], label: str, pbc_v: bool = False):
+    """(42) from its premises, and V' sampled along the closed loop (see :func:`lyapunov_nonincreasing`)."""
+    ok_prem, why = _premises(done, premises)
+    notes = [why] if why else [f"premises {label} hold"]
     m = ctx.numeric
-    cl = _closed_loop(ctx, m, False)
+    cl = _closed_loop(ctx, m, False, pbc_v)
     s = cl["s"]
     Vd = ca.substitute(cl["Vd"], cl["a"], cl["ddq"])
     exprs = _on_static_manifold(m, cl["qbar"], Vd, cl["rhs42"], cl["scale"])

@@ -45,6 +45,9 @@ class ObligationResult:
     """Wall time of the check [s]."""
     detail: str = ""
     """How it was checked (samples, tolerance, premises) and, on failure, why."""
+    required: bool = True
+    """False for a reported assumption no other step needs (A3 (44)): when it does not hold it is a
+    finding, listed in the report and the JSON ``findings``, and does not fail the verification."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.method, Method):
@@ -77,13 +80,18 @@ class VerificationReport:
 
     @property
     def passed(self) -> bool:
-        """True iff every obligation passed."""
-        return all(o.passed for o in self.obligations)
+        """True iff every required obligation passed."""
+        return all(o.passed for o in self.obligations if o.required)
 
     @property
     def failed(self) -> tuple[ObligationResult, ...]:
-        """The obligations that failed."""
-        return tuple(o for o in self.obligations if not o.passed)
+        """The required obligations that failed."""
+        return tuple(o for o in self.obligations if o.required and not o.passed)
+
+    @property
+    def findings(self) -> tuple[ObligationResult, ...]:
+        """The reported assumptions (``required=False``) that do not hold."""
+        return tuple(o for o in self.obligations if not o.required and not o.passed)
 
     def __getitem__(self, name: str) -> ObligationResult:
         for o in self.obligations:
@@ -96,6 +104,11 @@ class VerificationReport:
         return "\n".join(f"{o.equation} {o.name} FAILED ({o.method.value}, max residual {o.max_residual:.3g}): "
                          f"{o.statement}. {o.detail}" for o in self.failed)
 
+    def findings_message(self) -> str:
+        """One line per assumption that does not hold (empty when none)."""
+        return "\n".join(f"{o.equation} {o.name} NOT MET (a finding; no other step needs it): "
+                         f"{o.statement}. {o.detail}" for o in self.findings)
+
     def __str__(self) -> str:
         head = f"fjr verify: {self.robot}: " + ("all obligations passed" if self.passed else
                                                  f"{len(self.failed)} of {len(self.obligations)} FAILED")
@@ -106,21 +119,23 @@ class VerificationReport:
         rows = [("obligation", "equation", "method", "max residual", "result", "seconds")]
         for o in self.obligations:
             rows.append((o.name, o.equation, o.method.value, f"{o.max_residual:.3g}",
-                         "pass" if o.passed else "FAIL", f"{o.seconds:.2f}"))
+                         "pass" if o.passed else ("FAIL" if o.required else "not met"), f"{o.seconds:.2f}"))
         widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
         lines = ["  ".join(c.ljust(w) if i < 3 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths)))
                  for r in rows]
         lines.insert(1, "  ".join("-" * w for w in widths))
         total = sum(o.seconds for o in self.obligations)
+        required = [o for o in self.obligations if o.required]
+        found = f", {len(self.findings)} assumption(s) not met" if self.findings else ""
         lines.append(f"{self.robot}: {'PASSED' if self.passed else 'FAILED'} "
-                     f"({sum(o.passed for o in self.obligations)}/{len(self.obligations)} obligations, "
+                     f"({sum(o.passed for o in required)}/{len(required)} obligations{found}, "
                      f"{self.samples} samples per numeric check, seed {self.seed}, {total:.1f} s)")
         return "\n".join(lines)
 
     def to_dict(self) -> dict:
-        """The JSON document of issue 3."""
+        """The JSON document of issue 3, plus ``findings``: the names of the assumptions not met."""
         return {"robot": self.robot, "obligations": [o.to_dict() for o in self.obligations],
-                "passed": self.passed}
+                "passed": self.passed, "findings": [o.name for o in self.findings]}
 
     def to_json(self) -> str:
         """:meth:`to_dict` as JSON text."""

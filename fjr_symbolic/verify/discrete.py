@@ -1,0 +1,275 @@
+"""Obligations on the controller the firmware executes (beyond the paper): the proxy update and the Newton cap.
+
+The paper proves the continuous-time law; the firmware integrates the proxy (25) over the
+control period dt (explicit Euler, or the implicit scheme of
+:func:`fjr_symbolic.laws.common.proxy`) and solves (9) by Newton (11) with a tolerance and
+an iteration cap, warm-started from the previous tick.  Each obligation here has
+``equation = "discrete"`` and reports its margin.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import casadi as ca
+import numpy as np
+import sympy as sp
+
+from fjr_symbolic.energy import static_residual
+from fjr_symbolic.laws.common import ProxyScheme
+from fjr_symbolic.verify.cas import exact_zero, to_sympy
+from fjr_symbolic.verify.context import Context, evaluate, timed
+from fjr_symbolic.verify.model_checks import NEWTON_CHECK_CAP, _planar_form
+from fjr_symbolic.verify.report import ObligationResult
+
+Done = Mapping[str, ObligationResult]
+
+
+# ---------------------------------------------------------------------------------------------- proxy
+def _region(expr: sp.Expr, saturated: bool) -> sp.Expr:
+    """The image with every clip ``Min(1, Max(-1, a))`` replaced by ``a`` (or by its upper value 1)."""
+    def unclip(*args):
+        moving = [a for a in args if not a.is_number]
+        return sp.Integer(1) if saturated else (moving[0] if len(moving) == 1 else sp.Min(*args))
+
+    def unclip_max(*args):
+        moving = [a for a in args if not a.is_number]
+        return moving[0] if len(moving) == 1 else sp.Max(*args)
+    if saturated:
+        return expr.replace(sp.Min, unclip)
+    return expr.replace(sp.Min, unclip).replace(sp.Max, unclip_max)
+
+
+def proxy_rates(ctx: Context, scheme: ProxyScheme) -> tuple[bool, list, list, str]:
+    """SymPy: d e_p'_i / d e_p_j of the law's proxy in the unsaturated and the saturated region.
+
+    Returns ``(exact_ok, unsat, sat, note)``: the diagonal rates as SymPy expressions of the
+    gains and dt, checked to be exactly the derived ones (explicit (25): ``-1/S``, ``-Kp/Kd``;
+    implicit: ``-1/(S + dt)``, ``-Kp/(Kp dt + Kd)``) with zero cross terms.
+    """
+    m = ctx.numeric
+    s = ctx.signals(m)
+    zdot = ctx.law(m, s, scheme).z_dot
+    zdot = ca.substitute(zdot, s.dtheta, ca.SX.zeros(m.n))  # the S J_qbar theta' term does not involve e_p
+    tr = to_sympy(zdot, positive=ctx.positive + ("dt",))
+    sym = tr.symbols
+    ep = [sym[f"ep_{i}"] for i in range(m.n)]
+    g = {k: [sym.get(f"{k}_{i}") for i in range(m.n)] for k in ("Kp", "Kd", "S")}
+    dt = sym.get("dt", sp.Symbol("dt", positive=True))
+    expect = {False: [], True: []}
+    for i in range(m.n):
+        Kp, Kd, S = g["Kp"][i], g["Kd"][i], g["S"][i]
+        if scheme is ProxyScheme.EXPLICIT:
+            expect[False].append(-1 / S)
+            expect[True].append(-Kp / Kd)
+        else:
+            expect[False].append(-1 / (S + dt))
+            expect[True].append(-Kp / (Kp * dt + Kd))
+    ok = True
+    for saturated in (False, True):
+        for i, e in enumerate(tr.exprs):
+            img = _region(e, saturated)
+            for j in range(m.n):
+                target = expect[saturated][i] if i == j else 0
+                d = sp.diff(img, ep[j]) - target if ep[j] is not None else sp.Integer(1)
+                if sp.simplify(d) != 0:
+                    ok = False
+    note = ("SymPy: d e_p'/d e_p = diag(" + ", ".join(map(str, expect[False])) + ") unsaturated, diag("
+            + ", ".join(map(str, expect[True])) + ") saturated, no cross terms: " + ("exact" if ok else "NOT exact"))
+    return ok, expect[False], expect[True], note
+
+
+def _multipliers(rates: list, values: dict, dt: float) -> np.ndarray:
+    """Per-joint factors ``1 + dt lambda`` of the scalar update ``e <- e + dt e'`` in one region."""
+    out = []
+    for r in rates:
+        syms = {x: values[x.name] for x in r.free_symbols if x.name in values}
+        syms.update({x: dt for x in r.free_symbols if x.name == "dt"})
+        out.append(1 + dt * float(r.subs(syms)))
+    return np.array(out)
+
+
+def _largest_safe_dt(rates: list, values: dict, hi: float) -> float:
+    """Largest dt with every factor of :func:`_multipliers` in (-1, 1): bisection on the exact factors."""
+    def ok(h):
+        return bool(np.all(np.abs(_multipliers(rates, values, h)) < 1))
+    if ok(hi):
+        return math.inf
+    lo = hi
+    while not ok(lo) and lo > 1e-12:
+        lo /= 2
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return lo
+
+
+@timed("proxy_discretisation", "discrete",
+       "the firmware's proxy update e_p <- e_p + dt e_p' is a contraction at dt in the unsaturated and the "
+       "saturated region of (25), with the fixed points of (25)")
+def proxy_discretisation(ctx: Context, done: Done):
+    """Stability and consistency of the discrete proxy at the control period dt.
+
+    Per joint the update is ``e <- e + dt f(e)`` with ``f`` piecewise affine in e (sat), slope
+    ``lambda_u`` where sat is the identity and ``lambda_s`` where it is +-1 (SymPy, on the
+    law's own e_p').  A continuous piecewise-affine scalar map whose slopes ``1 + dt lambda``
+    all lie in (-1, 1) is a contraction, so the update is stable for frozen q_bar, theta',
+    q_d; for explicit Euler this is ``dt < 2 min(S_i, Kd_i / Kp_i)`` exactly.  Consistency:
+    ``e + dt f(e) = e`` iff ``f(e) = 0`` (same fixed points), and the increment per dt is
+    (25) itself (explicit) or tends to (25) as dt -> 0 (implicit, checked exactly).
+    """
+    scheme = ctx.options.scheme
+    dt = ctx.options.dt
+    ok_rates, unsat, satr, note = proxy_rates(ctx, scheme)
+    notes = [f"scheme {scheme.value}, dt = {dt:g} s", note]
+    vals = {f"{k}_{i}": float(v[i]) for k, v in ctx.gain_values().items() for i in range(v.size)}
+    fu, fs = _multipliers(unsat, vals, dt), _multipliers(satr, vals, dt)
+    worst = float(max(np.abs(fu).max(), np.abs(fs).max()))
+    hi = 1e3 * max(ctx.gains.S)
+    safe = _largest_safe_dt(unsat + satr, vals, hi)
+    notes.append("factors 1 + dt lambda: unsaturated " + ", ".join(f"{x:.4g}" for x in fu) + "; saturated "
+                 + ", ".join(f"{x:.4g}" for x in fs) + f"; contraction factor {worst:.4g} (must be < 1)")
+    if scheme is ProxyScheme.EXPLICIT:
+        exact_dt = 2 * min(min(ctx.gains.S), min(kd / kp for kd, kp in zip(ctx.gains.Kd, ctx.gains.Kp)))
+        notes.append(f"largest safe dt = 2 min(S_i, Kd_i/Kp_i) = {exact_dt:.6g} s (bisection on the factors: "
+                     f"{safe:.6g} s)")
+        consistent = True
+        notes.append("consistency: the increment per dt is (25) itself")
+    else:
+        notes.append("largest safe dt: " + ("none below " + f"{hi:g} s: unconditionally stable" if math.isinf(safe)
+                                             else f"{safe:.6g} s"))
+        m = ctx.numeric
+        s = ctx.signals(m)
+        imp = ctx.law(m, s, ProxyScheme.IMPLICIT).z_dot
+        exp = ctx.law(m, s, ProxyScheme.EXPLICIT).z_dot
+        consistent, _ = exact_zero(ca.substitute(imp, s.dt, ca.SX(0)) - exp, positive=ctx.positive)
+        notes.append("consistency: the implicit increment at dt = 0 is (25): " + ("exact" if consistent else "NO"))
+    ok = ok_rates and consistent and worst < 1
+    return "proof", max(0.0, worst - 1), ok, "; ".join(notes)
+
+
+# ---------------------------------------------------------------------------------------------- Newton
+def jg_lipschitz(ctx: Context) -> tuple[float, bool, str]:
+    """A Lipschitz bound L of J_g (2-norm): ``||J_g(q1) - J_g(q2)|| <= L ||q1 - q2||``.
+
+    Planar chain, ``U_g = -sum_k c_k cos(s_k)``, ``s_k = q_1 + .. + q_k`` (checked exactly):
+    ``J_g = sum_k c_k cos(s_k) a_k a_k^T`` with ``a_k`` the first k unit entries, so its
+    directional derivative is ``-sum_k c_k sin(s_k) (a_k . v) a_k a_k^T`` and
+    ``L = sum_k |c_k| k^{3/2}`` (``|a_k . v| <= sqrt(k) |v|``, ``||a_k a_k^T|| = k``): a
+    certificate from the model's third derivatives.  Otherwise the largest sampled
+    ``||dJ_g[v]|| / |v|`` (not a certificate).  Returns ``(L, certified, note)``.
+    """
+    m = ctx.numeric
+    v = ca.SX.sym("v", m.n)
+    dJ = ca.jtimes(m.J_g, m.q, v)
+    n_pts = min(ctx.options.samples, 4000)
+    rng = ctx.rng(77)
+    qs = rng.uniform(-np.pi, np.pi, (m.n, n_pts))
+    vs = rng.normal(size=(m.n, n_pts))
+    vs /= np.linalg.norm(vs, axis=0)
+    mats = evaluate({"d": dJ}, [*(m.q[i] for i in range(m.n)), *(v[i] for i in range(m.n))],
+                    np.vstack([qs, vs]))["d"].T.reshape(n_pts, m.n, m.n)
+    sampled = float(np.abs(np.linalg.eigvalsh(0.5 * (mats + np.transpose(mats, (0, 2, 1))))).max())
+    form_ok, c = _planar_form(ctx.symbolic) if ctx.options.exact else (None, None)
+    if form_ok:
+        L = float(sum(abs(ck) * (k + 1) ** 1.5 for k, ck in enumerate(c)))
+        if sampled > L * (1 + 1e-9):
+            return L, False, f"planar bound L = {L:.6g} is exceeded by a sample ({sampled:.6g}): not a certificate"
+        return L, True, (f"L = sum_k |c_k| k^1.5 = {L:.6g} Nm/rad^2 (planar chain, exact form; largest of "
+                         f"{n_pts} sampled ||dJ_g[v]||: {sampled:.6g})")
+    return sampled, False, f"L sampled over {n_pts} (q, v): {sampled:.6g} Nm/rad^2 (not a certificate)"
+
+
+def newton_bounds(ctx: Context) -> dict:
+    """The constants of the Newton certificate: beta, L, c = beta L / 2, kappa (q_bar per theta)."""
+    m = ctx.numeric
+    K = np.array(ca.evalf(m.K)).ravel()
+    c_K = float(K.min() - m.jg_bound)
+    L, cert, note = jg_lipschitz(ctx)
+    beta = 1 / c_K if c_K > 0 else math.inf
+    return {"c_K": c_K, "beta": beta, "L": L, "c": beta * L / 2, "kappa": float(K.max()) * beta,
+            "certified": cert and m.jg_bound_method in ("vertex", "user"), "note": note}
+
+
+def guaranteed_speed(b: dict, tol: float, cap: int, dt: float, n: int) -> float:
+    """Largest |theta'|_max [rad/s] for which ``cap`` warm-started Newton steps reach ``tol``.
+
+    With ``||J_t^{-1}|| <= beta`` everywhere and J_t L-Lipschitz, the Newton error obeys
+    ``e_{k+1} <= c e_k^2`` (c = beta L / 2).  Induction over ticks: the previous q_bar is
+    within ``tol``, q_bar moves by at most ``kappa sqrt(n) |theta'|_max dt``, so
+    ``e_0 <= tol + kappa sqrt(n) |theta'|_max dt``; ``cap`` steps give
+    ``e_cap <= c^{2^cap - 1} e_0^{2^cap} <= tol``.  If the stopping rule (a step below tol)
+    ends earlier, ``e_{k-1} < tol / (1 - c e_0)`` and ``e_k <= c tol^2 / (1 - c e_0)^2 <= tol``
+    needs ``c e_0 <= 1 - sqrt(c tol)``.
+    """
+    c = b["c"]
+    if not math.isfinite(c) or c <= 0 or c * tol >= 1:
+        return 0.0 if not (c == 0) else math.inf
+    e0_cap = math.exp((math.log(tol) - (2 ** cap - 1) * math.log(c)) / 2 ** cap)
+    e0_stop = (1 - math.sqrt(c * tol)) / c
+    e0 = min(e0_cap, e0_stop)
+    return max(0.0, (e0 - tol) / (b["kappa"] * math.sqrt(n) * dt))
+
+
+def needed_cap(b: dict, tol: float, speed: float, dt: float, n: int) -> float:
+    """Smallest cap whose :func:`guaranteed_speed` covers ``speed`` (inf if none does)."""
+    for cap in range(1, 64):
+        if guaranteed_speed(b, tol, cap, dt, n) >= speed:
+            return cap
+    return math.inf
+
+
+@timed("newton_cap", "discrete",
+       "the capped, warm-started Newton (11) reaches newton_tol every tick while |theta'| <= |theta'|_max")
+def newton_cap(ctx: Context, done: Done):
+    """A Kantorovich-type certificate for the firmware's Newton (11), with a sampled cross-check.
+
+    Bounds: ``||J_t(q)^{-1}|| <= 1 / (min K - zeta_2)`` (A1/P4, J_t symmetric), a Lipschitz
+    bound of J_g from the third derivatives (:func:`jg_lipschitz`) and ``||J_qbar|| <=
+    max K / (min K - zeta_2)``.  The samples start from ``q_bar(theta - Delta)`` plus an error
+    of norm ``newton_tol`` in a random direction, ``|Delta_i| = |theta'|_max dt``, and must end
+    within ``newton_tol`` of ``q_bar(theta)`` after the cap.
+    """
+    m = ctx.numeric
+    n = m.n
+    tol, cap, dt, speed = ctx.gains.newton_tol, ctx.newton_max_iter, ctx.options.dt, ctx.options.dtheta_max
+    b = newton_bounds(ctx)
+    notes = [f"cap {cap}, newton_tol {tol:g} rad, dt {dt:g} s, |theta'|_max {speed:g} rad/s",
+             f"min K - zeta_2 = {b['c_K']:.6g} Nm/rad, beta = {b['beta']:.4g}, {b['note']}, c = beta L/2 = "
+             f"{b['c']:.4g}, kappa = max K beta = {b['kappa']:.4g}"]
+    if b["c_K"] <= 0:
+        return "proof", math.inf, False, "; ".join(notes + ["min K <= zeta_2 (A1 fails): no bound on J_t^{-1}"])
+    v_cap = guaranteed_speed(b, tol, cap, dt, n)
+    need = needed_cap(b, tol, speed, dt, n)
+    notes.append(f"guaranteed |theta'|_max for cap {cap}: {v_cap:.6g} rad/s; cap needed for {speed:g} rad/s: "
+                 + (f"{need}" if math.isfinite(need) else "none (the start is outside the convergence ball)"))
+    cert_ok = v_cap >= speed
+    # sampled cross-check with the Newton the firmware runs
+    theta, qbar0 = ca.SX.sym("theta", n), ca.SX.sym("qbar0", n)
+    exact = ctx.newton(m, theta, qbar0, ca.SX(1e-13), ca.SX(NEWTON_CHECK_CAP), NEWTON_CHECK_CAP)[0]
+    f_exact = ca.Function("verify_qbar_exact", [theta, qbar0], [exact]).map(ctx.options.samples)
+    capped = ctx.newton(m, theta, qbar0, ca.SX(tol), ca.SX(cap), cap)[0]
+    f_cap = ca.Function("verify_qbar_capped", [theta, qbar0], [capped, ca.norm_2(static_residual(m, capped, theta))])
+    f_cap = f_cap.map(ctx.options.samples)
+    rng = ctx.rng(78)
+    th = rng.uniform(-np.pi, np.pi, (n, ctx.options.samples))
+    prev = th - rng.choice([-1.0, 1.0], size=th.shape) * speed * dt
+    q_star = np.array(f_exact(th, th))
+    q_prev = np.array(f_exact(prev, prev))
+    d = rng.normal(size=th.shape)
+    start = q_prev + tol * d / np.linalg.norm(d, axis=0)
+    q_end, _ = (np.array(x) for x in f_cap(th, start))
+    err = np.linalg.norm(q_end - q_star, axis=0)
+    worst = float(err.max()) if np.all(np.isfinite(err)) else math.inf
+    sample_ok = worst <= tol
+    notes.append(f"{th.shape[1]} sampled ticks at |theta'_i| = |theta'|_max: max ||q_bar - q_bar*|| after the "
+                 f"cap {worst:.3g} rad (must be <= {tol:g})")
+    method = "proof" if b["certified"] else "numeric"
+    if not b["certified"]:
+        notes.append("bounds sampled: not a certificate")
+    return method, max(0.0, speed - v_cap), bool(cert_ok and sample_ok), "; ".join(notes)
+
+
+DISCRETE_PROXY_NEWTON = (proxy_discretisation, newton_cap)
+"""The discrete-time obligations on the proxy update and Newton (11)."""
