@@ -151,52 +151,59 @@ def proxy_discretisation(ctx: Context, done: Done):
 
 # ---------------------------------------------------------------------------------------------- Newton
 def jg_lipschitz(ctx: Context) -> tuple[float, bool, str]:
-    """A Lipschitz bound L of J_g (2-norm): ``||J_g(q1) - J_g(q2)|| <= L ||q1 - q2||``.
+    """A Lipschitz bound L_K of K^{-1} J_g (2-norm): ``||K^{-1}(J_g(q1) - J_g(q2))|| <= L_K ||q1 - q2||``.
 
     Planar chain, ``U_g = -sum_k c_k cos(s_k)``, ``s_k = q_1 + .. + q_k`` (checked exactly):
     ``J_g = sum_k c_k cos(s_k) a_k a_k^T`` with ``a_k`` the first k unit entries, so its
-    directional derivative is ``-sum_k c_k sin(s_k) (a_k . v) a_k a_k^T`` and
-    ``L = sum_k |c_k| k^{3/2}`` (``|a_k . v| <= sqrt(k) |v|``, ``||a_k a_k^T|| = k``): a
-    certificate from the model's third derivatives.  Otherwise the largest sampled
-    ``||dJ_g[v]|| / |v|`` (not a certificate).  Returns ``(L, certified, note)``.
+    directional derivative is ``-sum_k c_k sin(s_k) (a_k . v) a_k a_k^T`` (the model's third
+    derivatives) and ``L_K = sum_k |c_k| k sqrt(sum_{i <= k} K_i^-2)`` (``|a_k . v| <= sqrt(k) |v|``,
+    ``||K^{-1} a_k a_k^T|| = |K^{-1} a_k| sqrt(k)``): a certificate.  Otherwise the largest
+    sampled ``||K^{-1} dJ_g[v]|| / |v|`` (not a certificate).  Returns ``(L_K, certified, note)``.
     """
     m = ctx.numeric
+    K = np.array(ca.evalf(m.K)).ravel()
     v = ca.SX.sym("v", m.n)
-    dJ = ca.jtimes(m.J_g, m.q, v)
+    dJ = ca.jtimes(m.J_g, m.q, v) / ca.DM(K)
     n_pts = min(ctx.options.samples, 4000)
     rng = ctx.rng(77)
     qs = rng.uniform(-np.pi, np.pi, (m.n, n_pts))
     vs = rng.normal(size=(m.n, n_pts))
     vs /= np.linalg.norm(vs, axis=0)
     mats = evaluate({"d": dJ}, [*(m.q[i] for i in range(m.n)), *(v[i] for i in range(m.n))],
-                    np.vstack([qs, vs]))["d"].T.reshape(n_pts, m.n, m.n)
-    sampled = float(np.abs(np.linalg.eigvalsh(0.5 * (mats + np.transpose(mats, (0, 2, 1))))).max())
+                    np.vstack([qs, vs]))["d"].T.reshape(n_pts, m.n, m.n).transpose(0, 2, 1)
+    sampled = float(np.linalg.svd(mats, compute_uv=False)[:, 0].max())
     form_ok, c = _planar_form(ctx.symbolic) if ctx.options.exact else (None, None)
     if form_ok:
-        L = float(sum(abs(ck) * (k + 1) ** 1.5 for k, ck in enumerate(c)))
+        L = float(sum(abs(ck) * (k + 1) * math.sqrt(float(np.sum(K[:k + 1] ** -2.0))) for k, ck in enumerate(c)))
         if sampled > L * (1 + 1e-9):
-            return L, False, f"planar bound L = {L:.6g} is exceeded by a sample ({sampled:.6g}): not a certificate"
-        return L, True, (f"L = sum_k |c_k| k^1.5 = {L:.6g} Nm/rad^2 (planar chain, exact form; largest of "
-                         f"{n_pts} sampled ||dJ_g[v]||: {sampled:.6g})")
-    return sampled, False, f"L sampled over {n_pts} (q, v): {sampled:.6g} Nm/rad^2 (not a certificate)"
+            return L, False, f"planar bound L_K = {L:.6g} is exceeded by a sample ({sampled:.6g}): not a certificate"
+        return L, True, (f"L_K = sum_k |c_k| k |K^-1 a_k| = {L:.6g} 1/rad (planar chain, exact form; largest of "
+                         f"{n_pts} sampled ||K^-1 dJ_g[v]||: {sampled:.6g})")
+    return sampled, False, f"L_K sampled over {n_pts} (q, v): {sampled:.6g} 1/rad (not a certificate)"
 
 
 def newton_bounds(ctx: Context) -> dict:
-    """The constants of the Newton certificate: beta, L, c = beta L / 2, kappa (q_bar per theta)."""
+    """The constants of the Newton certificate, in the affine-covariant form.
+
+    ``J_t = K (I + K^{-1} J_g)`` and ``||K^{-1} J_g|| <= zeta_2 / min K < 1`` (A1), so
+    ``a = 1 / (1 - zeta_2 / min K)`` bounds ``||(I + K^{-1} J_g)^{-1}||``, hence both
+    ``||J_t(x)^{-1} (J_t(y) - J_t(z))|| <= a L_K |y - z|`` (omega = a L_K, c = omega / 2) and
+    ``||J_qbar|| = ||(I + K^{-1} J_g)^{-1}|| <= a`` (kappa).
+    """
     m = ctx.numeric
     K = np.array(ca.evalf(m.K)).ravel()
-    c_K = float(K.min() - m.jg_bound)
+    ratio = float(m.jg_bound / K.min())
     L, cert, note = jg_lipschitz(ctx)
-    beta = 1 / c_K if c_K > 0 else math.inf
-    return {"c_K": c_K, "beta": beta, "L": L, "c": beta * L / 2, "kappa": float(K.max()) * beta,
+    a = 1 / (1 - ratio) if ratio < 1 else math.inf
+    return {"c_K": float(K.min() - m.jg_bound), "a": a, "L": L, "c": a * L / 2, "kappa": a,
             "certified": cert and m.jg_bound_method in ("vertex", "user"), "note": note}
 
 
 def guaranteed_speed(b: dict, tol: float, cap: int, dt: float, n: int) -> float:
     """Largest |theta'|_max [rad/s] for which ``cap`` warm-started Newton steps reach ``tol``.
 
-    With ``||J_t^{-1}|| <= beta`` everywhere and J_t L-Lipschitz, the Newton error obeys
-    ``e_{k+1} <= c e_k^2`` (c = beta L / 2).  Induction over ticks: the previous q_bar is
+    With the constants of :func:`newton_bounds` the Newton error obeys ``e_{k+1} <= c e_k^2``
+    (``x_{k+1} - x* = J_t(x_k)^{-1} int_0^1 (J_t(x_k) - J_t(x* + t (x_k - x*))) (x_k - x*) dt``).  Induction over ticks: the previous q_bar is
     within ``tol``, q_bar moves by at most ``kappa sqrt(n) |theta'|_max dt``, so
     ``e_0 <= tol + kappa sqrt(n) |theta'|_max dt``; ``cap`` steps give
     ``e_cap <= c^{2^cap - 1} e_0^{2^cap} <= tol``.  If the stopping rule (a step below tol)
@@ -225,9 +232,8 @@ def needed_cap(b: dict, tol: float, speed: float, dt: float, n: int) -> float:
 def newton_cap(ctx: Context, done: Done):
     """A Kantorovich-type certificate for the firmware's Newton (11), with a sampled cross-check.
 
-    Bounds: ``||J_t(q)^{-1}|| <= 1 / (min K - zeta_2)`` (A1/P4, J_t symmetric), a Lipschitz
-    bound of J_g from the third derivatives (:func:`jg_lipschitz`) and ``||J_qbar|| <=
-    max K / (min K - zeta_2)``.  The samples start from ``q_bar(theta - Delta)`` plus an error
+    Bounds (:func:`newton_bounds`): ``zeta_2 / min K < 1`` from A1, a Lipschitz bound of
+    K^{-1} J_g from the model's third derivatives (:func:`jg_lipschitz`), ``||J_qbar|| <= a``.  The samples start from ``q_bar(theta - Delta)`` plus an error
     of norm ``newton_tol`` in a random direction, ``|Delta_i| = |theta'|_max dt``, and must end
     within ``newton_tol`` of ``q_bar(theta)`` after the cap.
     """
@@ -236,8 +242,8 @@ def newton_cap(ctx: Context, done: Done):
     tol, cap, dt, speed = ctx.gains.newton_tol, ctx.newton_max_iter, ctx.options.dt, ctx.options.dtheta_max
     b = newton_bounds(ctx)
     notes = [f"cap {cap}, newton_tol {tol:g} rad, dt {dt:g} s, |theta'|_max {speed:g} rad/s",
-             f"min K - zeta_2 = {b['c_K']:.6g} Nm/rad, beta = {b['beta']:.4g}, {b['note']}, c = beta L/2 = "
-             f"{b['c']:.4g}, kappa = max K beta = {b['kappa']:.4g}"]
+             f"min K - zeta_2 = {b['c_K']:.6g} Nm/rad, a = 1/(1 - zeta_2/min K) = {b['a']:.4g}, {b['note']}, "
+             f"c = a L_K/2 = {b['c']:.4g}, ||J_qbar|| <= a"]
     if b["c_K"] <= 0:
         return "proof", math.inf, False, "; ".join(notes + ["min K <= zeta_2 (A1 fails): no bound on J_t^{-1}"])
     v_cap = guaranteed_speed(b, tol, cap, dt, n)
