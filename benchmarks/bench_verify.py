@@ -1,8 +1,12 @@
-"""Benchmark of ``fjr verify`` (issue 3): whole-command wall time per robot vs the issue's limits.
+"""Benchmark of ``fjr verify`` (issues 3 and 16): whole-command wall time per robot vs the issues' limits.
 
 Runs the real command (a fresh interpreter each time, imports included) with the default
-10^4 samples per numeric check, and prints the wall time, the limit, their ratio and the
-slowest obligations side by side.
+10^4 samples per numeric check (10^5 float32 states), every obligation of issue 16 included
+(the rest of the proof and the discrete-time controller at dt = 1 ms), for PBC-LSE and for
+``--law pbc``, and prints the wall time, the limit, their ratio, the time of the discrete-time
+obligations, the verdict (failed obligations and findings are listed, not hidden: the 4-joint
+test robot with the paper's gains continued is a finding of issue 16) and the slowest
+obligations side by side.
 
     .venv/bin/python benchmarks/bench_verify.py [--repeat N]
 """
@@ -19,25 +23,27 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 ROBOTS = (
-    ("1 joint", ROOT / "tests" / "data" / "planar_1dof.toml", None),
-    ("2 joints (built-in)", None, 30.0),
-    ("3 joints", ROOT / "fjr_symbolic" / "data" / "robots" / "planar_3dof.toml", 120.0),
-    ("4 joints", ROOT / "tests" / "data" / "planar_4dof.toml", 600.0),
+    ("1 joint", ROOT / "tests" / "data" / "planar_1dof.toml", None, "pbc_lse"),
+    ("2 joints (built-in)", None, 30.0, "pbc_lse"),
+    ("2 joints, --law pbc", None, 30.0, "pbc"),
+    ("3 joints", ROOT / "fjr_symbolic" / "data" / "robots" / "planar_3dof.toml", 120.0, "pbc_lse"),
+    ("3 joints, --law pbc", ROOT / "fjr_symbolic" / "data" / "robots" / "planar_3dof.toml", 120.0, "pbc"),
+    ("4 joints", ROOT / "tests" / "data" / "planar_4dof.toml", 600.0, "pbc_lse"),
 )
 
 
-def run_once(robot: Path | None) -> tuple[float, dict]:
-    """Wall time of one ``fjr verify`` and its JSON report."""
+def run_once(robot: Path | None, law: str) -> tuple[float, dict]:
+    """Wall time of one ``fjr verify`` and its JSON report (exit 0 or 1; 2 is an error)."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "verify.json"
-        cmd = [sys.executable, "-m", "fjr_symbolic.cli", "verify", "--json", str(out)]
+        cmd = [sys.executable, "-m", "fjr_symbolic.cli", "verify", "--law", law, "--json", str(out)]
         if robot is not None:
             cmd += ["--robot", str(robot)]
         t0 = time.perf_counter()
-        proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+        proc = subprocess.run(cmd, check=False, capture_output=True, text=True, cwd=ROOT)
         wall = time.perf_counter() - t0
-        if proc.returncode != 0:
-            raise SystemExit(f"fjr verify failed (exit {proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
+        if proc.returncode not in (0, 1):
+            raise SystemExit(f"fjr verify errored (exit {proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
         return wall, json.loads(out.read_text())
 
 
@@ -46,17 +52,24 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=1, help="runs per robot (the best is reported)")
     args = parser.parse_args()
     print(f"fjr verify, 10^4 samples per numeric check, best of {args.repeat} run(s)")
-    print(f"{'robot':22s} {'wall [s]':>9s} {'limit [s]':>10s} {'wall/limit':>10s} {'in checks [s]':>13s}  "
-          f"slowest obligations [s]")
-    for label, path, limit in ROBOTS:
-        best, doc = min((run_once(path) for _ in range(args.repeat)), key=lambda r: r[0])
+    print(f"{'robot':22s} {'wall [s]':>9s} {'limit [s]':>10s} {'wall/limit':>10s} {'in checks [s]':>13s} "
+          f"{'discrete [s]':>12s}  verdict; slowest obligations [s]")
+    over = []
+    for label, path, limit, law in ROBOTS:
+        best, doc = min((run_once(path, law) for _ in range(args.repeat)), key=lambda r: r[0])
         checks = sum(o["seconds"] for o in doc["obligations"])
+        discrete = sum(o["seconds"] for o in doc["obligations"] if o["equation"] == "discrete")
         slow = sorted(doc["obligations"], key=lambda o: -o["seconds"])[:3]
         slow_txt = ", ".join(f"{o['name']} {o['seconds']:.2f}" for o in slow)
+        failed = [o["name"] for o in doc["obligations"] if not o["passed"] and o["name"] not in doc["findings"]]
+        verdict = ("PASSED" if doc["passed"] else "FAILED " + ",".join(failed)) + (
+            f" (findings: {','.join(doc['findings'])})" if doc["findings"] else "")
         lim = f"{limit:.0f}" if limit else "-"
         ratio = f"{best / limit:.3f}" if limit else "-"
-        print(f"{label:22s} {best:9.2f} {lim:>10s} {ratio:>10s} {checks:13.2f}  {slow_txt}")
-        assert doc["passed"], f"{label}: not all obligations passed"
+        print(f"{label:22s} {best:9.2f} {lim:>10s} {ratio:>10s} {checks:13.2f} {discrete:12.2f}  {verdict}; {slow_txt}")
+        if limit and best > limit:
+            over.append(label)
+    assert not over, f"over the time limit: {over}"
 
 
 if __name__ == "__main__":

@@ -29,11 +29,20 @@ EXPECTED_METHOD = {
     "friction_dissipative": "proof", "sat_sgn": "proof", "proxy_solves_implicit": "numeric",
     "energy_nonnegative": "proof", "energy_rate_term_dissipative": "proof", "energy_rate": "exact",
     "lyapunov_rate": "exact", "sign_lemma": "proof", "lyapunov_nonincreasing": "proof", "equilibrium": "exact",
+    # issue 16: the rest of the proof and the discrete-time controller
+    "lyapunov_positive": "proof", "bounded_signals": "proof", "a3_assumption": "proof",
+    "invariant_set_rest": "proof", "rest_balance": "exact", "sat_zero": "proof", "proxy_rest": "proof",
+    "lasalle_equilibrium": "proof", "proxy_discretisation": "proof", "newton_cap": "proof",
+    "sampled_data_stable": "proof", "single_precision": "numeric",
 }
 """The method each obligation must report on a valid planar robot (exact wherever the identity is)."""
 
 EQUATIONS = {"(4)", "(5)", "P1", "P2", "(8)", "P4", "(10)", "(9)-(11)", "(13)-(14)", "A2 (15)", "(26)", "(25)",
-             "(31)", "(33)", "(34)", "(36)-(40)", "(41)", "(42)", "(51)"}
+             "(31)", "(33)", "(34)", "(36)-(40)", "(41)", "(42)", "(51)", "(35)", "(43)", "A3 (44)", "(45)",
+             "(46)-(47)", "(48)", "(49)-(50)", "(50)-(51)", "discrete"}
+FINDING_4DOF = {"sampled_data_stable", "single_precision"}
+"""The 4-joint test robot with the paper's gains continued: not Schur stable at 1 ms (largest dt 0.33 ms)
+and its float32 torque error exceeds one link count's torque (issue 16 findings, tests/test_verify_rest.py)."""
 
 
 def robot_path(name: str) -> Path:
@@ -60,14 +69,19 @@ def test_builtin_robot_passes_all(report2: VerificationReport) -> None:
     assert {o.equation for o in report2.obligations} == EQUATIONS
     for o in report2.obligations:
         assert o.method.value == EXPECTED_METHOD[o.name], (o.name, o.detail)
-        assert o.max_residual <= 1e-5, (o.name, o.max_residual)
+        if o.required and o.name != "single_precision":  # its residual is the float32 torque error [Nm]
+            assert o.max_residual <= 1e-5, (o.name, o.max_residual)
+    assert [o.name for o in report2.findings] == ["a3_assumption"]  # the paper's gains violate A3 (a finding)
 
 
 @pytest.mark.parametrize("name, samples", [("one", 10_000), ("builtin3", 10_000), ("four", 2_000)])
 def test_robots_of_one_to_four_joints_pass_all(name: str, samples: int) -> None:
     robot = load_robot(robot_path(name))
     report = verify(robot, paper_gains(robot.n), samples=samples)
-    assert report.passed, report.failure_message()
+    if name == "four":
+        assert {o.name for o in report.failed} == FINDING_4DOF, report.failure_message()
+    else:
+        assert report.passed, report.failure_message()
     methods = {o.name: o.method.value for o in report.obligations}
     assert methods == EXPECTED_METHOD
 
@@ -108,14 +122,14 @@ def test_assert_verified_returns_report_when_passing() -> None:
 
 def test_json_format(report2: VerificationReport) -> None:
     doc = json.loads(report2.to_json())
-    assert list(doc) == ["robot", "obligations", "passed"]
-    assert doc["robot"] == "nankai-2dof" and doc["passed"] is True
+    assert list(doc) == ["robot", "obligations", "passed", "findings"]
+    assert doc["robot"] == "nankai-2dof" and doc["passed"] is True and doc["findings"] == ["a3_assumption"]
     assert len(doc["obligations"]) == len(EXPECTED_METHOD)
     for rec in doc["obligations"]:
         assert list(rec) == ["name", "equation", "method", "max_residual", "passed", "seconds"]
         assert rec["method"] in ("exact", "numeric", "proof")
         assert isinstance(rec["max_residual"], float) and isinstance(rec["seconds"], float)
-        assert rec["passed"] is True
+        assert rec["passed"] is (rec["name"] != "a3_assumption")
     assert {r["equation"] for r in doc["obligations"]} >= {"(34)", "(36)-(40)", "(41)", "(42)", "P4"}
 
 

@@ -13,6 +13,7 @@ from fjr_symbolic.cli import main
 from fjr_symbolic.cli import verify_cmd
 from fjr_symbolic.laws.common import LawOutput
 from fjr_symbolic.laws.pbc_lse import pbc_lse
+from fjr_symbolic.robot import builtin_robot_path
 from fjr_symbolic.verify import obligation_names
 
 DATA = Path(__file__).parent / "data"
@@ -29,7 +30,7 @@ def test_cli_table_and_json(tmp_path: Path, capsys: pytest.CaptureFixture) -> No
         assert f"\n{name} " in text
     assert "nankai-2dof: PASSED" in text
     doc = json.loads(out.read_text())
-    assert list(doc) == ["robot", "obligations", "passed"] and doc["passed"] is True
+    assert list(doc) == ["robot", "obligations", "passed", "findings"] and doc["passed"] is True
     assert [r["name"] for r in doc["obligations"]] == list(obligation_names())
     eq34 = next(r for r in doc["obligations"] if r["equation"] == "(34)")
     assert eq34["method"] == "exact" and eq34["passed"] is True and eq34["max_residual"] == 0.0
@@ -57,13 +58,19 @@ def test_cli_exit_status_1_on_failure(monkeypatch: pytest.MonkeyPatch, tmp_path:
     doc = json.loads(out.read_text())
     assert doc["passed"] is False
     assert {r["name"] for r in doc["obligations"] if not r["passed"]} == {
-        "proxy_solves_implicit", "lyapunov_rate", "lyapunov_nonincreasing"}
+        "proxy_solves_implicit", "lyapunov_rate", "lyapunov_nonincreasing", "proxy_discretisation", "proxy_rest",
+        "bounded_signals", "invariant_set_rest", "lasalle_equilibrium", "a3_assumption"}
 
 
 @pytest.mark.parametrize("argv, field", [
     (["verify", "--samples", "0"], "--samples"),
     (["verify", "--seed", "-3"], "--seed"),
     (["verify", "--robot", "/no/such/robot.toml"], "<file>"),
+    (["verify", "--dt", "0"], "--dt"),
+    (["verify", "--dt", "nan"], "--dt"),
+    (["verify", "--newton-max-iter", "0"], "--newton-max-iter"),
+    (["verify", "--dtheta-max", "-1"], "--dtheta-max"),
+    (["verify", "--qd", "0.1"], "--qd"),
 ])
 def test_cli_bad_input_exit_2(argv: list, field: str, capsys: pytest.CaptureFixture) -> None:
     assert main(argv) == 2
@@ -82,3 +89,33 @@ def test_console_script_exit_status() -> None:
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert "PASSED" in proc.stdout
+
+
+def test_cli_discrete_options_and_exit_status(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """Issue 16: 3 joints with S_min = 0.1 s: --dt 0.5 fails the proxy update (exit 1), --dt 0.001 passes;
+    a cap of 1 with a fast motor fails the Newton obligation; A3 alone is a finding (exit 0)."""
+    robot = str(builtin_robot_path("planar_3dof"))
+    gains = str(DATA / "gains_3dof_smin.toml")
+    out = tmp_path / "v.json"
+    assert main(["verify", "--robot", robot, "--gains", gains, "--dt", "0.5", "--samples", "300",
+                 "--json", str(out)]) == 1
+    doc = json.loads(out.read_text())
+    rec = {r["name"]: r for r in doc["obligations"]}
+    assert rec["proxy_discretisation"]["passed"] is False and rec["proxy_discretisation"]["equation"] == "discrete"
+    assert main(["verify", "--robot", robot, "--gains", gains, "--dt", "0.001", "--samples", "300",
+                 "--json", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["passed"] is True and doc["findings"] == ["a3_assumption"]
+    err = capsys.readouterr().err
+    assert "assumptions not met" in err and "A3 (44)" in err
+    assert main(["verify", "--newton-max-iter", "1", "--dtheta-max", "1000", "--samples", "300",
+                 "--json", str(out)]) == 1
+    assert [r["name"] for r in json.loads(out.read_text())["obligations"] if not r["passed"]] == [
+        "a3_assumption", "newton_cap"]
+
+
+def test_cli_law_pbc(capsys: pytest.CaptureFixture) -> None:
+    assert main(["verify", "--law", "pbc", "--samples", "300"]) == 1
+    captured = capsys.readouterr()
+    assert "PBC (28) gains" in captured.out and "lyapunov_rate_pbc" in captured.out
+    assert "lyapunov_rate FAILED" in captured.err and "lyapunov_rate_pbc FAILED" not in captured.err

@@ -125,39 +125,59 @@ def theta_d_rigid(model, qd):
     return qd
 
 
+LASALLE = {"bounded_signals", "invariant_set_rest", "lasalle_equilibrium"}
+"""(43), (45), (50)-(51): they stand on (42) through their premises, so every break of (42) fails them."""
+REST = {"rest_balance", "sat_zero", "proxy_rest"}
+"""(46)-(50): they stand on P4, (10) and the law at rest; a break of those (or of the law's proxy torque) fails
+them, and LaSalle with them."""
+
 CASES = {
-    # name: (override, failing obligations)
-    "flipped_u": ({"law": flipped_u}, {"energy_rate_term_dissipative", "lyapunov_nonincreasing"}),
-    "dropped_kh_g": ({"law": dropped_kh_g}, {"lyapunov_rate", "lyapunov_nonincreasing"}),
-    "no_transpose": ({"law": no_transpose}, {"lyapunov_rate", "lyapunov_nonincreasing"}),
-    "slow_proxy": ({"law": slow_proxy}, {"proxy_solves_implicit", "lyapunov_rate", "lyapunov_nonincreasing"}),
+    # name: (override, failing obligations); issue 16 added the conclusions (35), (43)-(51) that stand on
+    # the broken step, and the discrete-time obligations the break also affects (commented)
+    "flipped_u": ({"law": flipped_u}, {"energy_rate_term_dissipative", "lyapunov_nonincreasing"} | LASALLE),
+    "dropped_kh_g": ({"law": dropped_kh_g}, {"lyapunov_rate", "lyapunov_nonincreasing"} | LASALLE),
+    # the proxy torque J_qbar Gamma y: (47) is not the law at rest
+    "no_transpose": ({"law": no_transpose}, {"lyapunov_rate", "lyapunov_nonincreasing"} | LASALLE | REST),
+    # e_p' halved: its rates are not those of (25), nor is it -Kd^-1 Kp e_p at sat = 0 (49)
+    "slow_proxy": ({"law": slow_proxy}, {"proxy_solves_implicit", "lyapunov_rate", "lyapunov_nonincreasing",
+                                         "proxy_discretisation", "proxy_rest"} | LASALLE),
     "coriolis_doubled": ({"model_variant": coriolis_doubled},
-                         {"skew_symmetry", "energy_rate", "lyapunov_rate", "lyapunov_nonincreasing"}),
+                         {"skew_symmetry", "energy_rate", "lyapunov_rate", "lyapunov_nonincreasing"} | LASALLE),
     "coriolis_not_skew": ({"model_variant": coriolis_not_skew}, {"skew_symmetry"}),
     "gravity_offset": ({"model_variant": gravity_offset},
                        {"gravity_gradient", "static_gradient", "energy_nonnegative", "energy_rate",
-                        "lyapunov_rate", "lyapunov_nonincreasing"}),
+                        "lyapunov_rate", "lyapunov_nonincreasing", "lyapunov_positive"} | LASALLE | REST),
     "hessian_scaled": ({"model_variant": hessian_scaled},
                        {"gravity_hessian", "total_hessian", "total_hessian_positive", "implicit_derivative",
-                        "energy_nonnegative", "lyapunov_nonincreasing"}),
+                        "energy_nonnegative", "lyapunov_nonincreasing", "lyapunov_positive"} | LASALLE | REST),
+    # -M: also the linearised plant is unstable
     "inertia_negative": ({"model_variant": inertia_negative},
-                         {"inertia_positive", "energy_nonnegative", "lyapunov_nonincreasing"}),
+                         {"inertia_positive", "energy_nonnegative", "lyapunov_nonincreasing", "lyapunov_positive",
+                          "sampled_data_stable"} | LASALLE),
     "inertia_asymmetric": ({"model_variant": inertia_asymmetric},
                            {"inertia_symmetric", "inertia_positive", "energy_nonnegative", "energy_rate",
-                            "lyapunov_rate", "lyapunov_nonincreasing"}),
+                            "lyapunov_rate", "lyapunov_nonincreasing", "lyapunov_positive"} | LASALLE),
+    # A1 fails: no Newton certificate, and the static loop gain (torque quantum) changes
     "soft_springs": ({"model_variant": soft_springs},
                      {"total_hessian_positive", "newton_fixed_point", "energy_nonnegative", "equilibrium",
-                      "lyapunov_nonincreasing"}),
-    "friction_active": ({"model_variant": friction_active}, {"friction_dissipative", "lyapunov_nonincreasing"}),
+                      "lyapunov_nonincreasing", "lyapunov_positive", "newton_cap", "single_precision"}
+                     | LASALLE | REST),
+    # negative link friction also destabilises the linearised loop
+    "friction_active": ({"model_variant": friction_active},
+                        {"friction_dissipative", "lyapunov_nonincreasing", "sampled_data_stable"} | LASALLE),
     "cubic_spring": ({"model_variant": cubic_spring},
                      {"spring_gradient", "spring_hessian", "static_gradient", "implicit_derivative",
                       "energy_nonnegative", "energy_rate", "lyapunov_rate", "lyapunov_nonincreasing",
-                      "equilibrium"}),
-    "newton_wrong_sign": ({"newton": newton_wrong_sign}, {"newton_fixed_point", "equilibrium"}),
+                      "equilibrium", "lyapunov_positive"} | LASALLE | REST),
+    # the firmware's Newton is this one too: the cap certificate's samples and the float32 tick fail
+    "newton_wrong_sign": ({"newton": newton_wrong_sign},
+                          {"newton_fixed_point", "equilibrium", "lasalle_equilibrium", "newton_cap",
+                           "single_precision"}),
     "j_qbar_transposed": ({"j_qbar": j_qbar_transposed}, {"implicit_derivative"}),
-    "sat_wide": ({"sat": sat_wide}, {"sat_sgn"}),
-    "sgn_doubled": ({"sgn": sgn_doubled}, {"sign_lemma", "lyapunov_nonincreasing"}),
-    "theta_d_rigid": ({"theta_d": theta_d_rigid}, {"equilibrium"}),
+    # sat is not the clip: (48) (sat = 0 iff its argument is 0) loses its premise
+    "sat_wide": ({"sat": sat_wide}, {"sat_sgn", "lasalle_equilibrium", "proxy_rest", "sat_zero"}),
+    "sgn_doubled": ({"sgn": sgn_doubled}, {"sign_lemma", "lyapunov_nonincreasing"} | LASALLE),
+    "theta_d_rigid": ({"theta_d": theta_d_rigid}, {"equilibrium", "lasalle_equilibrium"}),
 }
 
 
@@ -187,9 +207,11 @@ def test_broken_variant_fails_exactly_the_intended_obligations(reports, case: st
 
 
 def test_every_obligation_has_a_negative_test() -> None:
+    """Here or in test_verify_rest_negative.py (the obligations of issue 16); A3 (44) in test_verify_rest.py."""
     from fjr_symbolic.verify import obligation_names
-    covered = set().union(*(expected for _, expected in CASES.values()))
-    assert covered == set(obligation_names())
+    from test_verify_rest_negative import CASES as REST_CASES
+    covered = set().union(*(expected for _, expected in (*CASES.values(), *REST_CASES.values())))
+    assert covered == set(obligation_names()) - {"a3_assumption"}
 
 
 @pytest.mark.parametrize("case", ["coriolis_not_skew", "dropped_kh_g", "no_transpose", "gravity_offset"])

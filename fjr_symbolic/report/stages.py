@@ -70,13 +70,18 @@ def robot_section(robot: RobotDescription, qd: tuple[float, ...]) -> Section:
 def verify_section(robot: RobotDescription, gains: GainSet) -> Section:
     """The proof obligations of section 5 (``fjr verify``)."""
     report = verify(robot, gains)
-    rows = [[o.name, o.equation, o.method.value, f"{o.max_residual:.3g}", "pass" if o.passed else "FAIL",
-             f"{o.seconds:.2f}"] for o in report.obligations]
+    rows = [[o.name, o.equation, o.method.value, f"{o.max_residual:.3g}",
+             "pass" if o.passed else ("FAIL" if o.required else "not met"), f"{o.seconds:.2f}"]
+            for o in report.obligations]
     verdict = ("All obligations pass." if report.passed else
                f"{len(report.failed)} obligation(s) FAILED:\n" + report.failure_message())
+    if report.findings:
+        verdict += "\nAssumptions not met (findings, not failures):\n" + report.findings_message()
     return Section("Verification of the stability proof (fjr verify)", (
-        Paragraph(f"Every identity and inequality the proof of PBC-LSE rests on, for this robot and the PBC-LSE "
-                  f"gains; numeric checks use {report.samples} seeded points. {verdict}"),
+        Paragraph(f"Every identity and inequality the proof of PBC-LSE rests on ((4)-(51)), and the discrete-time "
+                  f"controller the firmware runs (equation 'discrete': proxy update, Newton cap, sampled-data loop "
+                  f"at the exact zero-order hold, single precision), for this robot and the PBC-LSE gains; numeric "
+                  f"checks use {report.samples} seeded points. {verdict}"),
         table(["obligation", "equation", "method", "max residual", "result", "seconds"], rows)))
 
 

@@ -240,6 +240,11 @@ class Context:
         return ca.substitute([expr], old, new)[0]
 
 
+def entry_name(base: str, i: int, n: int) -> str:
+    """The name CasADi gives entry ``i`` of ``SX.sym(base, n)``: ``base_i``, or ``base`` when n == 1."""
+    return base if n == 1 else f"{base}_{i}"
+
+
 def load_gainset(gains: GainSet | PBCLSEGains | PBCGains, n: int,
                  law: LawName = LawName.PBC_LSE) -> PBCLSEGains:
     """The gains under verification, checked for ``n`` joints, as :class:`PBCLSEGains`.

@@ -19,7 +19,7 @@ import sympy as sp
 from fjr_symbolic.energy import static_residual
 from fjr_symbolic.laws.common import ProxyScheme
 from fjr_symbolic.verify.cas import exact_zero, to_sympy
-from fjr_symbolic.verify.context import Context, evaluate, timed
+from fjr_symbolic.verify.context import Context, entry_name, evaluate, timed
 from fjr_symbolic.verify.model_checks import NEWTON_CHECK_CAP, _planar_form
 from fjr_symbolic.verify.report import ObligationResult
 
@@ -54,8 +54,9 @@ def proxy_rates(ctx: Context, scheme: ProxyScheme) -> tuple[bool, list, list, st
     zdot = ca.substitute(zdot, s.dtheta, ca.SX.zeros(m.n))  # the S J_qbar theta' term does not involve e_p
     tr = to_sympy(zdot, positive=ctx.positive + ("dt",))
     sym = tr.symbols
-    ep = [sym[f"ep_{i}"] for i in range(m.n)]
-    g = {k: [sym.get(f"{k}_{i}") for i in range(m.n)] for k in ("Kp", "Kd", "S")}
+    ep = [sym.get(entry_name("ep", i, m.n)) for i in range(m.n)]
+    g = {k: [sym.get(entry_name(k, i, m.n), sp.Symbol(entry_name(k, i, m.n), positive=True)) for i in range(m.n)]
+         for k in ("Kp", "Kd", "S")}
     dt = sym.get("dt", sp.Symbol("dt", positive=True))
     expect = {False: [], True: []}
     for i in range(m.n):
@@ -123,7 +124,7 @@ def proxy_discretisation(ctx: Context, done: Done):
     dt = ctx.options.dt
     ok_rates, unsat, satr, note = proxy_rates(ctx, scheme)
     notes = [f"scheme {scheme.value}, dt = {dt:g} s", note]
-    vals = {f"{k}_{i}": float(v[i]) for k, v in ctx.gain_values().items() for i in range(v.size)}
+    vals = {entry_name(k, i, v.size): float(v[i]) for k, v in ctx.gain_values().items() for i in range(v.size)}
     fu, fs = _multipliers(unsat, vals, dt), _multipliers(satr, vals, dt)
     worst = float(max(np.abs(fu).max(), np.abs(fs).max()))
     hi = 1e3 * max(ctx.gains.S)
@@ -203,16 +204,16 @@ def guaranteed_speed(b: dict, tol: float, cap: int, dt: float, n: int) -> float:
     """Largest |theta'|_max [rad/s] for which ``cap`` warm-started Newton steps reach ``tol``.
 
     With the constants of :func:`newton_bounds` the Newton error obeys ``e_{k+1} <= c e_k^2``
-    (``x_{k+1} - x* = J_t(x_k)^{-1} int_0^1 (J_t(x_k) - J_t(x* + t (x_k - x*))) (x_k - x*) dt``).  Induction over ticks: the previous q_bar is
-    within ``tol``, q_bar moves by at most ``kappa sqrt(n) |theta'|_max dt``, so
-    ``e_0 <= tol + kappa sqrt(n) |theta'|_max dt``; ``cap`` steps give
+    (``x_{k+1} - x* = J_t(x_k)^{-1} int_0^1 (J_t(x_k) - J_t(x* + t (x_k - x*))) (x_k - x*) dt``).
+    Induction over ticks: the previous q_bar is within ``tol``, q_bar moves by at most
+    ``kappa sqrt(n) |theta'|_max dt``, so ``e_0 <= tol + kappa sqrt(n) |theta'|_max dt``; ``cap`` steps give
     ``e_cap <= c^{2^cap - 1} e_0^{2^cap} <= tol``.  If the stopping rule (a step below tol)
     ends earlier, ``e_{k-1} < tol / (1 - c e_0)`` and ``e_k <= c tol^2 / (1 - c e_0)^2 <= tol``
     needs ``c e_0 <= 1 - sqrt(c tol)``.
     """
     c = b["c"]
     if not math.isfinite(c) or c <= 0 or c * tol >= 1:
-        return 0.0 if not (c == 0) else math.inf
+        return 0.0 if c != 0 else math.inf
     e0_cap = math.exp((math.log(tol) - (2 ** cap - 1) * math.log(c)) / 2 ** cap)
     e0_stop = (1 - math.sqrt(c * tol)) / c
     e0 = min(e0_cap, e0_stop)
@@ -233,17 +234,18 @@ def newton_cap(ctx: Context, done: Done):
     """A Kantorovich-type certificate for the firmware's Newton (11), with a sampled cross-check.
 
     Bounds (:func:`newton_bounds`): ``zeta_2 / min K < 1`` from A1, a Lipschitz bound of
-    K^{-1} J_g from the model's third derivatives (:func:`jg_lipschitz`), ``||J_qbar|| <= a``.  The samples start from ``q_bar(theta - Delta)`` plus an error
-    of norm ``newton_tol`` in a random direction, ``|Delta_i| = |theta'|_max dt``, and must end
-    within ``newton_tol`` of ``q_bar(theta)`` after the cap.
+    K^{-1} J_g from the model's third derivatives (:func:`jg_lipschitz`), ``||J_qbar|| <= a``.
+    The samples start from ``q_bar(theta - Delta)`` plus an error of norm ``newton_tol`` in a
+    random direction, ``|Delta_i| = |theta'|_max dt``, and must end within ``newton_tol`` of
+    ``q_bar(theta)`` after the cap.
     """
     m = ctx.numeric
     n = m.n
     tol, cap, dt, speed = ctx.gains.newton_tol, ctx.newton_max_iter, ctx.options.dt, ctx.options.dtheta_max
     b = newton_bounds(ctx)
     notes = [f"cap {cap}, newton_tol {tol:g} rad, dt {dt:g} s, |theta'|_max {speed:g} rad/s",
-             f"min K - zeta_2 = {b['c_K']:.6g} Nm/rad, a = 1/(1 - zeta_2/min K) = {b['a']:.4g}, {b['note']}, "
-             f"c = a L_K/2 = {b['c']:.4g}, ||J_qbar|| <= a"]
+             (f"min K - zeta_2 = {b['c_K']:.6g} Nm/rad, a = 1/(1 - zeta_2/min K) = {b['a']:.4g}, {b['note']}, "
+              f"c = a L_K/2 = {b['c']:.4g}, ||J_qbar|| <= a")]
     if b["c_K"] <= 0:
         return "proof", math.inf, False, "; ".join(notes + ["min K <= zeta_2 (A1 fails): no bound on J_t^{-1}"])
     v_cap = guaranteed_speed(b, tol, cap, dt, n)

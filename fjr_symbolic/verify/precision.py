@@ -2,7 +2,7 @@
 
 The tick (Newton (11) warm-started, then the law) is one SX Function; its algorithm (one
 instruction per SX node, the order the generated C executes) is replayed in numpy float32
-over 10^5 states near equilibria (51), and compared with the same Function in double.  The
+over 10^5 states (at the default samples) near equilibria (51), and compared with the same Function in double.  The
 largest difference is reported as the measured bound; the torque quantum is the constant
 motor-torque error that moves a link by one link-encoder count in the linearised loop
 (:func:`fjr_symbolic.verify.sampled.static_torque_gain`).
@@ -23,8 +23,8 @@ from fjr_symbolic.verify.report import ObligationResult
 from fjr_symbolic.verify.sampled import linearise, static_torque_gain
 
 Done = Mapping[str, ObligationResult]
-PRECISION_SAMPLES = 100_000
-"""States of the float32 measurement (issue 16: 10^5)."""
+PRECISION_FACTOR = 10
+"""States of the float32 measurement per numeric sample: 10^5 at the default 10^4 (issue 16)."""
 
 _F = np.float32
 _BINARY = {
@@ -87,7 +87,7 @@ def tick_function(ctx: Context) -> ca.Function:
 @timed("single_precision", "discrete",
        "in float32 the tick's torque error near the equilibrium is below the torque quantum that moves the arm")
 def single_precision(ctx: Context, done: Done):
-    """Measured float32 torque error over 10^5 states near equilibria, against the torque quantum.
+    """Measured float32 torque error over 10 x samples states near equilibria, against the torque quantum.
 
     States: q_d uniform in [-1, 1]^n rad, q = q_d + U(-0.05, 0.05), theta = theta_d(q_d) + U(-0.05,
     0.05), velocities U(-0.5, 0.5) rad/s, e_p U(-0.01, 0.01) rad, Newton warm-started at the exact
@@ -99,7 +99,7 @@ def single_precision(ctx: Context, done: Done):
     n = m.n
     fn = tick_function(ctx)
     rng = ctx.rng(32)
-    N = PRECISION_SAMPLES
+    N = PRECISION_FACTOR * ctx.options.samples
     qd = rng.uniform(-1, 1, (n, N))
     qd_sym = ca.SX.sym("qd", n)
     thd = np.array(ca.Function("verify_thd", [qd_sym], [theta_d(m, qd_sym)]).map(N)(qd))

@@ -27,10 +27,16 @@ from fjr_symbolic.energy import J_qbar, link_energy, lyapunov
 from fjr_symbolic.gains import LawName
 from fjr_symbolic.laws.common import ProxyScheme
 from fjr_symbolic.verify.cas import to_sympy
-from fjr_symbolic.verify.context import RTOL, Context, abstract_jqbar, evaluate, timed
+from fjr_symbolic.verify.context import RTOL, Context, abstract_jqbar, entry_name, evaluate, timed
 from fjr_symbolic.verify.identity import check_identity
-from fjr_symbolic.verify.law_checks import (_abs, _on_static_manifold, _premises, lyapunov_pbc, nonincreasing,
-                                             rate_identity)
+from fjr_symbolic.verify.law_checks import (
+    _abs,
+    _on_static_manifold,
+    _premises,
+    lyapunov_pbc,
+    nonincreasing,
+    rate_identity,
+)
 from fjr_symbolic.verify.report import ObligationResult
 
 Done = Mapping[str, ObligationResult]
@@ -109,8 +115,8 @@ def _positive(ctx: Context, done: Done, pbc_v: bool):
               "e_sigma); |q_bar - q_d| <= |e_sigma| + |e_p| and |theta - theta_d| <= (1 + zeta_2 / min K) "
               "|q_bar - q_d| (9), so V -> oo as the state leaves every bounded set",
               f"all constants positive: {consts}",
-              f"{allv.shape[1]} points on (9) ({near.shape[1]} near q = q_bar): max relative violation of "
-              f"V >= W and H >= H_low {viol:.3g} (tolerance {RTOL:g}); |V| at the equilibrium {v_eq:.3g} J"]
+              (f"{allv.shape[1]} points on (9) ({near.shape[1]} near q = q_bar): max relative violation of "
+               f"V >= W and H >= H_low {viol:.3g} (tolerance {RTOL:g}); |V| at the equilibrium {v_eq:.3g} J")]
     ok = ok_prem and consts and viol <= RTOL and v_eq <= 1e-12
     return "proof", viol, ok, "; ".join(notes)
 
@@ -134,7 +140,7 @@ def step_bounds(ctx: Context) -> dict:
                  ca.DM(ga["Gamma"]), ca.DM(ga["KH"]))
     V0 = float(ca.evalf(ca.substitute(V, ca.vertcat(m.q, m.theta), ca.DM.zeros(2 * n))))
     return {"V0": V0, "eps_sigma": V0 / ga["Gamma"].min(), "eps_p": float(np.sqrt(2 * V0 / ga["Kp"].min())),
-            "dtheta": float(np.sqrt(2 * V0 / np.array(ca.evalf(m.J)).min())), "qd": qd}
+            "dtheta": float(np.sqrt(2 * V0 / max(float(np.array(ca.evalf(m.J)).min()), 1e-300))), "qd": qd}
 
 
 @timed("bounded_signals", "(43)", "every closed-loop signal is bounded: ||e_sigma|| < eps_sigma, ||e_p|| < eps_p, "
@@ -225,19 +231,30 @@ def rest_balance(ctx: Context, done: Done):
 @timed("sat_zero", "(48)", "J_qbar^T Gamma sat[...] = 0 implies sat[...] = 0, i.e. Kd S^-1 e_sigma + Kp e_p = 0")
 def sat_zero(ctx: Context, done: Done):
     """(48): J_qbar = J_t^{-1} J_c is nonsingular (J_t > 0 by P4, J_c = diag(K) > 0 by (5)), Gamma > 0, and
-    sat (the clip, (26)) vanishes only at 0.  The smallest singular value of J_qbar^T Gamma is sampled on (9)."""
+    sat (the clip, (26)) vanishes only at 0.  On the law itself: at rest on (9) with sat unsaturated, the
+    torque's Jacobian in q_d (which enters only through the sat argument) is J_qbar^T Kd S^-1; its
+    smallest singular value is sampled and must be > 0, so the sat term is recovered from the torque."""
     ok_prem, why = _premises(done, ("rest_balance", "total_hessian_positive", "spring_hessian", "sat_sgn"))
     m = ctx.numeric
-    qb = ca.SX.sym("qbar", m.n)
-    G = ctx.gain_values()["Gamma"]
-    A = ca.mtimes(J_qbar(m, qb).T, ca.diag(ca.DM(G)))
-    pts = ctx.rng(48).uniform(-np.pi, np.pi, (m.n, ctx.options.samples))
-    mats = evaluate({"A": A}, [qb[i] for i in range(m.n)], pts)["A"].T.reshape(-1, m.n, m.n)
-    smin = float(np.linalg.svd(mats, compute_uv=False)[:, -1].min())
+    n = m.n
+    s = ctx.signals(m)
+    tau = ctx.bind_gains(ctx.law_output(m, s).tau, s)
+    zero = ca.SX.zeros(n)
+    D = ca.jacobian(tau, s.qd)
+    D = ca.substitute(D, ca.vertcat(m.q, m.dq, m.dtheta, s.z), ca.vertcat(s.qbar, zero, zero, zero))
+    (D,) = _on_static_manifold(m, s.qbar, D)
+    rng = ctx.rng(48)
+    qb = rng.uniform(-np.pi, np.pi, (n, ctx.options.samples))
+    ga = ctx.gain_values()
+    small = 0.5 * (ga["Gamma"] * ga["S"] / ga["Kd"])[:, None] * rng.uniform(-1, 1, qb.shape)  # |sat arg| <= 0.5
+    syms = [*(s.qbar[i] for i in range(n)), *(s.qd[i] for i in range(n))]
+    mats = evaluate({"D": D}, syms, np.vstack([qb, qb + small]))["D"].T.reshape(-1, n, n)
+    smin = float(np.linalg.svd(mats, compute_uv=False)[:, -1].min()) if np.all(np.isfinite(mats)) else 0.0
     K = np.array(ca.evalf(m.K)).ravel()
-    ok = ok_prem and smin > 0 and K.min() > 0
+    ok = ok_prem and smin > 1e-9 and K.min() > 0
     return "proof", max(0.0, -smin), ok, (((why + "; ") if why else "premises (46)-(47), P4, (5), (26) hold; ")
-                                          + f"min sigma(J_qbar^T Gamma) over {pts.shape[1]} q_bar: {smin:.4g}")
+                                          + f"min sigma(d tau / d q_d) at rest, unsaturated, over {qb.shape[1]} "
+                                          f"q_bar on (9): {smin:.4g} Nm/rad (must be > 0)")
 
 
 @timed("proxy_rest", "(49)-(50)", "e_p' = 0 with (25) and sat[...] = 0 gives Kp e_p = 0, so e_p = 0, then e_sigma = 0")
@@ -255,7 +272,8 @@ def proxy_rest(ctx: Context, done: Done):
     sym = tr.symbols
     exact_ok = True
     for i, e in enumerate(tr.exprs):
-        target = -sym[f"Kp_{i}"] / sym[f"Kd_{i}"] * sym[f"ep_{i}"] if f"Kp_{i}" in sym and f"ep_{i}" in sym else None
+        kp, kd, ep = (sym.get(entry_name(b, i, m.n)) for b in ("Kp", "Kd", "ep"))
+        target = -kp / kd * ep if kp is not None and kd is not None and ep is not None else None
         if target is None or sp.simplify(e.subs(sub) - target) != 0:
             exact_ok = False
     # samples: at rest, q_d such that the sat argument is 0
@@ -285,9 +303,10 @@ def lasalle_equilibrium(ctx: Context, done: Done):
     """Theorem 1 from its premises: V (35) positive definite and radially unbounded, V' <= 0 (42),
     {V' = 0} at rest (45), q = q_bar and sat = 0 (46)-(48), e_p = e_sigma = 0 (49)-(50), and (51)."""
     pos, _, dec = chain(ctx)
-    ok, why = _premises(done, (pos, dec, "bounded_signals", "invariant_set_rest", "rest_balance", "sat_zero",
-                               "proxy_rest", "equilibrium"))
-    return "proof", 0.0, ok, ((why + "; ") if why else "all premises hold; ") + (
+    premises = (pos, dec, "bounded_signals", "invariant_set_rest", "rest_balance", "sat_zero", "proxy_rest",
+                "equilibrium")
+    ok, why = _premises(done, premises)
+    return "proof", 0.0, ok, ((why + "; ") if why else f"premises {', '.join(premises)} hold; ") + (
         "e_p = 0, e_sigma = 0 give p = q_d = q_bar = q and theta = theta_d (9), (51); A3 (44) is not a premise")
 
 
@@ -308,8 +327,8 @@ def lyapunov_rate_pbc(ctx: Context, done: Done):
        "- e_p'^T Kd e_p' + theta'^T u <= 0")
 def lyapunov_nonincreasing_pbc(ctx: Context, done: Done):
     """(42) for V_PBC from its premises, and V_PBC' sampled along the closed loop."""
-    return nonincreasing(ctx, done, ("lyapunov_rate_pbc", "sign_lemma", "proxy_solves_implicit", "friction_dissipative"),
-                         "(40) for V_PBC, (41), (25)/(27), A2", pbc_v=True)
+    return nonincreasing(ctx, done, ("lyapunov_rate_pbc", "sign_lemma", "proxy_solves_implicit",
+                                     "friction_dissipative"), "(40) for V_PBC, (41), (25)/(27), A2", pbc_v=True)
 
 
 PBC_V_CHECKS = (lyapunov_positive_pbc, lyapunov_rate_pbc, lyapunov_nonincreasing_pbc)

@@ -64,8 +64,10 @@ def viscous_slopes(m: FJRModel) -> tuple[np.ndarray, np.ndarray]:
     return np.diag(bl).copy(), np.diag(bm).copy()
 
 
-def linearise(ctx: Context, qd: np.ndarray, dt: float) -> Linearisation:
-    """Jacobians of the plant (1) (viscous friction) and of the law at q = q_d, theta = theta_d (51)."""
+def linearisation(ctx: Context, qd: np.ndarray):
+    """``dt -> Linearisation``: Jacobians of the plant (1) (viscous friction) and of the law at q = q_d,
+    theta = theta_d (51), q_bar = q_d, e_p = 0 (one CasADi Function, evaluated per dt: the implicit
+    scheme's law depends on dt)."""
     m = ctx.numeric
     n = m.n
     bl, bm = viscous_slopes(m)
@@ -79,29 +81,35 @@ def linearise(ctx: Context, qd: np.ndarray, dt: float) -> Linearisation:
     f_link = m.tau_c(m.phi) - ca.mtimes(m.C, m.dq) - m.g - ca.DM(bl) * m.dq
     f_motor = (tau_m - ca.DM(bm) * m.dtheta - m.tau_c(m.phi)) / m.J
     x = ca.vertcat(m.q, m.theta, m.dq, m.dtheta)
-    jq = J_qbar(m, qbar)
     exprs = {"M": m.M, "dF": ca.jacobian(f_link, x), "dMot": ca.jacobian(f_motor, x),
-             "B": ca.jacobian(f_motor, tau_m), "tau": tau, "zdot": zdot,
+             "B": ca.jacobian(f_motor, tau_m), "tau": tau,
              "Tx": ca.jacobian(tau, x), "Tq": ca.jacobian(tau, qbar), "Te": ca.jacobian(tau, s.z),
-             "Zx": ca.jacobian(zdot, x), "Zq": ca.jacobian(zdot, qbar), "Ze": ca.jacobian(zdot, s.z), "Jq": jq}
+             "Zx": ca.jacobian(zdot, x), "Zq": ca.jacobian(zdot, qbar), "Ze": ca.jacobian(zdot, s.z),
+             "Jq": J_qbar(m, qbar)}
     names = list(exprs)
     fn = ca.Function("verify_linearise", [x, tau_m, s.z, qbar, s.qd, s.dt], [exprs[k] for k in names])
     thd = qd + np.array(ca.evalf(ca.substitute(m.g, m.q, ca.DM(qd)))).ravel() / np.array(ca.evalf(m.K)).ravel()
     x0 = np.concatenate([qd, thd, np.zeros(2 * n)])
-    vals = {k: np.array(v) for k, v in zip(names, fn(x0, np.zeros(n), np.zeros(n), qd, qd, dt))}
-    Minv = np.linalg.inv(vals["M"])
-    A = np.zeros((4 * n, 4 * n))
-    A[:2 * n, 2 * n:] = np.eye(2 * n)
-    A[2 * n:3 * n] = Minv @ vals["dF"]
-    A[3 * n:] = vals["dMot"]
-    B = np.zeros((4 * n, n))
-    B[3 * n:] = vals["B"]
-    chain = np.zeros((n, 4 * n))
-    chain[:, n:2 * n] = vals["Jq"]  # q_bar(theta): d q_bar / d theta = J_qbar (13)
-    Tx = vals["Tx"] + vals["Tq"] @ chain
-    Zx = vals["Zx"] + vals["Zq"] @ chain
-    return Linearisation(A=A, B=B, Tx=Tx, Te=vals["Te"], Zx=Zx, Ze=vals["Ze"], tau_eq=vals["tau"].ravel(),
-                         viscous=np.concatenate([bl, bm]))
+
+    def at(dt: float) -> Linearisation:
+        vals = {k: np.array(v) for k, v in zip(names, fn(x0, np.zeros(n), np.zeros(n), qd, qd, dt))}
+        A = np.zeros((4 * n, 4 * n))
+        A[:2 * n, 2 * n:] = np.eye(2 * n)
+        A[2 * n:3 * n] = np.linalg.solve(vals["M"], vals["dF"])
+        A[3 * n:] = vals["dMot"]
+        B = np.zeros((4 * n, n))
+        B[3 * n:] = vals["B"]
+        chain = np.zeros((n, 4 * n))
+        chain[:, n:2 * n] = vals["Jq"]  # q_bar(theta): d q_bar / d theta = J_qbar (13)
+        return Linearisation(A=A, B=B, Tx=vals["Tx"] + vals["Tq"] @ chain, Te=vals["Te"],
+                             Zx=vals["Zx"] + vals["Zq"] @ chain, Ze=vals["Ze"], tau_eq=vals["tau"].ravel(),
+                             viscous=np.concatenate([bl, bm]))
+    return at
+
+
+def linearise(ctx: Context, qd: np.ndarray, dt: float) -> Linearisation:
+    """:func:`linearisation` at one dt."""
+    return linearisation(ctx, qd)(dt)
 
 
 def exact_zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -121,24 +129,22 @@ def sampled_loop(lin: Linearisation, dt: float) -> np.ndarray:
     return np.vstack([top, bottom])
 
 
-def spectral_radius(ctx: Context, qd: np.ndarray, dt: float) -> float:
-    """Spectral radius of :func:`sampled_loop` at dt (the implicit scheme's law depends on dt)."""
-    lin = linearise(ctx, qd, dt)
-    return float(np.abs(np.linalg.eigvals(sampled_loop(lin, dt))).max())
+def spectral_radius(lin_at, dt: float) -> float:
+    """Spectral radius of :func:`sampled_loop` at dt (``lin_at`` from :func:`linearisation`)."""
+    return float(np.abs(np.linalg.eigvals(sampled_loop(lin_at(dt), dt))).max())
 
 
-def largest_stable_dt(ctx: Context, qd: np.ndarray, hi: float = 1.0) -> float:
+def largest_stable_dt(lin_at, hi: float = 1.0) -> float:
     """Largest dt such that the spectral radius stays below 1 on (0, dt]: a log-grid scan, then bisection."""
-    grid = np.geomspace(1e-5, hi, 60)
     prev = None
-    for h in grid:
-        if spectral_radius(ctx, qd, h) >= 1:
+    for h in np.geomspace(1e-5, hi, 60):
+        if spectral_radius(lin_at, h) >= 1:
             if prev is None:
                 return 0.0
             lo, up = prev, h
             for _ in range(40):
                 mid = math.sqrt(lo * up)
-                lo, up = (mid, up) if spectral_radius(ctx, qd, mid) < 1 else (lo, mid)
+                lo, up = (mid, up) if spectral_radius(lin_at, mid) < 1 else (lo, mid)
             return lo
         prev = h
     return math.inf
@@ -156,16 +162,17 @@ def sampled_data_stable(ctx: Context, done: Done):
     """
     dt = ctx.options.dt
     qd = ctx.qd
-    lin = linearise(ctx, qd, dt)
-    rho = float(np.abs(np.linalg.eigvals(sampled_loop(lin, dt))).max())
+    lin_at = linearisation(ctx, qd)
+    lin = lin_at(dt)
+    rho = spectral_radius(lin_at, dt)
     n = ctx.n
     cont = np.block([[lin.A + lin.B @ lin.Tx, lin.B @ lin.Te], [lin.Zx, lin.Ze]])
     re = float(np.linalg.eigvals(cont).real.max())
-    dt_max = largest_stable_dt(ctx, qd)
+    dt_max = largest_stable_dt(lin_at)
     limit = np.asarray(ctx.numeric.torque_limit, float)
     unsat = bool(np.all(np.abs(lin.tau_eq) < limit))
-    notes = [f"q_d = {np.round(qd, 6).tolist()} rad, dt = {dt:g} s, scheme {ctx.options.scheme.value}, "
-             f"{5 * n} states (q, theta, q', theta', e_p)",
+    notes = [(f"q_d = {np.round(qd, 6).tolist()} rad, dt = {dt:g} s, scheme {ctx.options.scheme.value}, "
+              f"{5 * n} states (q, theta, q', theta', e_p)"),
              "friction linearised viscous only (link " + ", ".join(f"{b:.3g}" for b in lin.viscous[:n]) +
              "; motor " + ", ".join(f"{b:.3g}" for b in lin.viscous[n:]) + " Nm s/rad); Coulomb omitted "
              "(stiction, a bounded dissipative nonlinearity, not a damper)",
