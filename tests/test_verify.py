@@ -74,7 +74,8 @@ def test_builtin_robot_passes_all(report2: VerificationReport) -> None:
     assert [o.name for o in report2.findings] == ["a3_assumption"]  # the paper's gains violate A3 (a finding)
 
 
-@pytest.mark.parametrize("name, samples", [("one", 10_000), ("builtin3", 10_000), ("four", 2_000)])
+@pytest.mark.parametrize("name, samples", [("one", 10_000), pytest.param("builtin3", 10_000, marks=pytest.mark.slow),
+                                           ("four", 2_000)])
 def test_robots_of_one_to_four_joints_pass_all(name: str, samples: int) -> None:
     robot = load_robot(robot_path(name))
     report = verify(robot, paper_gains(robot.n), samples=samples)

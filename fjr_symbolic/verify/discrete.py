@@ -17,6 +17,7 @@ import numpy as np
 import sympy as sp
 
 from fjr_symbolic.energy import static_residual
+from fjr_symbolic.functions import named_function
 from fjr_symbolic.laws.common import ProxyScheme
 from fjr_symbolic.verify.cas import exact_zero, to_sympy
 from fjr_symbolic.verify.context import Context, entry_name, evaluate, timed
@@ -256,9 +257,11 @@ def newton_cap(ctx: Context, done: Done):
     # sampled cross-check with the Newton the firmware runs
     theta, qbar0 = ca.SX.sym("theta", n), ca.SX.sym("qbar0", n)
     exact = ctx.newton(m, theta, qbar0, ca.SX(1e-13), ca.SX(NEWTON_CHECK_CAP), NEWTON_CHECK_CAP)[0]
-    f_exact = ca.Function("verify_qbar_exact", [theta, qbar0], [exact]).map(ctx.options.samples)
+    f_exact = named_function("verify_qbar_exact", {"theta": theta, "qbar0": qbar0},
+                             {"qbar": exact}).map(ctx.options.samples)
     capped = ctx.newton(m, theta, qbar0, ca.SX(tol), ca.SX(cap), cap)[0]
-    f_cap = ca.Function("verify_qbar_capped", [theta, qbar0], [capped, ca.norm_2(static_residual(m, capped, theta))])
+    f_cap = named_function("verify_qbar_capped", {"theta": theta, "qbar0": qbar0},
+                           {"qbar": capped, "residual": ca.norm_2(static_residual(m, capped, theta))})
     f_cap = f_cap.map(ctx.options.samples)
     rng = ctx.rng(78)
     th = rng.uniform(-np.pi, np.pi, (n, ctx.options.samples))

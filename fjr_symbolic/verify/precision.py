@@ -16,6 +16,7 @@ import casadi as ca
 import numpy as np
 
 from fjr_symbolic.energy import theta_d
+from fjr_symbolic.functions import named_function
 from fjr_symbolic.laws import LawSignals
 from fjr_symbolic.verify.context import Context, timed
 from fjr_symbolic.verify.model_checks import NEWTON_CHECK_CAP
@@ -81,7 +82,8 @@ def tick_function(ctx: Context) -> ca.Function:
     s = LawSignals(q=m.q, theta=m.theta, dq=m.dq, dtheta=m.dtheta, z=s0.z, qbar=qbar, qd=s0.qd,
                    dt=ca.SX(ctx.options.dt), gains=s0.gains)
     tau = ctx.bind_gains(ctx.law(m, s, ctx.options.scheme).tau, s0)
-    return ca.Function("verify_tick", [m.q, m.theta, m.dq, m.dtheta, s0.z, qbar0, s0.qd], [tau])
+    return named_function("verify_tick", {"q": m.q, "theta": m.theta, "dq": m.dq, "dtheta": m.dtheta, "ep": s0.z,
+                                          "qbar0": qbar0, "qd": s0.qd}, {"tau": tau})
 
 
 @timed("single_precision", "discrete",
@@ -102,14 +104,14 @@ def single_precision(ctx: Context, done: Done):
     N = PRECISION_FACTOR * ctx.options.samples
     qd = rng.uniform(-1, 1, (n, N))
     qd_sym = ca.SX.sym("qd", n)
-    thd = np.array(ca.Function("verify_thd", [qd_sym], [theta_d(m, qd_sym)]).map(N)(qd))
+    thd = np.array(named_function("verify_thd", {"qd": qd_sym}, {"theta_d": theta_d(m, qd_sym)}).map(N)(qd))
     q = qd + rng.uniform(-0.05, 0.05, (n, N))
     th = thd + rng.uniform(-0.05, 0.05, (n, N))
     dq, dth = rng.uniform(-0.5, 0.5, (n, N)), rng.uniform(-0.5, 0.5, (n, N))
     ep = rng.uniform(-0.01, 0.01, (n, N))
     theta = ca.SX.sym("theta", n)
     exact = ctx.newton(m, theta, theta, ca.SX(1e-13), ca.SX(NEWTON_CHECK_CAP), NEWTON_CHECK_CAP)[0]
-    qbar = np.array(ca.Function("verify_qbar", [theta], [exact]).map(N)(th))
+    qbar = np.array(named_function("verify_qbar", {"theta": theta}, {"qbar": exact}).map(N)(th))
     args = [q, th, dq, dth, ep, qbar, qd]
     ref = np.array(fn.map(N)(*args))
     try:

@@ -24,6 +24,7 @@ import numpy as np
 import scipy.linalg
 
 from fjr_symbolic.energy import J_qbar
+from fjr_symbolic.functions import named_function
 from fjr_symbolic.laws import LawSignals
 from fjr_symbolic.model import FJRModel
 from fjr_symbolic.verify.context import Context, timed
@@ -87,7 +88,8 @@ def linearisation(ctx: Context, qd: np.ndarray):
              "Zx": ca.jacobian(zdot, x), "Zq": ca.jacobian(zdot, qbar), "Ze": ca.jacobian(zdot, s.z),
              "Jq": J_qbar(m, qbar)}
     names = list(exprs)
-    fn = ca.Function("verify_linearise", [x, tau_m, s.z, qbar, s.qd, s.dt], [exprs[k] for k in names])
+    fn = named_function("verify_linearise", {"x": x, "tau_m": tau_m, "ep": s.z, "qbar": qbar, "qd": s.qd, "dt": s.dt},
+                        exprs)
     thd = qd + np.array(ca.evalf(ca.substitute(m.g, m.q, ca.DM(qd)))).ravel() / np.array(ca.evalf(m.K)).ravel()
     x0 = np.concatenate([qd, thd, np.zeros(2 * n)])
 
