@@ -14,6 +14,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from fjr_symbolic.defaults import CONTROL_PERIOD, NEWTON_TOL
 from fjr_symbolic.gains import LawName, load_gains, paper_gains
 from fjr_symbolic.laws.common import ProxyScheme
 from fjr_symbolic.model import build_model
@@ -157,7 +158,7 @@ def test_newton_guarantee_holds_for_an_independent_newton(robot3) -> None:
     """A numpy Newton (11) at the guaranteed speed, from the worst warm start the certificate allows."""
     ctx = context(robot3, newton_max_iter=2)
     b = newton_bounds(ctx)
-    tol, dt, n = 1e-3, 1e-3, robot3.n
+    tol, dt, n = NEWTON_TOL, CONTROL_PERIOD, robot3.n
     speed = guaranteed_speed(b, tol, 2, dt, n)
     assert needed_cap(b, tol, speed, dt, n) <= 2 < needed_cap(b, tol, 2 * speed, dt, n) + 1
     m = ctx.numeric

@@ -182,7 +182,8 @@ def a3_assumption(ctx: Context, done: Done):
 @timed("invariant_set_rest", "(45)", "on {V' = 0}: theta' = 0, e_p' = 0, q' = 0, hence p' = q_bar' = 0")
 def invariant_set_rest(ctx: Context, done: Done):
     """(45) from (42): each term of its right-hand side is <= 0 and vanishes only if theta' = 0 (Km > 0),
-    e_p' = 0 (Kd > 0), q'^T tau_fl = 0 (so q' = 0: link friction strictly dissipative, sampled), and
+    e_p' = 0 (Kd > 0), and H q'^T tau_fl = 0 (H = 0 gives q' = 0 by (31); q'^T tau_fl = 0 gives q' = 0 when
+    the link friction is strictly dissipative, sampled; for V_PBC the factor H is 1), and
     then q_bar' = J_qbar theta' = 0 (13), p' = q_bar' + e_p' = 0."""
     _, _, dec = chain(ctx)
     ok_prem, why = _premises(done, (dec, "friction_dissipative", "energy_nonnegative"))
@@ -260,7 +261,7 @@ def sat_zero(ctx: Context, done: Done):
 @timed("proxy_rest", "(49)-(50)", "e_p' = 0 with (25) and sat[...] = 0 gives Kp e_p = 0, so e_p = 0, then e_sigma = 0")
 def proxy_rest(ctx: Context, done: Done):
     """(49)-(50): the law's e_p' at theta' = 0 with every sat node set to 0 is exactly ``-Kd^{-1} Kp e_p``
-    (SymPy, opaque sat atoms), nonsingular, so e_' = 0 forces e_p = 0, and (48) then Kd S^-1 e_sigma = 0.
+    (SymPy, opaque sat atoms), nonsingular, so e_p' = 0 forces e_p = 0, and (48) then Kd S^-1 e_sigma = 0.
     Sampled at rest where the sat argument is 0."""
     ok_prem, why = _premises(done, ("sat_zero",))
     m = ctx.numeric
