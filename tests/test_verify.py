@@ -1,4 +1,4 @@
-"""fjr verify (issue 3): every obligation passes, with the right method, on 1- to 4-joint robots;
+"""fjr verify: every obligation passes, with the right method, on 1- to 4-joint robots;
 the report, its JSON form and the pytest helper."""
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ EXPECTED_METHOD = {
     "friction_dissipative": "proof", "sat_sgn": "proof", "proxy_solves_implicit": "numeric",
     "energy_nonnegative": "proof", "energy_rate_term_dissipative": "proof", "energy_rate": "exact",
     "lyapunov_rate": "exact", "sign_lemma": "proof", "lyapunov_nonincreasing": "proof", "equilibrium": "exact",
-    # issue 16: the rest of the proof and the discrete-time controller
+    # the rest of the proof and the discrete-time controller
     "lyapunov_positive": "proof", "bounded_signals": "proof", "a3_assumption": "proof",
     "invariant_set_rest": "proof", "rest_balance": "exact", "sat_zero": "proof", "proxy_rest": "proof",
     "lasalle_equilibrium": "proof", "proxy_discretisation": "proof", "newton_cap": "proof",
@@ -41,7 +41,7 @@ EQUATIONS = {"(4)", "(5)", "P1", "P2", "(8)", "P4", "(10)", "(9)-(11)", "(13)-(1
              "(46)-(47)", "(48)", "(49)-(50)", "(50)-(51)", "discrete"}
 FINDING_4DOF = {"sampled_data_stable", "single_precision"}
 """The 4-joint test robot with the paper's gains continued: not Schur stable at 1 ms (largest dt 0.33 ms)
-and its float32 torque error exceeds one link count's torque (issue 16 findings, tests/test_verify_rest.py)."""
+and its float32 torque error exceeds one link count's torque (findings, tests/test_verify_rest.py)."""
 
 
 def robot_path(name: str) -> Path:

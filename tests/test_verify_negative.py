@@ -132,7 +132,7 @@ REST = {"rest_balance", "sat_zero", "proxy_rest"}
 them, and LaSalle with them."""
 
 CASES = {
-    # name: (override, failing obligations); issue 16 added the conclusions (35), (43)-(51) that stand on
+    # name: (override, failing obligations); the conclusions (35), (43)-(51) that stand on
     # the broken step, and the discrete-time obligations the break also affects (commented)
     "flipped_u": ({"law": flipped_u}, {"energy_rate_term_dissipative", "lyapunov_nonincreasing"} | LASALLE),
     "dropped_kh_g": ({"law": dropped_kh_g}, {"lyapunov_rate", "lyapunov_nonincreasing"} | LASALLE),
@@ -208,8 +208,9 @@ def test_broken_variant_fails_exactly_the_intended_obligations(reports, case: st
 
 def test_every_obligation_has_a_negative_test() -> None:
     """Here or in test_verify_rest_negative.py (the obligations of issue 16); A3 (44) in test_verify_rest.py."""
-    from fjr_symbolic.verify import obligation_names
     from test_verify_rest_negative import CASES as REST_CASES
+
+    from fjr_symbolic.verify import obligation_names
     covered = set().union(*(expected for _, expected in (*CASES.values(), *REST_CASES.values())))
     assert covered == set(obligation_names()) - {"a3_assumption"}
 

@@ -1,4 +1,4 @@
-"""fjr verify, issue 16: the rest of the proof ((35), (43)-(51)), A3 (44), PBC (28), and the discrete-time
+"""fjr verify: the rest of the proof ((35), (43)-(51)), A3 (44), PBC (28), and the discrete-time
 controller (proxy update, Newton cap, exact-ZOH sampled-data loop, float32), on 2, 3 and 4 joints.
 
 Expected values come from hand derivations or from independent computations (a direct Euler run of the

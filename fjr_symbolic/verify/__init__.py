@@ -21,6 +21,7 @@ This package imports only robot, gains, model, energy, laws, functions and error
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import Any
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GainSet, LawName, PBCGains, PBCLSEGains, paper_gains
@@ -51,12 +52,12 @@ __all__ = ["DEFAULT_SAMPLES", "DISCRETE_CHECKS", "OBLIGATIONS", "PBC_OBLIGATIONS
 def obligations(law: LawName | str = LawName.PBC_LSE) -> tuple:
     """The obligation checks run for ``law`` (PBC-LSE or PBC), in order."""
     try:
-        law = LawName(law)
+        name = LawName(law)
     except ValueError:
-        law = None
-    if law not in VERIFIED_LAWS:
+        name = None
+    if name not in VERIFIED_LAWS:
         raise FJRInputError("<api>", "law_name", f"must be one of {[x.value for x in VERIFIED_LAWS]}, got {law!r}")
-    return PBC_OBLIGATIONS if law is LawName.PBC else OBLIGATIONS
+    return PBC_OBLIGATIONS if name is LawName.PBC else OBLIGATIONS
 
 
 def obligation_names(law: LawName | str = LawName.PBC_LSE) -> tuple[str, ...]:
@@ -66,7 +67,7 @@ def obligation_names(law: LawName | str = LawName.PBC_LSE) -> tuple[str, ...]:
 
 def verify(robot_or_model: RobotDescription | FJRModel, gains: GainSet | PBCLSEGains | PBCGains | None = None,
            options: VerifyOptions | None = None, only: tuple[str, ...] | None = None,
-           **overrides: object) -> VerificationReport:
+           **overrides: Any) -> VerificationReport:
     """Check every proof obligation of section 5 for one robot and one set of PBC-LSE gains.
 
     Parameters
@@ -132,7 +133,7 @@ def verify(robot_or_model: RobotDescription | FJRModel, gains: GainSet | PBCLSEG
 
 def assert_verified(robot_or_model: RobotDescription | FJRModel,
                     gains: GainSet | PBCLSEGains | PBCGains | None = None,
-                    options: VerifyOptions | None = None, **overrides: object) -> VerificationReport:
+                    options: VerifyOptions | None = None, **overrides: Any) -> VerificationReport:
     """Raise ``AssertionError`` naming every failed obligation; return the report otherwise.
 
     Takes the options of :func:`verify` (``law_name=``, ``dt=``, ``newton_max_iter=``, ...).

@@ -29,7 +29,7 @@ from fjr_symbolic.model import FJRModel
 from fjr_symbolic.verify.report import Method, ObligationResult
 
 DEFAULT_SAMPLES = 10_000
-"""Random points per numeric check (issue 3: at least 10^4)."""
+"""Random points per numeric check (at least 10^4)."""
 RTOL = 1e-9
 """Relative tolerance of a numeric identity: ``|residual| <= RTOL (1 + scale)``."""
 DTHETA_MAX = 10.0
@@ -259,13 +259,18 @@ def load_gainset(gains: GainSet | PBCLSEGains | PBCGains, n: int,
             gains.check_joints(n)
             return gains
         if isinstance(gains, GainSet):
-            return gains.for_law(LawName.PBC_LSE, n)
+            g = gains.for_law(LawName.PBC_LSE, n)
+            assert isinstance(g, PBCLSEGains)  # GainSet.pbc_lse is typed so
+            return g
         raise FJRInputError("<api>", "gains", f"must be a GainSet or PBCLSEGains, got {type(gains).__name__}")
+    default_lse = paper_gains(n).pbc_lse
+    assert default_lse is not None  # the shipped gains file has every law
     if isinstance(gains, PBCGains):
-        p, lse = gains, paper_gains(n).pbc_lse
+        p, lse = gains, default_lse
     elif isinstance(gains, GainSet):
-        p = gains.for_law(LawName.PBC, n)
-        lse = gains.pbc_lse if gains.pbc_lse is not None else paper_gains(n).pbc_lse
+        pg = gains.for_law(LawName.PBC, n)
+        assert isinstance(pg, PBCGains)
+        p, lse = pg, (gains.pbc_lse if gains.pbc_lse is not None else default_lse)
     else:
         raise FJRInputError("<api>", "gains", f"must be a GainSet or PBCGains, got {type(gains).__name__}")
     p.check_joints(n)
@@ -296,7 +301,7 @@ def timed(name: str, equation: str, statement: str, required: bool = True) -> Ca
             return ObligationResult(name=name, equation=equation, statement=statement, method=Method(method),
                                     max_residual=float(res), passed=bool(ok),
                                     seconds=time.perf_counter() - t0, detail=detail, required=required)
-        run.obligation = name
+        run.obligation = name  # type: ignore[attr-defined]
         run.__doc__ = f.__doc__
         run.__name__ = f.__name__
         return run

@@ -59,7 +59,7 @@ def proxy_rates(ctx: Context, scheme: ProxyScheme) -> tuple[bool, list, list, st
     g = {k: [sym.get(entry_name(k, i, m.n), sp.Symbol(entry_name(k, i, m.n), positive=True)) for i in range(m.n)]
          for k in ("Kp", "Kd", "S")}
     dt = sym.get("dt", sp.Symbol("dt", positive=True))
-    expect = {False: [], True: []}
+    expect: dict[bool, list[sp.Expr]] = {False: [], True: []}
     for i in range(m.n):
         Kp, Kd, S = g["Kp"][i], g["Kd"][i], g["S"][i]
         if scheme is ProxyScheme.EXPLICIT:
@@ -175,7 +175,7 @@ def jg_lipschitz(ctx: Context) -> tuple[float, bool, str]:
                     np.vstack([qs, vs]))["d"].T.reshape(n_pts, m.n, m.n).transpose(0, 2, 1)
     sampled = float(np.linalg.svd(mats, compute_uv=False)[:, 0].max())
     form_ok, c = _planar_form(ctx.symbolic) if ctx.options.exact else (None, None)
-    if form_ok:
+    if form_ok and c is not None:
         L = float(sum(abs(ck) * (k + 1) * math.sqrt(float(np.sum(K[:k + 1] ** -2.0))) for k, ck in enumerate(c)))
         if sampled > L * (1 + 1e-9):
             return L, False, f"planar bound L_K = {L:.6g} is exceeded by a sample ({sampled:.6g}): not a certificate"

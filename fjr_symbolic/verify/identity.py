@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import cast
 
 import casadi as ca
 import numpy as np
 
+from fjr_symbolic.laws.common import LawSignals
 from fjr_symbolic.model import FJRModel
 from fjr_symbolic.verify.cas import exact_zero
 from fjr_symbolic.verify.context import RTOL, Context, evaluate
@@ -66,7 +68,8 @@ def check_identity(ctx: Context, builder: Builder, salt: int, opaque_minmax: boo
     res, scale, sig = builder(ctx, ctx.numeric, False)
     sig = sig.get("signals") if isinstance(sig, dict) else sig
     if sig is not None:
-        res, scale = ctx.bind_gains(res, sig), ctx.bind_gains(scale, sig)
+        signals = cast(LawSignals, sig)
+        res, scale = ctx.bind_gains(res, signals), ctx.bind_gains(scale, signals)
     worst, rel, n_pts = numeric_residual(ctx, res, scale, salt, ranges)
     num_ok = rel <= RTOL
     where = f"{n_pts} seeded random points, tolerance |r| <= {RTOL:g} (1 + scale), worst relative {rel:.2g}"

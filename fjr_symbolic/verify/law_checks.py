@@ -25,7 +25,7 @@ from fjr_symbolic.gains import LawName
 from fjr_symbolic.laws.common import psi as psi_of
 from fjr_symbolic.model import FJRModel
 from fjr_symbolic.verify.cas import exact_zero, to_sympy
-from fjr_symbolic.verify.context import RTOL, Context, abstract_jqbar, evaluate, timed
+from fjr_symbolic.verify.context import RTOL, AbstractJqbarModel, Context, abstract_jqbar, evaluate, timed
 from fjr_symbolic.verify.identity import check_identity, numeric_residual, sample_symbols
 from fjr_symbolic.verify.report import ObligationResult
 
@@ -252,7 +252,8 @@ def _closed_loop(ctx: Context, m: FJRModel, exact: bool, pbc_v: bool = False) ->
     g = s.gains
     a = ca.SX.sym("ddq", n)
     ddth = (out.tau - pm.tau_fm - pm.tau_c(pm.phi)) / pm.J
-    qbd = ca.mtimes(pm.Jq, s.dtheta) if exact else ca.mtimes(J_qbar(m, s.qbar), s.dtheta)
+    qbd = (ca.mtimes(pm.Jq, s.dtheta) if isinstance(pm, AbstractJqbarModel)
+           else ca.mtimes(J_qbar(m, s.qbar), s.dtheta))
     epd = out.z_dot
     H = link_energy(pm, pm.q, pm.dq, pm.theta, s.qbar)
     if pbc_v:

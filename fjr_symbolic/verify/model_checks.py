@@ -134,7 +134,7 @@ def total_hessian(ctx: Context, done: Done):
     return check_identity(ctx, build, 8)
 
 
-def _param(m, name: str) -> list:
+def _param(m, name: str) -> tuple[list, list[float]]:
     idx = [i for i, p in enumerate(m.param_names) if p == name or p.rsplit("_", 1)[0] == name]
     return [m.params[i] for i in idx], [float(m.param_values[i]) for i in idx]
 
@@ -167,7 +167,7 @@ def total_hessian_positive(ctx: Context, done: Done):
     certified = m.jg_bound_method in ("vertex", "user")
     if m.jg_bound_method == "vertex" and ctx.options.exact:
         form_ok, c = _planar_form(ctx.symbolic)
-        if form_ok:
+        if form_ok and c is not None:
             vertex = gravity_hessian_bound(c)
             if zeta < vertex * (1 - 1e-12):
                 certified = False

@@ -10,7 +10,7 @@ motor-torque error that moves a link by one link-encoder count in the linearised
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import casadi as ca
 import numpy as np
@@ -25,10 +25,10 @@ from fjr_symbolic.verify.sampled import linearise, static_torque_gain
 
 Done = Mapping[str, ObligationResult]
 PRECISION_FACTOR = 10
-"""States of the float32 measurement per numeric sample: 10^5 at the default 10^4 (issue 16)."""
+"""States of the float32 measurement per numeric sample: 10^5 at the default 10^4 (README, the discrete-time obligations)."""
 
 _F = np.float32
-_BINARY = {
+_BINARY: dict[int, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {
     ca.OP_ADD: np.add, ca.OP_SUB: np.subtract, ca.OP_MUL: np.multiply, ca.OP_DIV: np.divide,
     ca.OP_POW: np.power, ca.OP_CONSTPOW: np.power, ca.OP_ATAN2: np.arctan2, ca.OP_COPYSIGN: np.copysign,
     ca.OP_FMIN: np.fmin, ca.OP_FMAX: np.fmax,
@@ -37,7 +37,7 @@ _BINARY = {
     ca.OP_AND: lambda a, b: ((a != 0) & (b != 0)).astype(_F), ca.OP_OR: lambda a, b: ((a != 0) | (b != 0)).astype(_F),
     ca.OP_IF_ELSE_ZERO: lambda c, x: np.where(c != 0, x, _F(0)).astype(_F),
 }
-_UNARY = {
+_UNARY: dict[int, Callable[[np.ndarray], np.ndarray]] = {
     ca.OP_ASSIGN: lambda a: a, ca.OP_NEG: np.negative, ca.OP_SQ: np.square, ca.OP_TWICE: lambda a: _F(2) * a,
     ca.OP_INV: lambda a: _F(1) / a, ca.OP_SQRT: np.sqrt, ca.OP_SIN: np.sin, ca.OP_COS: np.cos, ca.OP_TAN: np.tan,
     ca.OP_EXP: np.exp, ca.OP_LOG: np.log, ca.OP_TANH: np.tanh, ca.OP_FABS: np.abs, ca.OP_SIGN: np.sign,

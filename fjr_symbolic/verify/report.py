@@ -1,6 +1,6 @@
 """Results of the proof obligations: one record per obligation and the whole report.
 
-The JSON form is the one of issue 3::
+The JSON form (a contract, README "Verifying the stability proof")::
 
     {"robot": ..., "obligations": [{"name": ..., "equation": "(34)", "method": ...,
       "max_residual": ..., "passed": true, "seconds": ...}], "passed": true}
@@ -56,7 +56,7 @@ class ObligationResult:
             raise ValueError("seconds must be >= 0")
 
     def to_dict(self) -> dict:
-        """The JSON record of issue 3 (name, equation, method, max_residual, passed, seconds)."""
+        """The JSON record of one obligation (name, equation, method, max_residual, passed, seconds)."""
         res = float(self.max_residual)
         return {"name": self.name, "equation": self.equation, "method": self.method.value,
                 "max_residual": res if math.isfinite(res) else None, "passed": bool(self.passed),
@@ -133,7 +133,7 @@ class VerificationReport:
         return "\n".join(lines)
 
     def to_dict(self) -> dict:
-        """The JSON document of issue 3, plus ``findings``: the names of the assumptions not met."""
+        """The JSON document (README "Verifying the stability proof"), plus ``findings``: the names of the assumptions not met."""
         return {"robot": self.robot, "obligations": [o.to_dict() for o in self.obligations],
                 "passed": self.passed, "findings": [o.name for o in self.findings]}
 
