@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from fjr_symbolic.cli.common import add_robot_args, default_setpoint, load_inputs, parse_vector
+from fjr_symbolic.cli.pil_cmd import add_pil_args, run_pil_cli
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import LawName
 from fjr_symbolic.laws.common import ProxyScheme
@@ -70,6 +71,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--csv", metavar="FILE", help="write t, q, theta, dq, dtheta, tau per tick")
     p.add_argument("--json", metavar="FILE", help="write the indexes as JSON")
     p.add_argument("--plot", metavar="FILE", help="write a plot of q and tau_m (PNG, PDF or SVG)")
+    add_pil_args(p)
     p.set_defaults(func=run)
 
 
@@ -143,6 +145,8 @@ def run(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args, robot, args.case)
     for path, flag in ((args.csv, "--csv"), (args.json, "--json"), (args.plot, "--plot")):
         _writable(path, flag)
+    if getattr(args, "pil", None):
+        return run_pil_cli(args, robot, gains, law, scenario)
     sim = Simulator(robot, law, scenario, backend=args.backend)
     result = sim.run(law_gains)
     metrics = result.metrics()

@@ -17,7 +17,9 @@ import casadi as ca
 from fjr_symbolic import __version__
 from fjr_symbolic.codegen.emit import generate_kernels
 from fjr_symbolic.codegen.options import CodegenOptions
+from fjr_symbolic.codegen.target_files import cmake_lists
 from fjr_symbolic.codegen.templates import HeaderInfo, header
+from fjr_symbolic.codegen.tolerance import check_newton_tol
 from fjr_symbolic.codegen.wrapper_c import wrapper
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write
@@ -25,7 +27,7 @@ from fjr_symbolic.gains import GainSet, law_gain_names
 from fjr_symbolic.model import FJRModel, build_model
 from fjr_symbolic.robot import RobotDescription
 
-FILES = ("fjr_controller.h", "fjr_controller.c", "Makefile", "README.md")
+FILES = ("fjr_controller.h", "fjr_controller.c", "Makefile", "README.md", "CMakeLists.txt")
 """The files ``fjr codegen`` writes into its output directory."""
 
 
@@ -142,7 +144,8 @@ def build_info(robot: RobotDescription, gains: GainSet, options: CodegenOptions)
                                               for k in law_gain_names(options.law)}
     defaults["qd"] = tuple(float(x) for x in options.qd) if options.qd is not None else (0.0,) * n
     defaults["dt"] = (float(options.dt),)
-    defaults["newton_tol"] = (float(g.newton_tol),)
+    defaults["newton_tol"] = (check_newton_tol(robot, float(g.newton_tol), options.precision, options.tolerance_policy,
+                                               getattr(g, "source", "<api>")),)
     defaults["torque_limit"] = tuple(float(x) for x in robot.vector("torque_limit"))
     return HeaderInfo(
         robot_name=robot.name.replace("*/", "* /").replace('"', "'"),
@@ -181,6 +184,7 @@ def generate(robot: RobotDescription, gains: GainSet, options: CodegenOptions | 
         "fjr_controller.c": wrapper(info, kernels.kernels, kernels.source, kernels.n_angles),
         "Makefile": _makefile(info),
         "README.md": _readme(info),
+        "CMakeLists.txt": cmake_lists(info),
     }
     return GeneratedController(files=files, info=info)
 

@@ -60,6 +60,11 @@ class CodegenOptions:
     """Default control period baked into ``fjr_default_params`` [s] (the paper's 1 ms)."""
     qd: tuple[float, ...] | None = None
     """Default set point q_d baked into ``fjr_default_params`` [rad]; ``None`` = all zero."""
+    tolerance_policy: str = "refuse"
+    """What to do with a gains file's ``newton_tol`` below what ``precision`` can reach for
+    the robot (:func:`fjr_symbolic.codegen.tolerance.reachable_newton_tol`): ``"refuse"``
+    (an :class:`~fjr_symbolic.errors.FJRInputError` naming the value) or ``"clamp"`` (use
+    the reachable value, with a warning) [-]."""
     source: str = _API
     """Where the options came from, for error messages."""
 
@@ -72,6 +77,8 @@ class CodegenOptions:
                 raise FJRInputError(src, "precision", f"must be 'double' or 'single', got {self.precision!r}") from None
         if self.law not in ("pbc_lse", "pbc"):
             raise FJRInputError(src, "law", f"must be 'pbc_lse' or 'pbc', got {self.law!r}")
+        if self.tolerance_policy not in ("refuse", "clamp"):
+            raise FJRInputError(src, "tolerance_policy", f"must be 'refuse' or 'clamp', got {self.tolerance_policy!r}")
         cap = self.newton_cap
         if isinstance(cap, bool) or not isinstance(cap, int) or not 1 <= cap <= MAX_NEWTON_CAP:
             raise FJRInputError(src, "newton_cap", f"must be an integer in [1, {MAX_NEWTON_CAP}], got {cap!r}")

@@ -1,0 +1,73 @@
+"""``fjr simulate --pil BOARD``: the closed loop with the generated controller on an emulated board.
+
+Not a subcommand of its own: ``simulate_cmd`` adds the options (:func:`add_pil_args`) and
+hands over to :func:`run_pil_cli` when ``--pil`` is given.  The loop itself is
+:func:`fjr_symbolic.pil.run_pil`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import warnings
+from pathlib import Path
+
+from fjr_symbolic.codegen.target import TARGETS, Board, require_tools
+from fjr_symbolic.gains import GainSet, LawName
+from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.sim.scenario import Scenario
+
+
+def add_pil_args(p: argparse.ArgumentParser) -> None:
+    """``--pil BOARD``, ``--pil-precision``, ``--clamp-tolerance``."""
+    p.add_argument("--pil", choices=[b.value for b in Board], metavar="BOARD",
+                   help="processor in the loop: run the generated controller on an emulated board "
+                        "(cortex-m4: MPS2-AN386, FPU; cortex-m3: MPS2-AN385, soft float; needs qemu-system-arm and "
+                        "arm-none-eabi-gcc) against the host plant, and compare with the host simulation")
+    p.add_argument("--pil-precision", choices=("single", "double"), default="single",
+                   help="fjr_real of the controller on the target (default single)")
+    p.add_argument("--clamp-tolerance", action="store_true",
+                   help="raise a newton_tol below what the precision can reach to the reachable value (with a "
+                        "warning) instead of refusing it")
+
+
+def run_pil_cli(args: argparse.Namespace, robot: RobotDescription, gains: GainSet, law: LawName,
+                scenario: Scenario) -> int:
+    """Run, print the indexes and the comparison, write CSV/JSON/plot; 0 if it matches, else 1."""
+    from fjr_symbolic.cli.simulate_cmd import format_metrics, metrics_json, write_csv, write_plot
+    from fjr_symbolic.pil import MATCH_TOLERANCE, run_pil
+
+    require_tools()
+    board = Board(args.pil)
+    policy = "clamp" if args.clamp_tolerance else "refuse"
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = run_pil(robot, gains, law, scenario, board, args.pil_precision, tolerance_policy=policy)
+    for w in caught:
+        print(f"fjr simulate: warning: {w.message}", file=sys.stderr)
+    spec = TARGETS[board]
+    print(f"{robot.name}: {law.value}, case {scenario.case.value}, q_d = {list(scenario.qd)} rad, "
+          f"{scenario.duration} s at dt = {scenario.dt} s, {'exact state' if args.ideal else 'encoders'}; "
+          f"controller on {board.value} ({spec.machine}, QEMU), fjr_real = {result.precision.c_type}")
+    print(format_metrics(result.target.metrics()))
+    diff = ", ".join(f"{d:.3g}" for d in result.max_q_difference)
+    summary = result.to_dict()
+    print(f"PIL vs host simulation: max |q_PIL - q_host| = [{diff}] rad per joint "
+          f"(tolerance {MATCH_TOLERANCE:g}): {'match' if result.matches() else 'MISMATCH'}; "
+          f"return codes {summary['return_codes']}, mean Newton iterations {summary['mean_newton_iterations']:.2f}")
+    if args.csv:
+        write_csv(result.target, args.csv)
+    if args.json:
+        doc = {**metrics_json(law, scenario.case, result.target.metrics()), "pil": summary}
+        Path(args.json).write_text(json.dumps(doc, indent=2) + "\n")
+    if args.plot:
+        write_plot(result.target, args.plot)
+    if not result.matches():
+        print(f"fjr simulate: the PIL run left the host simulation by more than {MATCH_TOLERANCE:g} rad",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+__all__ = ["add_pil_args", "run_pil_cli"]
