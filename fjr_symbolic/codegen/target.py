@@ -287,10 +287,10 @@ class TargetSession:
 
     def campaign(self, count: int, seed: int) -> dict[str, object]:
         """The fault campaign of ``pil_main.c`` (``count`` random calls of ``fjr_step``)."""
-        counts = self._ask(b"F" + struct.pack("<II", count, seed), b"f", "<9I")
+        counts = self._ask(b"F" + struct.pack("<II", count, seed), b"f", "<10I")
         return {"calls": count, "seed": seed, "codes": dict(zip(RETURN_CODES, counts[:6])),
                 "violations": counts[6], "first_bad_call": None if counts[7] == 0xFFFFFFFF else counts[7],
-                "first_bad_code": counts[8] if counts[6] else None}
+                "first_bad_code": counts[8] if counts[6] else None, "stack": counts[9]}
 
     def measure_ticks(self) -> dict[str, int]:
         """The measurement ticks of ``pil_main.c``: painted-stack depths, Newton iterations, sizes."""

@@ -10,7 +10,8 @@
  *   'R' q[NJ] theta[NJ]                          'r' int32 rc                fjr_reset
  *   'S' q theta dq dtheta [NJ each]              's' int32 rc, int32 iter, tau[NJ]   fjr_step
  *   'F' uint32 count, uint32 seed                'f' uint32 n_rc[6], uint32 violations,
- *                                                    uint32 first_bad_call, uint32 first_bad_rc
+ *                                                    uint32 first_bad_call, uint32 first_bad_rc,
+ *                                                    uint32 stack depth [bytes] (painted)
  *   'M'                                          'm' uint32 depth_rest, depth_worst [bytes],
  *                                                    iter_rest, iter_worst, stack_size,
  *                                                    sizeof(fjr_params), sizeof(fjr_state) [bytes]
@@ -245,7 +246,7 @@ static int keeps_contract(int rc, const fjr_params *p, const fjr_state *before, 
 
 static void campaign(fjr_params *p)
 {
-    uint32_t count, seed, k, n_rc[6] = {0, 0, 0, 0, 0, 0}, violations = 0, first_bad = 0xFFFFFFFFu, first_rc = 0;
+    uint32_t count, seed, k, n_rc[6] = {0, 0, 0, 0, 0, 0}, violations = 0, first_bad = 0xFFFFFFFFu, first_rc = 0, sp0;
     fjr_state s, before;
     fjr_real x[4 * FJR_NJ], tau[FJR_NJ];
     int i, rc;
@@ -255,6 +256,8 @@ static void campaign(fjr_params *p)
     fjr_default_params(p);
     for (i = 0; i < 4 * FJR_NJ; ++i) x[i] = 0;
     (void)fjr_reset(&s, p, x, x + FJR_NJ);
+    paint_stack();
+    sp0 = current_sp();
     for (k = 0; k < count; ++k) {
         uint32_t what = rnd() % 8u;
         fjr_default_params(p);
@@ -288,6 +291,7 @@ static void campaign(fjr_params *p)
     put_u32(violations);
     put_u32(first_bad);
     put_u32(first_rc);
+    put_u32(sp0 - lowest_written());
 }
 
 /* ---- the command loop --------------------------------------------------------------------- */
