@@ -4,9 +4,16 @@ from __future__ import annotations
 
 import argparse
 import re
+import sys
+import tempfile
+import warnings
+from pathlib import Path
 
 from fjr_symbolic.cli.common import add_robot_args, default_setpoint, load_inputs, parse_vector
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files
+from fjr_symbolic.codegen.target import Board, build_firmware, require_tools
+from fjr_symbolic.codegen.target_measure import format_cost, measure_cost
+from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.energy import NEWTON_CAP
 from fjr_symbolic.errors import FJRInputError
 
@@ -25,7 +32,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--newton-cap", type=int, default=NEWTON_CAP, metavar="N",
                    help=f"generation-time worst case of Newton iterations per call (default {NEWTON_CAP})")
     p.add_argument("--qd", metavar="Q1,Q2,...", help="default set point [rad]; default 0.6,0.5 (the paper's)")
-    p.add_argument("--dt", type=float, default=1e-3, help="default control period [s] (default 0.001)")
+    p.add_argument("--dt", type=float, default=CONTROL_PERIOD, help="default control period [s] (default 0.001)")
+    p.add_argument("--clamp-tolerance", action="store_true",
+                   help="raise a newton_tol below what the precision can reach to the reachable value (with a "
+                        "warning) instead of refusing it")
+    p.add_argument("--measure", action="store_true",
+                   help="also build the controller for the emulated Cortex-M4F (MPS2-AN386) and Cortex-M3 "
+                        "(MPS2-AN385) and print instructions per fjr_step, a cycle estimate, stack, flash and RAM "
+                        "(needs qemu-system-arm and arm-none-eabi-gcc)")
     p.set_defaults(func=run)
 
 
@@ -40,12 +54,24 @@ def run(args: argparse.Namespace) -> int:
     if not 1 <= robot.n <= 4:
         raise FJRInputError(robot.source, "joint", f"fjr codegen supports 1 to 4 joints, the robot has {robot.n}")
     options = CodegenOptions(precision=args.precision, law=args.law, newton_cap=args.newton_cap, dt=args.dt,
-                             qd=qd, source="<command line>")
-    generated = generate(robot, gains, options)
+                             qd=qd, tolerance_policy="clamp" if args.clamp_tolerance else "refuse",
+                             source="<command line>")
+    if args.measure:
+        require_tools("--measure")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        generated = generate(robot, gains, options)
+    for w in caught:
+        print(f"fjr codegen: warning: {w.message}", file=sys.stderr)
     out = args.out or f"codegen/{_slug(robot.name)}"
     for path in write_files(generated, out):
         print(f"wrote {path}")
     info = generated.info
     print(f"{info.law} for {info.robot_name}: {info.n} joints, fjr_real = {info.c_type}, "
-          f"Newton cap {info.newton_cap}; build with `make -C {out}`")
+          f"Newton cap {info.newton_cap}; build with `make -C {out}` or CMake (CMakeLists.txt)")
+    if args.measure:
+        with tempfile.TemporaryDirectory(prefix="fjr_measure_") as work:
+            for board in Board:
+                firmware = build_firmware(out, Path(work) / board.value, board)
+                print(format_cost(measure_cost(firmware)))
     return 0

@@ -14,6 +14,7 @@ import warnings
 from pathlib import Path
 
 from fjr_symbolic.codegen.target import TARGETS, Board, require_tools
+from fjr_symbolic.codegen.tolerance import check_newton_tol
 from fjr_symbolic.gains import GainSet, LawName
 from fjr_symbolic.robot import RobotDescription
 from fjr_symbolic.sim.scenario import Scenario
@@ -36,11 +37,14 @@ def run_pil_cli(args: argparse.Namespace, robot: RobotDescription, gains: GainSe
                 scenario: Scenario) -> int:
     """Run, print the indexes and the comparison, write CSV/JSON/plot; 0 if it matches, else 1."""
     from fjr_symbolic.cli.simulate_cmd import format_metrics, metrics_json, write_csv, write_plot
-    from fjr_symbolic.pil import MATCH_TOLERANCE, run_pil
+    from fjr_symbolic.pil import MATCH_TOLERANCE, PIL_LAWS, run_pil
 
-    require_tools()
     board = Board(args.pil)
     policy = "clamp" if args.clamp_tolerance else "refuse"
+    if law in PIL_LAWS and policy == "refuse":  # refuse an unreachable tolerance before needing any tool
+        check_newton_tol(robot, gains.for_law(law, robot.n).newton_tol, args.pil_precision, policy,
+                         getattr(gains.for_law(law, robot.n), "source", "<command line>"))
+    require_tools()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         result = run_pil(robot, gains, law, scenario, board, args.pil_precision, tolerance_policy=policy)

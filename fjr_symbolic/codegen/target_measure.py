@@ -234,7 +234,7 @@ def link_sizes(firmware: Firmware) -> dict[str, dict[str, int]]:
             continue
         name, _, size, path = entry
         owner = sizes.setdefault(_owner(path), {"flash": 0, "ram": 0})
-        if name.startswith((".text", ".rodata", ".isr_vector", ".ARM")):
+        if name.startswith((".text", ".rodata", ".isr_vector", ".ARM.exidx", ".ARM.extab")):
             owner["flash"] += size
         elif name.startswith(".data"):
             owner["flash"] += size

@@ -51,8 +51,8 @@ def reachable_newton_tol(robot: RobotDescription, precision: Precision | str) ->
     """``SAFETY * eps * angle_range * sqrt(n)`` rounded up to two significant digits [rad]."""
     eps = EPSILON[Precision(precision)]
     raw = SAFETY * eps * angle_range(robot) * math.sqrt(robot.n)
-    scale = 10.0 ** (math.floor(math.log10(raw)) - 1)
-    return math.ceil(raw / scale) * scale
+    exponent = math.floor(math.log10(raw)) - 1
+    return float(f"{math.ceil(raw / 10.0 ** exponent)}e{exponent}")
 
 
 def check_newton_tol(robot: RobotDescription, newton_tol: float, precision: Precision | str,
