@@ -1,0 +1,102 @@
+"""Benchmark of the generated controller on the emulated Cortex-M boards (issue 14).
+
+For the built-in robot (2 joints) and the shipped 3-joint robot, the paper's gains, and
+each of Cortex-M4F (MPS2-AN386, single-precision FPU) and Cortex-M3 (MPS2-AN385, soft
+float) in single and double precision:
+
+* instructions per ``fjr_step`` counted by QEMU (``-singlestep -d exec,nochain``, the
+  instructions between two marker calls inside ``fjr_step`` and its callees): a tick at
+  rest (warm-started) and a worst-case tick (the full Newton cap);
+* a cycle estimate from a stated CPI range and the share of a 1 kHz tick (168 MHz M4F,
+  72 MHz M3);
+* the worst stack path from the linked image (libm included) and the depth measured on a
+  painted stack (the ticks and a fault campaign);
+* flash and static RAM of the controller with the libraries it pulls in, from the link map;
+
+then the fault campaign (10^5 random, extreme and non-finite inputs on the M4F: no hard
+fault, every return code as documented, no non-finite torque), and the PIL loop's speed
+(1 s of closed loop, 1000 ticks over the UART).
+
+Usage: ``python benchmarks/bench_target.py [--faults 100000]``.  Skips (exit 0, a message)
+without qemu-system-arm or arm-none-eabi-gcc.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from pathlib import Path
+
+from fjr_symbolic.codegen import CodegenOptions, generate, write_files
+from fjr_symbolic.codegen.target import Board, TargetSession, build_firmware, missing_tools
+from fjr_symbolic.codegen.target_measure import CLOCK_HZ, CPI, measure_cost
+from fjr_symbolic.gains import paper_gains
+from fjr_symbolic.pil import run_pil
+from fjr_symbolic.robot import builtin_robot_path, load_robot
+from fjr_symbolic.sim import Scenario
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--faults", type=int, default=100_000, help="calls of the fault campaign (default 10^5)")
+    args = parser.parse_args()
+    missing = missing_tools()
+    if missing:
+        print(f"bench_target: skipped, needs {', '.join(missing)}")
+        return
+    robots = {"nankai-2dof (2 joints)": load_robot(None),
+              "planar-3dof (3 joints)": load_robot(builtin_robot_path("planar_3dof"))}
+    print("Instructions per fjr_step counted by QEMU 7.2 (one instruction per block, trace between markers); "
+          f"cycles = instructions x CPI ({', '.join(f'{b.value} {lo}-{hi}' for b, (lo, hi) in CPI.items())}, "
+          "an estimate); share of a 1 kHz tick at "
+          f"{', '.join(f'{b.value} {hz / 1e6:.0f} MHz' for b, hz in CLOCK_HZ.items())}.")
+    header = (f"{'robot':<24}{'board':<11}{'real':<8}{'instr rest':>11}{'instr worst':>12}{'cycles worst':>18}"
+              f"{'% of 1 kHz':>14}{'stack static':>13}{'painted':>9}{'flash':>8}{'RAM':>6}")
+    print(header)
+    with tempfile.TemporaryDirectory(prefix="bench_target_") as tmp:
+        work = Path(tmp)
+        m4_fw = None
+        for label, robot in robots.items():
+            for precision in ("single", "double"):
+                ctl = work / f"{robot.n}_{precision}"
+                write_files(generate(robot, paper_gains(robot.n), CodegenOptions(precision=precision)), ctl)
+                for board in Board:
+                    fw = build_firmware(ctl, work / f"{robot.n}_{precision}_{board.value}", board)
+                    if robot.n == 2 and precision == "single" and board is Board.CORTEX_M4:
+                        m4_fw = fw
+                    c = measure_cost(fw, campaign_calls=10_000)
+                    clo, chi = c.cycles()
+                    slo, shi = c.tick_share()
+                    print(f"{label:<24}{board.value:<11}{'float' if c.single else 'double':<8}"
+                          f"{c.instructions_rest:>11,}{c.instructions_worst:>12,}{f'{clo:,.0f}-{chi:,.0f}':>18}"
+                          f"{f'{100 * slo:.1f}-{100 * shi:.1f}':>14}{c.stack_static:>13}{c.stack_painted:>9}"
+                          f"{c.controller_flash():>8}{c.controller_ram():>6}")
+        print("(rest: q = theta = 0 after one warm-up tick, 1 Newton iteration; worst: a moving arm, newton_tol 1e-30, "
+              "the Newton cap of 8; stack in bytes below the caller; flash/RAM in bytes: controller + libm, libc, "
+              "libgcc from the link map, the firmware harness excluded)")
+
+        t0 = time.perf_counter()
+        with TargetSession(m4_fw, timeout=600) as target:
+            report = target.campaign(args.faults, seed=20191007)
+        dt = time.perf_counter() - t0
+        print(f"\nFault campaign on the Cortex-M4F, {args.faults:,} calls of fjr_step ({dt:.1f} s): "
+              f"return codes {report['codes']}, contract violations {report['violations']} "
+              f"(no hard fault: the firmware answered), painted stack {report['stack']} bytes")
+
+        robot = robots["planar-3dof (3 joints)"]
+        scenario = Scenario(qd=(0.6, 0.5, 0.4), ideal_sensors=True, duration=1.0)
+        run_pil(robot, paper_gains(3), "pbc_lse", scenario)  # warm the simulator's cache
+        t0 = time.perf_counter()
+        result = run_pil(robot, paper_gains(3), "pbc_lse", scenario)
+        dt = time.perf_counter() - t0
+        diff = ", ".join(f"{d:.2g}" for d in result.max_q_difference)
+        load = os.getloadavg()[0]
+        print(f"\nPIL, planar-3dof, 1 s (1001 ticks) on the Cortex-M4F over the UART pipe: {dt:.2f} s wall "
+              f"including the firmware build and the host simulation (load average {load:.2f}); "
+              f"max |q_PIL - q_host| = [{diff}] rad per joint")
+
+
+if __name__ == "__main__":
+    main()
