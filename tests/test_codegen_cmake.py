@@ -20,7 +20,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def _cmake(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run(["cmake", *args], cwd=cwd, capture_output=True, text=True)
+    return subprocess.run(["cmake", *args], cwd=cwd, capture_output=True, text=True, check=False)
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +41,7 @@ def test_cmake_builds_the_library_and_the_example_with_warnings_as_errors(fresh_
     lib_cmd = next(c["command"] for c in commands if c["file"].endswith("fjr_controller.c"))
     for flag in ("-Wall", "-Wextra", "-Werror", "-pedantic", "-std=c99"):
         assert flag in lib_cmd
-    run = subprocess.run([str(build / "fjr_example")], capture_output=True, text=True)
+    run = subprocess.run([str(build / "fjr_example")], capture_output=True, text=True, check=False)
     assert run.returncode == 0 and "0 ticks with a non-zero code" in run.stdout
 
 
@@ -70,7 +70,7 @@ def test_add_subdirectory_from_a_firmware_project(fresh_dir, tmp_path):
     made = _cmake("--build", str(tmp_path / "b"))
     assert made.returncode == 0, made.stdout + made.stderr
     assert not (tmp_path / "b" / "fjr_controller" / "fjr_example").exists()  # the example only when top level
-    assert subprocess.run([str(tmp_path / "b" / "app")]).returncode == 0
+    assert subprocess.run([str(tmp_path / "b" / "app")], check=False).returncode == 0
 
 
 @pytest.mark.needs_arm

@@ -64,8 +64,8 @@ def test_a_bigger_frame_in_fjr_step_is_measured(tmp_path, robot2, gains2, m4_cos
     """Negative: 512 more bytes of locals in fjr_step show in both the static and the painted depth."""
     _, base = m4_cost
     patch = ("    int i, iter = 0, cached, attempt, rc = fjr_check_params(p);\n",
-             "    int i, iter = 0, cached, attempt, rc = fjr_check_params(p);\n"
-             "    volatile fjr_real pad[128];\n    pad[127] = 0; pad[0] = pad[127];\n")
+             ("    int i, iter = 0, cached, attempt, rc = fjr_check_params(p);\n"
+              "    volatile fjr_real pad[128];\n    pad[127] = 0; pad[0] = pad[127];\n"))
     cost = measure_cost(_firmware(tmp_path, robot2, gains2, patch=patch), campaign_calls=500)
     assert cost.stack_static >= base.stack_static + 512
     assert cost.stack_painted >= base.stack_painted + 512

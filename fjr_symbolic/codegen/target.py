@@ -135,7 +135,7 @@ def _controller_facts(ctl_dir: Path) -> tuple[int, bool, str]:
 
 
 def _run(cmd: list[str], cwd: Path) -> None:
-    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
+    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
         raise RuntimeError(f"command failed ({proc.returncode}): {' '.join(cmd)}\n{proc.stdout}\n{proc.stderr}")
 
@@ -214,7 +214,7 @@ class TargetSession:
             cmd += ["-singlestep", "-d", "exec,nochain", "-D", str(trace)]
             if trace_filter:
                 cmd += ["-dfilter", trace_filter]
-        self._stderr = tempfile.TemporaryFile()
+        self._stderr = tempfile.TemporaryFile()  # noqa: SIM115 - closed by close()
         self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr,
                                      bufsize=0)
         self._fd = self.proc.stdout.fileno()
@@ -312,7 +312,7 @@ class TargetSession:
         self._stderr.close()
         return self.proc.returncode
 
-    def __enter__(self) -> TargetSession:
+    def __enter__(self) -> TargetSession:  # noqa: PYI034
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -312,15 +312,17 @@ def format_cost(cost: TargetCost) -> str:
     lo, hi = cost.tick_share(True)
     clo, chi = cost.cycles(True)
     mhz = CLOCK_HZ[cost.board] / 1e6
-    return "\n".join([
-        f"{cost.board.value} ({'FPU' if cost.board is Board.CORTEX_M4 else 'soft float'}), fjr_real = {ctype}, "
-        f"{cost.n} joints:",
-        f"  instructions per fjr_step: {cost.instructions_rest} at rest ({cost.newton_rest} Newton iteration(s)), "
-        f"{cost.instructions_worst} worst case ({cost.newton_worst} iterations, the cap)",
-        f"  worst case: {clo:,.0f}-{chi:,.0f} cycles (CPI {CPI[cost.board][0]}-{CPI[cost.board][1]}, estimate), "
-        f"{100 * lo:.2f}-{100 * hi:.2f} % of a 1 kHz tick at {mhz:.0f} MHz",
-        f"  stack: {cost.stack_static} bytes worst path ({' > '.join(cost.stack_path)}), "
-        f"{cost.stack_painted} bytes measured (painted)",
-        f"  flash {cost.controller_flash()} bytes, static RAM {cost.controller_ram()} bytes (controller + libm/libc/"
-        f"libgcc; " + ", ".join(f"{k} {v['flash']}" for k, v in sorted(cost.sizes.items()) if v["flash"]) + ")",
-    ])
+    lines = [
+        (f"{cost.board.value} ({'FPU' if cost.board is Board.CORTEX_M4 else 'soft float'}), fjr_real = {ctype}, "
+         f"{cost.n} joints:"),
+        (f"  instructions per fjr_step: {cost.instructions_rest} at rest ({cost.newton_rest} Newton iteration(s)), "
+         f"{cost.instructions_worst} worst case ({cost.newton_worst} iterations, the cap)"),
+        (f"  worst case: {clo:,.0f}-{chi:,.0f} cycles (CPI {CPI[cost.board][0]}-{CPI[cost.board][1]}, estimate), "
+         f"{100 * lo:.2f}-{100 * hi:.2f} % of a 1 kHz tick at {mhz:.0f} MHz"),
+        (f"  stack: {cost.stack_static} bytes worst path ({' > '.join(cost.stack_path)}), "
+         f"{cost.stack_painted} bytes measured (painted)"),
+        (f"  flash {cost.controller_flash()} bytes, static RAM {cost.controller_ram()} bytes (controller + "
+         "libm/libc/libgcc; " + ", ".join(f"{k} {v['flash']}" for k, v in sorted(cost.sizes.items()) if v["flash"])
+         + ")"),
+    ]
+    return "\n".join(lines)

@@ -15,6 +15,8 @@ import numpy as np
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files
 from fjr_symbolic.codegen.harness import find_tool
 from fjr_symbolic.codegen.measure import m4_size, measure_controller
+from fjr_symbolic.codegen.target import Board, build_firmware, missing_tools
+from fjr_symbolic.codegen.target_measure import measure_cost
 from fjr_symbolic.energy import energy_functions
 from fjr_symbolic.gains import GainSet
 from fjr_symbolic.metrics import RunMetrics
@@ -130,6 +132,21 @@ def compare_section(robot: RobotDescription, gains: GainSet, qd: tuple[float, ..
     return Section("The paper's comparison in simulation (fjr compare)", tuple(blocks))
 
 
+def target_rows(single: Path, work: Path) -> list[list[str]]:
+    """Rows of the cost on the emulated Cortex-M4F (QEMU MPS2-AN386) of the single-precision build."""
+    if missing_tools():
+        return [["on the emulated Cortex-M4F", f"n/a ({', '.join(missing_tools())} not installed)"]]
+    cost = measure_cost(build_firmware(single, work / "m4", Board.CORTEX_M4), campaign_calls=2000)
+    lo, hi = cost.tick_share()
+    return [["Cortex-M4F (QEMU) instructions per fjr_step, at rest / Newton cap",
+             f"{cost.instructions_rest:,} / {cost.instructions_worst:,}"],
+            ["Cortex-M4F worst tick, cycle estimate (CPI 1.1-1.6) / share of 1 kHz at 168 MHz",
+             f"{cost.cycles()[0]:,.0f}-{cost.cycles()[1]:,.0f} / {100 * lo:.1f}-{100 * hi:.1f} %"],
+            ["Cortex-M4F stack, worst path / painted", f"{cost.stack_static} / {cost.stack_painted} bytes"],
+            ["Cortex-M4F flash / static RAM (controller + libm, libc, libgcc)",
+             f"{cost.controller_flash():,} / {cost.controller_ram()} bytes"]]
+
+
 def codegen_section(robot: RobotDescription, gains: GainSet, qd: tuple[float, ...]) -> Section:
     """The generated C: files, sizes, Cortex-M4F code size, ns and instructions per fjr_step."""
     blocks: list[Block] = []
@@ -154,6 +171,7 @@ def codegen_section(robot: RobotDescription, gains: GainSet, qd: tuple[float, ..
                                 ("Cortex-M4F .text, single, -Os", single, ("-Os",))):
             size = m4_size(d, work, flags)
             rows.append([label, f"{size:,} bytes" if size else "n/a (arm-none-eabi-gcc not installed)"])
+        rows += target_rows(single, work)
         blocks.append(table(["measure", "value"], rows, caption="Cost of one control tick"))
     blocks.insert(0, Paragraph(
         "The PBC-LSE controller as C99 for the firmware: the robot's model baked in, the gains as run-time "
