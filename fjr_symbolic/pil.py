@@ -5,7 +5,7 @@ Data flow (this module sits on top of two branches, like ``cli/`` and ``report/`
 
     robot, gains, Scenario --> codegen.generate (single precision, the scenario's q_d and dt
                                as defaults) --> codegen.target.build_firmware --> TargetSession
-                                                                                   |  UART frames
+                                                                                   |  frames (semihosting / UART)
     sim.plant.simulation_plant + model.rk4_hold (the simulator's plant (1) and      |
     integrator, same substeps) + sim.sensors.encoder (quantisation, differences) <--+
           |  each tick: measure on the host -> fjr_step on the target -> tau -> plant
@@ -31,7 +31,7 @@ import casadi as ca
 import numpy as np
 
 from fjr_symbolic.codegen import CodegenOptions, Precision, generate, write_files
-from fjr_symbolic.codegen.target import Board, TargetSession, build_firmware
+from fjr_symbolic.codegen.target import Board, TargetSession, Transport, build_firmware
 from fjr_symbolic.codegen.tolerance import check_newton_tol
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.functions import named_function
@@ -122,7 +122,7 @@ def _sensor(robot: RobotDescription, scenario: Scenario) -> ca.Function:
 def run_pil(robot: RobotDescription, gains: GainSet, law: LawName | str, scenario: Scenario,
             board: Board | str = Board.CORTEX_M4, precision: Precision | str = Precision.SINGLE,
             target_gains: GainSet | None = None, work: str | Path | None = None,
-            tolerance_policy: str = "refuse") -> PILResult:
+            tolerance_policy: str = "refuse", transport: Transport | str = Transport.SEMIHOSTING) -> PILResult:
     """Run ``scenario`` with the generated controller on the emulated ``board`` and on the host.
 
     Parameters
@@ -140,6 +140,8 @@ def run_pil(robot: RobotDescription, gains: GainSet, law: LawName | str, scenari
         Build directory (default: a temporary one, removed afterwards).
     tolerance_policy : {"refuse", "clamp"}
         For a ``newton_tol`` below what ``precision`` reaches (as ``fjr codegen``).
+    transport : Transport
+        Semihosting console (default; one call per frame) or the board's UART (byte-wise).
 
     Raises
     ------
@@ -163,7 +165,7 @@ def run_pil(robot: RobotDescription, gains: GainSet, law: LawName | str, scenari
             warnings.simplefilter("ignore")  # check_newton_tol above has warned once
             generated = generate(robot, compiled, options)
         write_files(generated, base / "controller")
-        firmware = build_firmware(base / "controller", base / "firmware", board)
+        firmware = build_firmware(base / "controller", base / "firmware", board, transport)
         with TargetSession(firmware) as target:
             run = _closed_loop(robot, law, scenario, target)
     traj, tau, codes, iters = run

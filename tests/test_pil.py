@@ -6,13 +6,14 @@ Skipped cleanly without ``qemu-system-arm`` or ``arm-none-eabi-gcc`` (``.ci/run`
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
 
 from fjr_symbolic.cli import main
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files
-from fjr_symbolic.codegen.target import Board, TargetSession, build_firmware, missing_tools
+from fjr_symbolic.codegen.target import Board, TargetSession, Transport, build_firmware, missing_tools
 from fjr_symbolic.gains import GainSet, paper_gains, save_gains
 from fjr_symbolic.pil import MATCH_TOLERANCE, run_pil
 from fjr_symbolic.robot import builtin_robot_path
@@ -95,3 +96,32 @@ def test_fault_campaign_sees_a_controller_without_saturation(tmp_path, robot2, g
         report = target.campaign(5000, seed=7)
     assert report["violations"] > 0
     assert report["first_bad_code"] in (0, 4)
+
+
+def test_compare_pil_runs_both_generated_laws(tmp_path, capsys):
+    out = tmp_path / "c.json"
+    assert main(["compare", "--pil", "cortex-m4", "--ideal", "--duration", "0.3", "--case", "nominal",
+                 "--json", str(out)]) == 0
+    doc = json.loads(out.read_text())["pil"]["nominal"]
+    assert set(doc) == {"pbc_lse", "pbc"} and all(r["matches"] for r in doc.values())
+
+
+def test_codegen_measure_prints_the_cost_on_both_boards(tmp_path, capsys):
+    assert main(["codegen", "--precision", "single", "--out", str(tmp_path / "c"), "--measure"]) == 0
+    out = capsys.readouterr().out
+    assert "cortex-m4 (FPU)" in out and "cortex-m3 (soft float)" in out
+    assert "instructions per fjr_step" in out and "painted" in out and "flash" in out
+
+
+def test_the_uart_transport_gives_the_same_ticks(firmware2, tmp_path, robot2, gains2, rng):
+    """The byte-wise UART link (what a board without a probe has) returns what the semihosting one does."""
+    uart = build_firmware(firmware2.work.parent / "ctl", tmp_path / "uart", Board.CORTEX_M4, Transport.UART)
+    states = rng.uniform(-1, 1, (40, 4, 2))
+    runs = []
+    for fw in (firmware2, uart):
+        with TargetSession(fw) as target:
+            assert target.reset(np.zeros(2), np.zeros(2)) == 0
+            runs.append([target.step(*x) for x in states])
+    for (rc_a, it_a, tau_a), (rc_b, it_b, tau_b) in zip(*runs):
+        assert (rc_a, it_a) == (rc_b, it_b)
+        np.testing.assert_array_equal(tau_a, tau_b)

@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from fjr_symbolic.cli.common import add_robot_args, load_inputs
+from fjr_symbolic.cli.pil_cmd import add_pil_args, compare_pil
 from fjr_symbolic.cli.simulate_cmd import CLI, add_scenario_args, scenario_from_args
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.sim.compare import LAW_ORDER, format_tables, run_comparison, write_plots
@@ -31,6 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_scenario_args(p, ("all", Case.NOMINAL.value, Case.DISTURBANCE.value))
     p.add_argument("--json", metavar="FILE", help='write {"nominal": {law: {"joints": [...]}}, "disturbance": ...}')
     p.add_argument("--plots", metavar="DIR", help="write the Fig. 2-9 counterparts (PNG) to DIR")
+    add_pil_args(p)
     p.set_defaults(func=run)
 
 
@@ -53,10 +56,17 @@ def run(args: argparse.Namespace) -> int:
     print("Slowest modes of each law's sampled loop, linearised at its equilibrium (sat = identity there):")
     print(modes_table({law.value: law_modes(robot, law, gains.for_law(law, robot.n), s0.qd, s0.dt)
                        for law in LAW_ORDER}, count=4))
+    pil = compare_pil(args, robot, gains, {c: scenario_from_args(args, robot, c.value) for c in cases}) \
+        if args.pil else None
     if args.json:
         doc = {case.value: {law.value: metrics[case][law].to_dict() for law in LAW_ORDER} for case in cases}
+        if pil is not None:
+            doc["pil"] = pil
         Path(args.json).write_text(json.dumps(doc, indent=2) + "\n")
     if args.plots:
         paths = write_plots(results, Path(args.plots))
         print(f"wrote {len(paths)} plots to {args.plots}")
+    if pil is not None and not all(r["matches"] for per_case in pil.values() for r in per_case.values()):
+        print("fjr compare: a PIL run left the host simulation by more than the tolerance", file=sys.stderr)
+        return 1
     return 0

@@ -13,7 +13,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from fjr_symbolic.codegen.target import TARGETS, Board, require_tools
+from fjr_symbolic.codegen.target import TARGETS, Board, Transport, require_tools
 from fjr_symbolic.codegen.tolerance import check_newton_tol
 from fjr_symbolic.gains import GainSet, LawName
 from fjr_symbolic.robot import RobotDescription
@@ -28,6 +28,9 @@ def add_pil_args(p: argparse.ArgumentParser) -> None:
                         "arm-none-eabi-gcc) against the host plant, and compare with the host simulation")
     p.add_argument("--pil-precision", choices=("single", "double"), default="single",
                    help="fjr_real of the controller on the target (default single)")
+    p.add_argument("--pil-transport", choices=[t.value for t in Transport], default=Transport.SEMIHOSTING.value,
+                   help="host link of the target: the semihosting console (default, one call per frame) or the "
+                        "board's UART (byte by byte, about 100x slower)")
     p.add_argument("--clamp-tolerance", action="store_true",
                    help="raise a newton_tol below what the precision can reach to the reachable value (with a "
                         "warning) instead of refusing it")
@@ -47,13 +50,15 @@ def run_pil_cli(args: argparse.Namespace, robot: RobotDescription, gains: GainSe
     require_tools()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        result = run_pil(robot, gains, law, scenario, board, args.pil_precision, tolerance_policy=policy)
+        result = run_pil(robot, gains, law, scenario, board, args.pil_precision, tolerance_policy=policy,
+                         transport=args.pil_transport)
     for w in caught:
         print(f"fjr simulate: warning: {w.message}", file=sys.stderr)
     spec = TARGETS[board]
     print(f"{robot.name}: {law.value}, case {scenario.case.value}, q_d = {list(scenario.qd)} rad, "
           f"{scenario.duration} s at dt = {scenario.dt} s, {'exact state' if args.ideal else 'encoders'}; "
-          f"controller on {board.value} ({spec.machine}, QEMU), fjr_real = {result.precision.c_type}")
+          f"controller on {board.value} ({spec.machine}, QEMU, {args.pil_transport}), "
+          f"fjr_real = {result.precision.c_type}")
     print(format_metrics(result.target.metrics()))
     diff = ", ".join(f"{d:.3g}" for d in result.max_q_difference)
     summary = result.to_dict()
@@ -74,4 +79,33 @@ def run_pil_cli(args: argparse.Namespace, robot: RobotDescription, gains: GainSe
     return 0
 
 
-__all__ = ["add_pil_args", "run_pil_cli"]
+def compare_pil(args: argparse.Namespace, robot: RobotDescription, gains: GainSet, scenarios: dict) -> dict:
+    """``fjr compare --pil``: the PIL run of each generated law (PBC-LSE, PBC) per case, printed.
+
+    Returns ``{case: {law: PILResult.to_dict()}}``.
+    """
+    from fjr_symbolic.pil import MATCH_TOLERANCE, PIL_LAWS, run_pil
+
+    board = Board(args.pil)
+    policy = "clamp" if args.clamp_tolerance else "refuse"
+    for law in PIL_LAWS:
+        check_newton_tol(robot, gains.for_law(law, robot.n).newton_tol, args.pil_precision, policy,
+                         getattr(gains.for_law(law, robot.n), "source", "<command line>"))
+    require_tools()
+    print(f"Processor in the loop on {board.value} ({TARGETS[board].machine}, QEMU), fjr_real = "
+          f"{'float' if args.pil_precision == 'single' else 'double'}: max |q_PIL - q_host| per joint [rad]")
+    out: dict = {}
+    for case, scenario in scenarios.items():
+        for law in PIL_LAWS:
+            with warnings.catch_warnings(record=True):
+                warnings.simplefilter("always")
+                result = run_pil(robot, gains, law, scenario, board, args.pil_precision, tolerance_policy=policy,
+                                 transport=args.pil_transport)
+            out.setdefault(case.value, {})[law.value] = result.to_dict()
+            diff = ", ".join(f"{d:.3g}" for d in result.max_q_difference)
+            print(f"  {case.value:<12} {law.value:<8} [{diff}] "
+                  f"{'match' if result.matches() else 'MISMATCH'} (tolerance {MATCH_TOLERANCE:g})")
+    return out
+
+
+__all__ = ["add_pil_args", "compare_pil", "run_pil_cli"]

@@ -7,7 +7,8 @@ Data flow::
       pil_main.c: the UART protocol)            |    warnings, --gc-sections, a link map  -> Firmware
                                                 v
     Firmware --> TargetSession: qemu-system-arm -M mps2-an386 (Cortex-M4F) or mps2-an385 (Cortex-M3),
-                 UART0 on a pipe (binary frames, see pil_main.c), semihosting for the exit status;
+                 binary frames (see pil_main.c) over the semihosting console or UART0, both
+                 on QEMU's stdin/stdout pipes; semihosting for the exit status;
                  reset / step / set_params / fault campaign / the measurement ticks
 
 No vendor SDK: the start-up code, the linker script and the firmware main are generated
@@ -53,6 +54,18 @@ class Board(str, Enum):
     """MPS2-AN386: Cortex-M4F, single-precision FPU (fpv4-sp-d16, hard-float ABI)."""
     CORTEX_M3 = "cortex-m3"
     """MPS2-AN385: Cortex-M3, no FPU (soft float, as on a Cortex-M0+ or M3 part)."""
+
+
+class Transport(str, Enum):
+    """How the host and the firmware exchange frames."""
+
+    UART = "uart"
+    """UART0 of the board (CMSDK APB UART) on a pipe: what a board without a debugger has;
+    one emulated byte at a time through QEMU's main loop (about 2.5-3 ms per tick of a
+    3-joint loop on this machine)."""
+    SEMIHOSTING = "semihosting"
+    """The semihosting console (SYS_READ/SYS_WRITE on ``:tt``, QEMU's stdin/stdout, as through
+    a debug probe): one call per frame (about 30 us per tick); the default."""
 
 
 @dataclass(frozen=True)
@@ -124,6 +137,8 @@ class Firmware:
     """``fjr_real`` is ``float``."""
     law: str
     """``"pbc_lse"`` or ``"pbc"``."""
+    transport: Transport = Transport.SEMIHOSTING
+    """How the firmware talks to the host."""
 
 
 def _controller_facts(ctl_dir: Path) -> tuple[int, bool, str]:
@@ -140,7 +155,8 @@ def _run(cmd: list[str], cwd: Path) -> None:
         raise RuntimeError(f"command failed ({proc.returncode}): {' '.join(cmd)}\n{proc.stdout}\n{proc.stderr}")
 
 
-def build_firmware(ctl_dir: str | Path, work: str | Path, board: Board | str = Board.CORTEX_M4) -> Firmware:
+def build_firmware(ctl_dir: str | Path, work: str | Path, board: Board | str = Board.CORTEX_M4,
+                   transport: Transport | str = Transport.SEMIHOSTING) -> Firmware:
     """Compile and link the controller in ``ctl_dir`` with the generated PIL firmware.
 
     The controller and the firmware are compiled with the strict warning set as errors
@@ -166,16 +182,20 @@ def build_firmware(ctl_dir: str | Path, work: str | Path, board: Board | str = B
     (out / "link.ld").write_text(linker_script(spec.flash_kib, spec.ram_kib, spec.stack_bytes))
     shutil.copy(ctl / "fjr_controller.h", out / "fjr_controller.h")
     shutil.copy(ctl / "fjr_controller.c", out / "fjr_controller.c")
+    transport = Transport(transport)
     flags = [*STRICT_FLAGS, *spec.cpu_flags, *OPT_FLAGS]
+    harness = ["-DFJR_PIL_SEMIHOSTING"] if transport is Transport.SEMIHOSTING else []
     objects = []
     for src in ("fjr_controller.c", *PIL_SOURCES):
         obj = src.replace(".c", ".o")
-        _run([CROSS_GCC, *flags, "-fstack-usage", "-fcallgraph-info=su", "-I", ".", "-c", src, "-o", obj], out)
+        extra = harness if src != "fjr_controller.c" else []
+        _run([CROSS_GCC, *flags, *extra, "-fstack-usage", "-fcallgraph-info=su", "-I", ".", "-c", src, "-o", obj],
+             out)
         objects.append(obj)
     _run([CROSS_GCC, *spec.cpu_flags, "-nostartfiles", "--specs=nano.specs", "--specs=nosys.specs", "-T", "link.ld",
           "-Wl,--gc-sections", "-Wl,-Map=firmware.map", *objects, "-lm", "-o", "firmware.elf"], out)
     n, single, law = _controller_facts(ctl)
-    return Firmware(spec, out / "firmware.elf", out / "firmware.map", out, n, single, law)
+    return Firmware(spec, out / "firmware.elf", out / "firmware.map", out, n, single, law, transport)
 
 
 class TargetError(RuntimeError):
@@ -183,7 +203,7 @@ class TargetError(RuntimeError):
 
 
 class TargetSession:
-    """A running emulator with the firmware: the controller's API over the UART.
+    """A running emulator with the firmware: the controller's API over the firmware's transport.
 
     Use as a context manager; :meth:`close` ends the emulator (command ``'Q'``) and returns
     its exit status.  ``trace`` writes QEMU's one-instruction-per-block execution trace of
@@ -207,9 +227,13 @@ class TargetSession:
                         for k, m in param_fields(firmware.law, n)]
 
         self.Params = Params
-        cmd = [QEMU, "-M", firmware.spec.machine, "-display", "none", "-monitor", "none",
-               "-chardev", "stdio,id=uart0,signal=off", "-serial", "chardev:uart0",
-               "-semihosting-config", "enable=on,target=native", "-kernel", str(firmware.elf)]
+        cmd = [QEMU, "-M", firmware.spec.machine, "-display", "none", "-monitor", "none"]
+        if firmware.transport is Transport.UART:
+            cmd += ["-chardev", "stdio,id=host,signal=off", "-serial", "chardev:host",
+                    "-semihosting-config", "enable=on,target=native"]
+        else:  # the console ":tt" is QEMU's own stdin/stdout
+            cmd += ["-serial", "null", "-semihosting-config", "enable=on,target=native"]
+        cmd += ["-kernel", str(firmware.elf)]
         if trace is not None:
             cmd += ["-singlestep", "-d", "exec,nochain", "-D", str(trace)]
             if trace_filter:
