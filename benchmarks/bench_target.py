@@ -14,8 +14,8 @@ float) in single and double precision:
 * flash and static RAM of the controller with the libraries it pulls in, from the link map;
 
 then the fault campaign (10^5 random, extreme and non-finite inputs on the M4F: no hard
-fault, every return code as documented, no non-finite torque), and the PIL loop's speed
-(1 s of closed loop, 1000 ticks over the UART).
+fault, every return code as documented, no non-finite torque), the host link's speed per
+tick (semihosting console against the byte-wise UART) and a 1 s PIL run.
 
 Usage: ``python benchmarks/bench_target.py [--faults 100000]``.  Skips (exit 0, a message)
 without qemu-system-arm or arm-none-eabi-gcc.
@@ -29,8 +29,10 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files
-from fjr_symbolic.codegen.target import Board, TargetSession, build_firmware, missing_tools
+from fjr_symbolic.codegen.target import Board, TargetSession, Transport, build_firmware, missing_tools
 from fjr_symbolic.codegen.target_measure import CLOCK_HZ, CPI, measure_cost
 from fjr_symbolic.gains import paper_gains
 from fjr_symbolic.pil import run_pil
@@ -77,13 +79,26 @@ def main() -> None:
               "the Newton cap of 8; stack in bytes below the caller; flash/RAM in bytes: controller + libm, libc, "
               "libgcc from the link map, the firmware harness excluded)")
 
+        print()
         t0 = time.perf_counter()
         with TargetSession(m4_fw, timeout=600) as target:
             report = target.campaign(args.faults, seed=20191007)
         dt = time.perf_counter() - t0
-        print(f"\nFault campaign on the Cortex-M4F, {args.faults:,} calls of fjr_step ({dt:.1f} s): "
+        print(f"Fault campaign on the Cortex-M4F, {args.faults:,} calls of fjr_step ({dt:.1f} s): "
               f"return codes {report['codes']}, contract violations {report['violations']} "
               f"(no hard fault: the firmware answered), painted stack {report['stack']} bytes")
+
+        for transport in Transport:
+            fw = build_firmware(m4_fw.work.parent / "2_single", work / f"link_{transport.value}", Board.CORTEX_M4,
+                                transport)
+            with TargetSession(fw) as target:
+                target.reset(np.zeros(2), np.zeros(2))
+                t0 = time.perf_counter()
+                for _ in range(1000):
+                    target.step(np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2))
+                per_tick = (time.perf_counter() - t0) / 1000
+            print(f"host link {transport.value:<12}: "
+                  f"{1e6 * per_tick:8.1f} us per tick (send 4n reals, fjr_step, receive tau), 2 joints")
 
         robot = robots["planar-3dof (3 joints)"]
         scenario = Scenario(qd=(0.6, 0.5, 0.4), ideal_sensors=True, duration=1.0)
@@ -93,7 +108,7 @@ def main() -> None:
         dt = time.perf_counter() - t0
         diff = ", ".join(f"{d:.2g}" for d in result.max_q_difference)
         load = os.getloadavg()[0]
-        print(f"\nPIL, planar-3dof, 1 s (1001 ticks) on the Cortex-M4F over the UART pipe: {dt:.2f} s wall "
+        print(f"PIL, planar-3dof, 1 s (1001 ticks) on the Cortex-M4F over semihosting: {dt:.2f} s wall "
               f"including the firmware build and the host simulation (load average {load:.2f}); "
               f"max |q_PIL - q_host| = [{diff}] rad per joint")
 
