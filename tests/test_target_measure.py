@@ -8,7 +8,7 @@ import pytest
 
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files
 from fjr_symbolic.codegen.target import Board, build_firmware, missing_tools
-from fjr_symbolic.codegen.target_measure import call_graph, link_sizes, measure_cost, su_frames
+from fjr_symbolic.codegen.target_measure import call_graph, count_instructions, link_sizes, measure_cost, su_frames
 
 pytestmark = [pytest.mark.needs_qemu,
               pytest.mark.skipif(bool(missing_tools()), reason=f"needs {', '.join(missing_tools())}")]
@@ -76,3 +76,17 @@ def test_soft_float_costs_more_on_the_cortex_m3(tmp_path, robot2, gains2, m4_cos
     m3 = measure_cost(_firmware(tmp_path, robot2, gains2, Board.CORTEX_M3), campaign_calls=500)
     assert m3.newton_worst == m4.newton_worst
     assert m3.instructions_worst > 5 * m4.instructions_worst
+
+
+def test_the_trace_counts_each_executed_instruction_once(tmp_path, robot2, gains2):
+    """The counting method against the disassembly: fjr_default_params has no branch but its
+    return, so each of its instructions runs exactly once per call."""
+    fw = _firmware(tmp_path, robot2, gains2)
+    counts = count_instructions(fw, tmp_path / "trace.log")
+    text = subprocess.run(["arm-none-eabi-objdump", "-d", "--no-show-raw-insn", str(fw.elf)], capture_output=True,
+                          text=True, check=True).stdout
+    body = text.split("<fjr_default_params>:\n", 1)[1].split("\n\n", 1)[0].splitlines()
+    insns = [line.split("\t")[1].split()[0] for line in body if "\t" in line]
+    branches = [op for op in insns if op.startswith("b") and op not in ("bic", "bics")]
+    assert branches in (["bx"], []), branches
+    assert counts["instructions_default_params"] == len([op for op in insns if not op.startswith(".")])

@@ -76,7 +76,9 @@ def count_instructions(firmware: Firmware, trace: Path) -> dict[str, int]:
     -------
     dict
         ``instructions_rest``, ``instructions_worst``, ``newton_rest``, ``newton_worst``,
-        ``stack_rest``, ``stack_worst`` (painted, bytes), ``sizeof_params``, ``sizeof_state``.
+        ``stack_rest``, ``stack_worst`` (painted, bytes), ``sizeof_params``, ``sizeof_state``, and
+        ``instructions_default_params`` (the branch-free ``fjr_default_params``, whose count
+        the tests compare with its disassembly).
     """
     syms = _symbols(firmware)
     busy = _find(syms, "get_byte")
@@ -93,13 +95,16 @@ def count_instructions(firmware: Firmware, trace: Path) -> dict[str, int]:
             if m:
                 pcs.append(int(m.group(1), 16))
     marks = [i for i, pc in enumerate(pcs) if pc == mark[0]]
-    if len(marks) != 6:
-        raise RuntimeError(f"expected 6 marker entries in the trace, found {len(marks)}")
+    if len(marks) != 8:
+        raise RuntimeError(f"expected 8 marker entries in the trace, found {len(marks)}")
+    defaults = _find(syms, "fjr_default_params")
 
     def inside(a: int, b: int) -> int:
         return sum(1 for pc in pcs[a + 1:b] if not any(lo <= pc < lo + size for lo, size in outside))
 
     return {"instructions_rest": inside(marks[2], marks[3]), "instructions_worst": inside(marks[4], marks[5]),
+            "instructions_default_params": sum(1 for pc in pcs[marks[6] + 1:marks[7]]
+                                               if defaults[0] <= pc < defaults[0] + defaults[1]),
             "newton_rest": ticks["newton_rest"], "newton_worst": ticks["newton_worst"],
             "stack_rest": ticks["stack_rest"], "stack_worst": ticks["stack_worst"],
             "sizeof_params": ticks["sizeof_params"], "sizeof_state": ticks["sizeof_state"]}

@@ -243,7 +243,9 @@ static void measure(fjr_params *p)
     p->newton_max_iter = FJR_NEWTON_CAP;
     worst = step_depth(&s, p, x, tau, 4);
     iter_worst = (uint32_t)s.newton_iter;
+    fjr_pil_mark(6);  /* a branch-free function, to check the count against its disassembly */
     fjr_default_params(p);
+    fjr_pil_mark(7);
     put_byte('m');
     put_u32(rest);
     put_u32(worst);
