@@ -17,9 +17,12 @@ Data flows one way::
           +--------------------+----------------------+
           v                    v                      v
     verify/ (proof        sim/ -> metrics -> tune   codegen/ (C for the
-    obligations)          (closed loop at 1 kHz)     firmware)
+    obligations)          (closed loop at 1 kHz)     firmware; target: PIL firmware, QEMU)
+                               |                      |
+                               +----> pil.py <--------+   (sim's plant + the emulated target)
 
-The three branches never import each other; ``cli`` (and the report) sit on top.
+The three branches never import each other; ``pil`` (processor in the loop, which needs
+both the simulator's plant and the target), ``cli`` and the report sit on top.
 """
 
 from fjr_symbolic.errors import FJRInputError
