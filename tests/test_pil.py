@@ -52,6 +52,9 @@ def test_cli_pil_on_cortex_m4_matches_the_host_simulation(tmp_path, robot3, gain
     assert np.all(diff < MATCH_TOLERANCE), diff
     # the arm moved (a comparison of two runs at rest would prove nothing)
     assert np.all(np.abs(host3.q[:, -1]) > 0.3)
+    doc = json.loads((tmp_path / "p.json").read_text())
+    assert doc["pil"]["matches"] and doc["pil"]["board"] == "cortex-m4" and doc["pil"]["precision"] == "single"
+    np.testing.assert_allclose(doc["pil"]["max_abs_q_difference"], diff, rtol=0, atol=1e-9)  # CSV: 10 digits
 
 
 def test_a_wrong_gain_on_the_target_is_caught(robot3, gains3):
