@@ -18,11 +18,14 @@ Data flows one way::
           v                    v                             v
     verify/ (proof        sim/: Scenario -> closed loop    codegen/ (C from template
     obligations)          at 1 kHz; linear -> modes;       files, one fjr_params
-                          metrics -> tune/ (study, space,  layout)
-                          objective, LMI certificate)
+                          metrics -> tune/ (study, space,  layout; target: PIL
+                          objective, LMI certificate)      firmware, QEMU)
+                               |                             |
+                               +-------> pil.py <------------+   (sim's plant + the emulated target)
 
 ``checks`` (every input check) and ``defaults`` (the named default numbers) serve every
-stage.  The three branches never import each other; ``cli`` and ``report`` sit on top and
+stage.  The three branches never import each other; ``pil`` (processor in the loop, which
+needs both the simulator's plant and the target), ``cli`` and ``report`` sit on top and
 reach the branches through their package faces.
 """
 

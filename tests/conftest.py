@@ -1,6 +1,6 @@
 """Shared test plumbing: the robots, models and gains, a fresh compile cache per module, and
-skips by marker (a test marked ``needs_cc``, ``needs_clang``, ``needs_arm``, ``needs_chromium`` or
-``needs_qemu`` is skipped, with the reason, where that tool is absent; ``.ci/run`` installs them all)."""
+skips by marker (a test marked ``needs_cc``, ``needs_clang``, ``needs_arm``, ``needs_chromium``,
+``needs_qemu`` or ``needs_cmake`` is skipped, with the reason, where that tool is absent; ``.ci/run`` installs them all)."""
 
 from __future__ import annotations
 
@@ -21,7 +21,10 @@ TOOLS: dict[str, tuple[tuple[str, ...], str]] = {
     "needs_arm": (("arm-none-eabi-gcc", "arm-none-eabi-nm"),
                   "arm-none-eabi-gcc is not installed (gcc-arm-none-eabi, libnewlib-arm-none-eabi)"),
     "needs_chromium": (("chromium",), "needs Debian's chromium (.ci/run installs it)"),
-    "needs_qemu": (("qemu-system-arm",), "qemu-system-arm is not installed (apt-get install qemu-system-arm)"),
+    "needs_qemu": (("qemu-system-arm", "arm-none-eabi-gcc", "arm-none-eabi-objdump"),
+                   "needs qemu-system-arm and the arm-none-eabi toolchain (apt-get install qemu-system-arm "
+                   "gcc-arm-none-eabi libnewlib-arm-none-eabi)"),
+    "needs_cmake": (("cmake",), "cmake is not installed (apt-get install cmake)"),
 }
 """Marker -> (executables it needs on the PATH, skip reason)."""
 

@@ -19,6 +19,13 @@ Data flow::
 No C lives in Python strings: the text is in ``c_templates/``; a new generated file is one
 template there plus one ``render.render(name, values)`` call.
 
+On the target (``target``, ``target_measure``, ``target_files``, ``tolerance``): the PIL
+firmware (start-up code, linker script, firmware main from ``c_templates/pil/``) linked with
+the controller for an emulated MPS2 board, a session with it under ``qemu-system-arm``, its
+cost (instructions, stack, flash, RAM), the ``CMakeLists.txt`` of a generated directory
+(``c_templates/cmake/``), and the smallest Newton tolerance a precision can reach.  The
+closed loop with the plant is ``fjr_symbolic.pil`` (above both branches).
+
 This package imports only the foundation (robot, gains, model, energy, laws, functions,
 errors, defaults), never ``verify`` or ``sim``.
 """
@@ -27,6 +34,9 @@ from fjr_symbolic.codegen.generator import FILES, GeneratedController, generate,
 from fjr_symbolic.codegen.harness import ControllerLib, compile_shared, find_tool
 from fjr_symbolic.codegen.measure import closed_loop, m4_size, measure_controller
 from fjr_symbolic.codegen.options import CodegenOptions, Precision
+from fjr_symbolic.codegen.target import Board, build_firmware, missing_tools
+from fjr_symbolic.codegen.target_measure import measure_cost
 
-__all__ = ["FILES", "CodegenOptions", "ControllerLib", "GeneratedController", "Precision", "closed_loop",
-           "compile_shared", "find_tool", "generate", "m4_size", "measure_controller", "write_files"]
+__all__ = ["FILES", "Board", "CodegenOptions", "ControllerLib", "GeneratedController", "Precision", "build_firmware",
+           "closed_loop", "compile_shared", "find_tool", "generate", "m4_size", "measure_controller", "measure_cost",
+           "missing_tools", "write_files"]

@@ -21,7 +21,9 @@ from fjr_symbolic.codegen.emit import generate_kernels
 from fjr_symbolic.codegen.layout import ParamLayout, Source, param_layout
 from fjr_symbolic.codegen.options import CodegenOptions
 from fjr_symbolic.codegen.render import render
+from fjr_symbolic.codegen.target_files import cmake_lists
 from fjr_symbolic.codegen.templates import LAW_TITLES, HeaderInfo, banner_values, header
+from fjr_symbolic.codegen.tolerance import check_newton_tol
 from fjr_symbolic.codegen.wrapper_c import wrapper
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write
@@ -29,7 +31,7 @@ from fjr_symbolic.gains import GainSet, PBCGains, PBCLSEGains
 from fjr_symbolic.model import FJRModel, build_model
 from fjr_symbolic.robot import RobotDescription
 
-FILES = ("fjr_controller.h", "fjr_controller.c", "Makefile", "README.md")
+FILES = ("fjr_controller.h", "fjr_controller.c", "Makefile", "README.md", "CMakeLists.txt")
 """The files ``fjr codegen`` writes into its output directory."""
 
 
@@ -102,6 +104,8 @@ def build_info(robot: RobotDescription, gains: GainSet, options: CodegenOptions)
                             f"{g.newton_max_iter} exceeds the generation-time Newton cap {cap} "
                             f"(raise --newton-cap, or omit it to follow the gains file)")
     defaults = _default_values(param_layout(options.law), robot, g, options)
+    defaults["newton_tol"] = (check_newton_tol(robot, float(g.newton_tol), options.precision, options.tolerance_policy,
+                                               getattr(g, "source", "<api>")),)
     return HeaderInfo(
         robot_name=robot.name.replace("*/", "* /").replace('"', "'"),
         robot_source=os.path.basename(robot.source) if robot.source != "<api>" else "<api>",
@@ -138,6 +142,7 @@ def generate(robot: RobotDescription, gains: GainSet, options: CodegenOptions | 
         "fjr_controller.c": wrapper(info, kernels.kernels, kernels.source, kernels.n_angles),
         "Makefile": _makefile(info),
         "README.md": _readme(info),
+        "CMakeLists.txt": cmake_lists(info),
     }
     return GeneratedController(files=files, info=info)
 

@@ -25,7 +25,7 @@ from fjr_symbolic.verify.sampled import linearise, static_torque_gain
 
 Done = Mapping[str, ObligationResult]
 PRECISION_FACTOR = 10
-"""States of the float32 measurement per numeric sample: 10^5 at the default 10^4 (README, the discrete-time obligations)."""
+"""States of the float32 measurement per numeric sample: 10^5 at the default 10^4."""
 
 _F = np.float32
 _BINARY: dict[int, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {

@@ -133,7 +133,7 @@ class VerificationReport:
         return "\n".join(lines)
 
     def to_dict(self) -> dict:
-        """The JSON document (README "Verifying the stability proof"), plus ``findings``: the names of the assumptions not met."""
+        """The JSON document (README "Verifying the stability proof"), plus ``findings``: the assumptions not met."""
         return {"robot": self.robot, "obligations": [o.to_dict() for o in self.obligations],
                 "passed": self.passed, "findings": [o.name for o in self.findings]}
 
