@@ -237,6 +237,13 @@ class GainSet:
             gains.check_joints(n)
         return gains
 
+    def for_proxy_law(self, law: LawName | str, n: int | None = None) -> PBCLSEGains | PBCGains:
+        """The gains of a proxy law (PBC-LSE or PBC: the laws with Newton (11) and C generation)."""
+        gains = self.for_law(law, n)
+        if not isinstance(gains, (PBCLSEGains, PBCGains)):
+            raise FJRInputError(self.source, "law", f"{LawName(law).value} is not a proxy law (pbc_lse or pbc)")
+        return gains
+
     def with_gains(self, *gains: LawGains) -> GainSet:
         """The same set with the tables of ``gains`` (one per law) replaced."""
         changes: dict[str, Any] = {g.LAW.value: g for g in gains}

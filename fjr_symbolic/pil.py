@@ -30,18 +30,32 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from fjr_symbolic.codegen import CodegenOptions, Precision, generate, write_files
-from fjr_symbolic.codegen.target import Board, TargetSession, Transport, build_firmware
-from fjr_symbolic.codegen.tolerance import check_newton_tol
+from fjr_symbolic.codegen import (
+    Board,
+    CodegenOptions,
+    Precision,
+    TargetSession,
+    Transport,
+    build_firmware,
+    check_newton_tol,
+    generate,
+    write_files,
+)
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.gains import GainSet, LawName
 from fjr_symbolic.model import rk4_hold
 from fjr_symbolic.robot import RobotDescription
-from fjr_symbolic.sim import Scenario, SimResult, Simulator
-from fjr_symbolic.sim.closed_loop import plant_parameters, resolution_vector, uses_ideal_sensors
-from fjr_symbolic.sim.plant import simulation_plant
-from fjr_symbolic.sim.sensors import encoder
+from fjr_symbolic.sim import (
+    Scenario,
+    SimResult,
+    Simulator,
+    encoder,
+    plant_parameters,
+    resolution_vector,
+    simulation_plant,
+    uses_ideal_sensors,
+)
 
 PIL_LAWS = (LawName.PBC_LSE, LawName.PBC)
 """Laws the C generator (and so the PIL target) supports."""
@@ -154,13 +168,14 @@ def run_pil(robot: RobotDescription, gains: GainSet, law: LawName | str, scenari
         raise FJRInputError(scenario.source, "--law", f"--pil runs the generated C, which exists for "
                             f"{' and '.join(x.value for x in PIL_LAWS)}, not {law.value}")
     compiled = target_gains if target_gains is not None else gains
-    check_newton_tol(robot, compiled.for_law(law, robot.n).newton_tol, precision, tolerance_policy,
+    check_newton_tol(robot, compiled.for_proxy_law(law, robot.n).newton_tol, precision, tolerance_policy,
                      getattr(compiled.for_law(law, robot.n), "source", scenario.source))
     host = Simulator(robot, law, scenario).run(gains.for_law(law, robot.n))
     with tempfile.TemporaryDirectory(prefix="fjr_pil_") as tmp:
         base = Path(work) if work is not None else Path(tmp)
-        options = CodegenOptions(precision=precision, law=law.value, qd=tuple(scenario.qd), dt=scenario.dt,
-                                 tolerance_policy=tolerance_policy, source=scenario.source)
+        options = CodegenOptions(precision=precision, law="pbc_lse" if law is LawName.PBC_LSE else "pbc",
+                                 qd=tuple(scenario.qd), dt=scenario.dt, tolerance_policy=tolerance_policy,
+                                 source=scenario.source)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # check_newton_tol above has warned once
             generated = generate(robot, compiled, options)

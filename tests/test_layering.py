@@ -38,10 +38,11 @@ def test_branches_never_import_each_other(branch: str) -> None:
     assert not bad, bad
 
 
-@pytest.mark.parametrize("package", ["cli", "report", "tune"])
+@pytest.mark.parametrize("package", ["cli", "report", "tune", "pil.py"])
 def test_other_packages_are_reached_through_their_faces(package: str) -> None:
     bad = []
-    for path in sorted((PKG / package).glob("*.py")):
+    paths = [PKG / package] if package.endswith(".py") else sorted((PKG / package).glob("*.py"))
+    for path in paths:
         for mod in _imports(path):
             parts = mod.split(".")
             if len(parts) > 2 and parts[1] in BRANCHES + ("report",) and parts[1] != package:

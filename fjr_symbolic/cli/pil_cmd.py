@@ -13,11 +13,10 @@ import sys
 import warnings
 from pathlib import Path
 
-from fjr_symbolic.codegen.target import TARGETS, Board, Transport, require_tools
-from fjr_symbolic.codegen.tolerance import check_newton_tol
+from fjr_symbolic.codegen import TARGETS, Board, Transport, check_newton_tol, require_tools
 from fjr_symbolic.gains import GainSet, LawName
 from fjr_symbolic.robot import RobotDescription
-from fjr_symbolic.sim.scenario import Scenario
+from fjr_symbolic.sim import Scenario
 
 
 def add_pil_args(p: argparse.ArgumentParser) -> None:
@@ -45,7 +44,7 @@ def run_pil_cli(args: argparse.Namespace, robot: RobotDescription, gains: GainSe
     board = Board(args.pil)
     policy = "clamp" if args.clamp_tolerance else "refuse"
     if law in PIL_LAWS and policy == "refuse":  # refuse an unreachable tolerance before needing any tool
-        check_newton_tol(robot, gains.for_law(law, robot.n).newton_tol, args.pil_precision, policy,
+        check_newton_tol(robot, gains.for_proxy_law(law, robot.n).newton_tol, args.pil_precision, policy,
                          getattr(gains.for_law(law, robot.n), "source", "<command line>"))
     require_tools()
     with warnings.catch_warnings(record=True) as caught:
@@ -89,7 +88,7 @@ def compare_pil(args: argparse.Namespace, robot: RobotDescription, gains: GainSe
     board = Board(args.pil)
     policy = "clamp" if args.clamp_tolerance else "refuse"
     for law in PIL_LAWS:
-        check_newton_tol(robot, gains.for_law(law, robot.n).newton_tol, args.pil_precision, policy,
+        check_newton_tol(robot, gains.for_proxy_law(law, robot.n).newton_tol, args.pil_precision, policy,
                          getattr(gains.for_law(law, robot.n), "source", "<command line>"))
     require_tools()
     print(f"Processor in the loop on {board.value} ({TARGETS[board].machine}, QEMU), fjr_real = "

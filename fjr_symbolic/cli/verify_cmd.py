@@ -12,8 +12,7 @@ from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write
 from fjr_symbolic.gains import LawName
 from fjr_symbolic.laws.common import ProxyScheme
-from fjr_symbolic.verify import DEFAULT_SAMPLES, VerifyOptions, verify
-from fjr_symbolic.verify.context import DTHETA_MAX
+from fjr_symbolic.verify import DEFAULT_SAMPLES, DTHETA_MAX, VerifyOptions, verify
 
 LAW_LABEL = {LawName.PBC_LSE: "PBC-LSE (29)", LawName.PBC: "PBC (28)"}
 

@@ -34,9 +34,19 @@ from fjr_symbolic.codegen.generator import FILES, GeneratedController, generate,
 from fjr_symbolic.codegen.harness import ControllerLib, compile_shared, find_tool
 from fjr_symbolic.codegen.measure import closed_loop, m4_size, measure_controller
 from fjr_symbolic.codegen.options import CodegenOptions, Precision
-from fjr_symbolic.codegen.target import Board, build_firmware, missing_tools
-from fjr_symbolic.codegen.target_measure import measure_cost
+from fjr_symbolic.codegen.target import (
+                                         TARGETS,
+                                         Board,
+                                         TargetSession,
+                                         Transport,
+                                         build_firmware,
+                                         missing_tools,
+                                         require_tools,
+)
+from fjr_symbolic.codegen.target_measure import format_cost, measure_cost
+from fjr_symbolic.codegen.tolerance import check_newton_tol
 
-__all__ = ["FILES", "Board", "CodegenOptions", "ControllerLib", "GeneratedController", "Precision", "build_firmware",
-           "closed_loop", "compile_shared", "find_tool", "generate", "m4_size", "measure_controller", "measure_cost",
-           "missing_tools", "write_files"]
+__all__ = ["FILES", "TARGETS", "Board", "CodegenOptions", "ControllerLib", "GeneratedController", "Precision",
+           "TargetSession", "Transport", "build_firmware", "check_newton_tol", "closed_loop", "compile_shared",
+           "find_tool", "format_cost", "generate", "m4_size", "measure_controller", "measure_cost", "missing_tools",
+           "require_tools", "write_files"]

@@ -30,6 +30,7 @@ import time
 from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -241,7 +242,9 @@ class TargetSession:
         self._stderr = tempfile.TemporaryFile()  # noqa: SIM115 - closed by close()
         self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr,
                                      bufsize=0)
-        self._fd = self.proc.stdout.fileno()
+        assert self.proc.stdin is not None and self.proc.stdout is not None  # both are PIPEs
+        self._stdin, self._stdout = self.proc.stdin, self.proc.stdout
+        self._fd = self._stdout.fileno()
         self._buf = b""
         nj, size_real, size_params, size_state, cap = self._ask(b"Z", b"z", "<5I")
         if (nj, size_real, size_params) != (n, self.np_real.itemsize, ctypes.sizeof(Params)):
@@ -275,7 +278,7 @@ class TargetSession:
         return data
 
     def _ask(self, request: bytes, tag: bytes, fmt: str) -> tuple:
-        self.proc.stdin.write(request)
+        self._stdin.write(request)
         got = self._read(1)
         if got == b"X":
             kind, cfsr, hfsr = struct.unpack("<3I", self._read(12))
@@ -309,7 +312,7 @@ class TargetSession:
         rc, it, *tau = self._ask(b"S" + self._reals(q, theta, dq, dtheta), b"s", fmt)
         return rc, it, np.array(tau, dtype=float)
 
-    def campaign(self, count: int, seed: int) -> dict[str, object]:
+    def campaign(self, count: int, seed: int) -> dict[str, Any]:
         """The fault campaign of ``pil_main.c`` (``count`` random calls of ``fjr_step``)."""
         counts = self._ask(b"F" + struct.pack("<II", count, seed), b"f", "<10I")
         return {"calls": count, "seed": seed, "codes": dict(zip(RETURN_CODES, counts[:6])),
@@ -326,13 +329,13 @@ class TargetSession:
         """End the emulator; returns its exit status (0: the firmware returned from main)."""
         if self.proc.poll() is None:
             try:
-                self.proc.stdin.write(b"Q")
-                self.proc.stdin.close()
+                self._stdin.write(b"Q")
+                self._stdin.close()
                 self.proc.wait(timeout=10)
             except (BrokenPipeError, subprocess.TimeoutExpired):
                 self.proc.kill()
                 self.proc.wait()
-        self.proc.stdout.close()
+        self._stdout.close()
         self._stderr.close()
         return self.proc.returncode
 

@@ -153,8 +153,8 @@ def call_graph(firmware: Firmware) -> tuple[dict[str, int], dict[str, set[str]],
         elif op == "vpush" or (op == "vstmdb" and args.startswith("sp!")):
             regs = _reglist(args.split(",", 1)[1] if op == "vstmdb" else args)
             frames[current] += (8 if "d" in args else 4) * regs
-        elif op in ("str", "strd") and re.search(r"\[sp, #-(\d+)\]!", args):
-            frames[current] += int(re.search(r"\[sp, #-(\d+)\]!", args).group(1))
+        elif op in ("str", "strd") and (pre := re.search(r"\[sp, #-(\d+)\]!", args)):
+            frames[current] += int(pre.group(1))
         elif op in ("sub", "subw") and re.match(r"sp,\s*(sp,\s*)?#\d+", args):
             frames[current] += int(args.split("#")[1].split()[0])
         elif op.startswith("b") and op not in ("bic", "bics", "bfi", "bfc", "bkpt") and "<" in args:
@@ -177,7 +177,7 @@ def worst_stack(firmware: Firmware, root: str = "fjr_step") -> tuple[int, list[s
         if fn in indirect:
             raise RuntimeError(f"{fn} calls through a pointer: no static stack bound")
         if fn not in memo:
-            best = (0, [])
+            best: tuple[int, list[str]] = (0, [])
             for callee in calls.get(fn, ()):
                 best = max(best, depth(callee, active + (fn,)), key=lambda x: x[0])
             memo[fn] = (frames.get(fn, 0) + best[0], [fn] + best[1])

@@ -27,7 +27,7 @@ from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GainSet, LawName, PBCGains, PBCLSEGains, paper_gains
 from fjr_symbolic.model import FJRModel, build_model
 from fjr_symbolic.robot import RobotDescription
-from fjr_symbolic.verify.context import DEFAULT_SAMPLES, VERIFIED_LAWS, Context, VerifyOptions, load_gainset
+from fjr_symbolic.verify.context import DEFAULT_SAMPLES, DTHETA_MAX, VERIFIED_LAWS, Context, VerifyOptions, load_gainset
 from fjr_symbolic.verify.discrete import DISCRETE_PROXY_NEWTON
 from fjr_symbolic.verify.law_checks import LAW_CHECKS, energy_rate_term_dissipative
 from fjr_symbolic.verify.model_checks import MODEL_CHECKS
@@ -45,8 +45,9 @@ PBC_OBLIGATIONS = (MODEL_CHECKS + tuple(c for c in LAW_CHECKS if c is not energy
 """For PBC (28): every obligation that applies ((33) does not: PBC has no u), plus the chain of the
 Lyapunov function derived for PBC (``*_pbc``)."""
 
-__all__ = ["DEFAULT_SAMPLES", "DISCRETE_CHECKS", "OBLIGATIONS", "PBC_OBLIGATIONS", "Method", "ObligationResult",
-           "VerificationReport", "VerifyOptions", "assert_verified", "obligation_names", "obligations", "verify"]
+__all__ = ["DEFAULT_SAMPLES", "DISCRETE_CHECKS", "DTHETA_MAX", "OBLIGATIONS", "PBC_OBLIGATIONS", "Method",
+           "ObligationResult", "VerificationReport", "VerifyOptions", "assert_verified", "obligation_names",
+           "obligations", "verify"]
 
 
 def obligations(law: LawName | str = LawName.PBC_LSE) -> tuple:
