@@ -20,6 +20,7 @@ Two builders return a model:
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
@@ -29,10 +30,16 @@ import numpy as np
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.functions import named_function
-from fjr_symbolic.robot import DriveSpec, RobotDescription, SensorSpec, validate_drive
+from fjr_symbolic.robot import (
+    COULOMB_WIDTH,
+    DriveSpec,
+    FrictionModel,
+    FrictionSpec,
+    RobotDescription,
+    SensorSpec,
+    validate_drive,
+)
 
-COULOMB_WIDTH = 0.01
-"""Default velocity width w of the smooth Coulomb model ``F_c tanh(v / w)`` [rad/s]."""
 
 JgBoundMethod = Literal["vertex", "user", "sampled"]
 
@@ -82,7 +89,9 @@ class FJRModel:
     jg_bound_method: JgBoundMethod
     """How ``jg_bound`` was obtained: exact vertex certificate, user-given, or sampled."""
     coulomb_width: float = COULOMB_WIDTH
-    """Velocity width of the smooth Coulomb model [rad/s]."""
+    """Velocity width of the smooth Coulomb model [rad/s] (``friction.coulomb_width``)."""
+    friction: FrictionSpec = FrictionSpec()
+    """Friction law of tau_fl and tau_fm (Coulomb or Stribeck) and its smoothing."""
     params: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
     """Physical parameters kept symbolic (empty for a numeric model)."""
     param_values: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -195,9 +204,18 @@ def coriolis_matrix(M: ca.SX, q: ca.SX, dq: ca.SX) -> ca.SX:
     return C
 
 
-def smooth_friction(v: ca.SX, viscous: ca.SX, coulomb: ca.SX, width: float) -> ca.SX:
-    """Viscous plus smooth Coulomb friction ``b v + F_c tanh(v / w)`` [Nm] (dissipative, A2)."""
-    return viscous * v + coulomb * ca.tanh(v / width)
+def friction_torque(v: ca.SX, viscous: ca.SX, coulomb: ca.SX, spec: FrictionSpec,
+                    tanh: Callable[[ca.SX], ca.SX] = ca.tanh) -> ca.SX:
+    """Friction torque of :class:`~fjr_symbolic.robot.FrictionSpec`, elementwise [Nm] (dissipative, A2 (15)).
+
+    Coulomb: ``b v + F_c tanh(v / w)``; Stribeck: ``b v + F_c (1 + (r_s - 1) exp(-(v / v_s)^2)) tanh(v / w)``.
+    Both satisfy ``v f(v) >= 0`` since ``b, F_c >= 0``, ``r_s >= 1`` and ``v tanh(v / w) >= 0``.
+    ``tanh`` may be replaced by an identical form (the simulator's :func:`~fjr_symbolic.sim.plant.tanh_exp`).
+    """
+    level = coulomb
+    if spec.model is FrictionModel.STRIBECK:
+        level = coulomb * (1 + (spec.breakaway_ratio - 1) * ca.exp(-(v / spec.stribeck_velocity) ** 2))
+    return viscous * v + level * tanh(v / spec.coulomb_width)
 
 
 def _symbols(n: int) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
@@ -205,7 +223,7 @@ def _symbols(n: int) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
 
 
 def build_model(robot: RobotDescription, symbolic: bool = False,
-                coulomb_width: float = COULOMB_WIDTH) -> FJRModel:
+                coulomb_width: float | None = None) -> FJRModel:
     """Build the symbolic plant (1) of a planar chain of flexible joints.
 
     Parameters
@@ -215,13 +233,15 @@ def build_model(robot: RobotDescription, symbolic: bool = False,
     symbolic : bool
         Keep every physical parameter as an SX symbol (``model.params``), for exact
         symbolic proofs; numeric values are in ``model.param_values``.
-    coulomb_width : float
-        Width w of the smooth Coulomb model ``F_c tanh(v / w)`` [rad/s].
+    coulomb_width : float, optional
+        Width w of the smooth Coulomb model ``F_c tanh(v / w)`` [rad/s]; default the
+        robot file's ``coulomb_width`` (``robot.friction``).
 
     Returns
     -------
     FJRModel
     """
+    spec = robot.friction if coulomb_width is None else dataclasses.replace(robot.friction, coulomb_width=coulomb_width)
     n = robot.n
     q, dq, theta, dtheta = _symbols(n)
     names = ("link_mass", "link_length", "link_com", "link_inertia", "stiffness", "motor_inertia",
@@ -260,11 +280,11 @@ def build_model(robot: RobotDescription, symbolic: bool = False,
         name=robot.name, q=q, dq=dq, theta=theta, dtheta=dtheta, M=M,
         C=coriolis_matrix(M, q, dq), U_g=U_g, g=g, J_g=ca.jacobian(g, q),
         K=vec("stiffness"), J=vec("motor_inertia"),
-        tau_fl=smooth_friction(dq, vec("link_viscous"), vec("link_coulomb"), coulomb_width),
-        tau_fm=smooth_friction(dtheta, vec("motor_viscous"), vec("motor_coulomb"), coulomb_width),
+        tau_fl=friction_torque(dq, vec("link_viscous"), vec("link_coulomb"), spec),
+        tau_fm=friction_torque(dtheta, vec("motor_viscous"), vec("motor_coulomb"), spec),
         torque_limit=robot.vector("torque_limit"), sensors=robot.sensors,
         jg_bound=robot.gravity_hessian_bound(), jg_bound_method="vertex",
-        coulomb_width=coulomb_width, params=params, param_values=param_values,
+        coulomb_width=spec.coulomb_width, friction=spec, params=params, param_values=param_values,
         param_names=param_names)
 
 
@@ -278,6 +298,7 @@ def build_model_from_expressions(
     jg_bound: float | None = None,
     coulomb_width: float = COULOMB_WIDTH,
     samples: int = 4000,
+    friction: FrictionSpec | None = None,
     seed: int = 0,
 ) -> FJRModel:
     """Build the plant (1) of an arm that is not a planar chain, from U_g(q) and M(q).
@@ -301,7 +322,9 @@ def build_model_from_expressions(
         value over ``samples`` seeded random q in [-pi, pi]^n is used and the model says
         ``jg_bound_method == "sampled"`` (not a certificate).
     coulomb_width : float
-        Width of the smooth Coulomb model [rad/s].
+        Width of the smooth Coulomb model [rad/s] (ignored when ``friction`` is given).
+    friction : FrictionSpec, optional
+        Friction law (default: Coulomb of width ``coulomb_width``).
     samples, seed : int
         Sampling for the positive-definiteness check of M and the sampled A1 bound.
 
@@ -349,12 +372,13 @@ def build_model_from_expressions(
         raise FJRInputError(src, "drives[*].stiffness",
                             f"assumption A1 (7) fails: min K_i = {K.min():.6g} Nm/rad is not above "
                             f"||J_g|| bound {bound:.6g} Nm/rad ({method})")
+    spec = friction if friction is not None else FrictionSpec(coulomb_width=coulomb_width)
     _, dq, theta, dtheta = _symbols(n)
     arr = lambda key: ca.SX(np.array([getattr(d, key) for d in drives], dtype=float))  # noqa: E731
     return FJRModel(
         name=name, q=q, dq=dq, theta=theta, dtheta=dtheta, M=M, C=coriolis_matrix(M, q, dq),
         U_g=U_g, g=g, J_g=J_g, K=arr("stiffness"), J=arr("motor_inertia"),
-        tau_fl=smooth_friction(dq, arr("link_viscous"), arr("link_coulomb"), coulomb_width),
-        tau_fm=smooth_friction(dtheta, arr("motor_viscous"), arr("motor_coulomb"), coulomb_width),
+        tau_fl=friction_torque(dq, arr("link_viscous"), arr("link_coulomb"), spec),
+        tau_fm=friction_torque(dtheta, arr("motor_viscous"), arr("motor_coulomb"), spec),
         torque_limit=np.array([d.torque_limit for d in drives], dtype=float), sensors=sensors,
-        jg_bound=bound, jg_bound_method=method, coulomb_width=coulomb_width)
+        jg_bound=bound, jg_bound_method=method, coulomb_width=spec.coulomb_width, friction=spec)

@@ -21,13 +21,14 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass, field, fields
+from enum import Enum
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from fjr_symbolic.checks import is_number, read_toml, take
+from fjr_symbolic.checks import enum_value, is_number, number, read_toml, take
 from fjr_symbolic.errors import FJRInputError
 
 _API = "<api>"
@@ -51,6 +52,49 @@ class DriveSpec:
     """Link-side Coulomb friction level [Nm]."""
     torque_limit: float = math.inf
     """Bound on |tau_m| for this joint [Nm]; ``inf`` means unbounded."""
+
+
+class FrictionModel(str, Enum):
+    """Friction law of every drive (link and motor side), elementwise in the velocity v."""
+
+    COULOMB = "coulomb"
+    """Viscous plus smooth Coulomb: ``b v + F_c tanh(v / w)``."""
+    STRIBECK = "stribeck"
+    """Viscous plus smooth Stribeck: ``b v + F_c (1 + (r_s - 1) exp(-(v / v_s)^2)) tanh(v / w)``, a
+    breakaway (static) torque ``F_s = r_s F_c`` near rest falling to ``F_c`` above ``v_s``."""
+
+
+COULOMB_WIDTH = 0.01
+"""Default velocity width w of the smooth Coulomb term ``tanh(v / w)`` [rad/s]."""
+
+
+@dataclass(frozen=True)
+class FrictionSpec:
+    """How the drives' friction levels (``*_viscous``, ``*_coulomb``) become torques.
+
+    Both models are dissipative (A2, (15)): ``v f(v) = b v^2 + level(v) v tanh(v / w) >= 0``
+    with ``level(v) > 0``.  The width ``w`` only smooths the sign function; the
+    linearisation (:mod:`fjr_symbolic.sim.linear`) removes the Coulomb terms, so the modes
+    and the certificate do not depend on it.
+    """
+
+    model: FrictionModel = FrictionModel.COULOMB
+    """Friction law (robot-file field ``friction_model``)."""
+    coulomb_width: float = COULOMB_WIDTH
+    """Velocity width w of the smooth sign ``tanh(v / w)`` [rad/s] (robot-file field ``coulomb_width``)."""
+    breakaway_ratio: float = 1.5
+    """Stribeck only: breakaway over Coulomb torque ``r_s = F_s / F_c`` [-], >= 1 (field ``breakaway_ratio``)."""
+    stribeck_velocity: float = 0.05
+    """Stribeck only: velocity ``v_s`` over which the breakaway torque falls to F_c [rad/s] (field ``stribeck_velocity``)."""
+    source: str = field(default="<api>", compare=False, repr=False)
+    """Where the values came from, for error messages."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "model", enum_value(FrictionModel, self.model, self.source, "friction_model"))
+        for key, lo, lo_open, hi, unit in (("coulomb_width", 0.0, True, 10.0, "rad/s"),
+                                           ("breakaway_ratio", 1.0, False, 100.0, ""),
+                                           ("stribeck_velocity", 0.0, True, 100.0, "rad/s")):
+            object.__setattr__(self, key, number(getattr(self, key), self.source, key, lo, lo_open, hi, unit))
 
 
 @dataclass(frozen=True)
@@ -102,6 +146,8 @@ class RobotDescription:
     """Joints from base to tip."""
     sensors: SensorSpec | None = None
     """Encoder resolutions, or ``None`` for exact measurement."""
+    friction: FrictionSpec = FrictionSpec()
+    """Friction law and its smoothing (robot-file fields ``friction_model``, ``coulomb_width``, ...)."""
     source: str = field(default=_API, compare=False)
     """Where the description came from (file path or ``"<api>"``), used in error messages."""
 
@@ -137,6 +183,7 @@ class RobotDescription:
 
 MAX_JOINTS = 12
 """Largest number of joints a robot file may have (the A1 certificate costs 2^n eigenvalue solves)."""
+_FRICTION_KEYS = ("friction_model", "coulomb_width", "breakaway_ratio", "stribeck_velocity")
 _JOINT_FIELDS = ("link_mass", "link_length", "link_com", "link_inertia")
 _DRIVE_FIELDS = tuple(f.name for f in fields(DriveSpec))
 _DRIVE_REQUIRED = ("stiffness", "motor_inertia")
@@ -242,7 +289,8 @@ def parse_robot(data: dict[str, Any], source: str = _API) -> RobotDescription:
     FJRInputError
         Naming the source, the field and the reason.
     """
-    top = take(data, ("name", "gravity", "joint", "sensors"), ("name", "gravity", "joint"), source, "", word="field")
+    top = take(data, ("name", "gravity", "joint", "sensors", *_FRICTION_KEYS), ("name", "gravity", "joint"),
+               source, "", word="field")
     if not isinstance(top["joint"], list) or not all(isinstance(j, dict) for j in top["joint"]):
         raise FJRInputError(source, "joint", "must be an array of tables ([[joint]])")
     joints = []
@@ -264,8 +312,10 @@ def parse_robot(data: dict[str, Any], source: str = _API) -> RobotDescription:
             if not isinstance(raw[key], list):
                 raise FJRInputError(source, f"sensors.{key}", "must be a list of integers")
         sensors = SensorSpec(tuple(raw[keys[0]]), tuple(raw[keys[1]]))
+    friction = FrictionSpec(**{("model" if k == "friction_model" else k): top[k]
+                               for k in _FRICTION_KEYS if k in top}, source=source)
     return RobotDescription(name=top["name"], gravity=top["gravity"], joints=tuple(joints),
-                            sensors=sensors, source=source)
+                            sensors=sensors, friction=friction, source=source)
 
 
 def load_robot(path: str | Path | None = None) -> RobotDescription:

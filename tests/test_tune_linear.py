@@ -10,7 +10,7 @@ import pytest
 from fjr_symbolic.gains import LawName, paper_gains
 from fjr_symbolic.robot import RobotDescription
 from fjr_symbolic.sim.closed_loop import gain_names, gain_vector, plant_parameters
-from fjr_symbolic.sim.linear import LinearStep
+from fjr_symbolic.sim.linear import LinearStep, without_coulomb
 from fjr_symbolic.sim.modes import modes
 from fjr_symbolic.tune.certificate import certify
 
@@ -53,7 +53,9 @@ def test_jacobian_matches_finite_differences(steps: dict, robot2: RobotDescripti
     lin = _lin(step, law, plant_parameters(robot2))
     x0, A = lin.x_eq[0], lin.A[0]
     g = gain_vector(law, paper_gains(2).for_law(law), 2)
-    args = {"qd": QD, "gains": g, "plant": plant_parameters(robot2), "dt": DT, "tau_limit": np.array([15.0, 8.0])}
+    # A is the Jacobian of the plant without its Coulomb terms (sim/linear.py)
+    args = {"qd": QD, "gains": g, "plant": without_coulomb(plant_parameters(robot2), 2), "dt": DT,
+            "tau_limit": np.array([15.0, 8.0])}
     h = 1e-6
     fd = np.zeros_like(A)
     for k in range(step.m):

@@ -17,6 +17,16 @@ point every saturation is the identity (the ``saturated`` output is checked), so
 is the matrix whose modes :mod:`fjr_symbolic.sim.modes` reports and whose common Lyapunov
 function the tuner's certificate (:mod:`fjr_symbolic.tune.certificate`) searches.
 
+Coulomb (and Stribeck) friction is a bounded dissipative nonlinearity, not a damper:
+its smooth form ``F_c tanh(v / w)`` has the slope ``F_c / w`` at rest, set by the
+smoothing width ``w`` alone (20 Nm s/rad on the built-in robot's motor 1, 200 times its
+viscous term).  :meth:`LinearStep.linearise` therefore sets every ``*_coulomb`` entry of
+the plant vectors to zero (:func:`without_coulomb`): the equilibrium is the same (the
+Coulomb terms vanish at rest), and ``A`` holds the viscous friction only, so the modes and
+the tuner's certificate do not depend on ``w`` (tested).  The Coulomb terms only remove
+energy (A2 (15)), so they cannot destabilise what the linear part keeps stable, but the
+linear decay rates are those of the viscous plant, without the help of friction.
+
 This is the package's one linearisation of the closed loop; :func:`linear_step` caches one
 :class:`LinearStep` per (robot, law, substeps, Newton cap) in a process.
 """
@@ -34,7 +44,7 @@ from fjr_symbolic.functions import named_function
 from fjr_symbolic.gains import LawName
 from fjr_symbolic.model import build_model
 from fjr_symbolic.robot import RobotDescription
-from fjr_symbolic.sim.closed_loop import StateLayout, active_blocks, build_tick
+from fjr_symbolic.sim.closed_loop import StateLayout, active_blocks, build_tick, plant_parameter_names
 from fjr_symbolic.sim.scenario import Scenario
 
 
@@ -57,6 +67,15 @@ class Linearisation:
 def state_blocks(law: LawName | str) -> tuple[str, ...]:
     """Closed-loop blocks kept in the linearisation for ``law`` (the simulator's active blocks, ideal sensors)."""
     return active_blocks(law, ideal=True)
+
+
+def without_coulomb(plant: np.ndarray, n: int) -> np.ndarray:
+    """Plant parameter vectors (rows, :func:`~fjr_symbolic.sim.closed_loop.plant_parameter_names` order)
+    with every ``motor_coulomb_i`` and ``link_coulomb_i`` set to 0 [Nm] (a copy)."""
+    out = np.array(plant, dtype=float, copy=True)
+    cols = [i for i, name in enumerate(plant_parameter_names(n)) if "_coulomb_" in name]
+    out[..., cols] = 0.0
+    return out
 
 
 _GROUP = {"q": "link", "dq": "link", "theta": "motor", "dtheta": "motor", "z": "proxy", "qbar": "newton"}
@@ -132,8 +151,11 @@ class LinearStep:
         plant : (N, P) plant parameter vectors; dt : control period [s];
         tau_limit : (N, n) torque limits [Nm] (``inf`` allowed).
         iterations : Newton iterations on ``F(x) - x``; tol : convergence on ``|F(x) - x|``.
+
+        The Coulomb levels of ``plant`` are set to zero first (:func:`without_coulomb`, module doc).
         """
         qd, gains, plant = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (qd, gains, plant))
+        plant = without_coulomb(plant, self.n)
         N = qd.shape[0]
         lim = np.broadcast_to(np.asarray(tau_limit, dtype=float), (N, self.n))
         lim = np.where(np.isfinite(lim), lim, 1e300)

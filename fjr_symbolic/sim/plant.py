@@ -27,7 +27,7 @@ import casadi as ca
 import numpy as np
 
 from fjr_symbolic.functions import named_function
-from fjr_symbolic.model import FJRModel, build_model, coriolis_matrix
+from fjr_symbolic.model import FJRModel, build_model, coriolis_matrix, friction_torque
 from fjr_symbolic.robot import RobotDescription
 
 
@@ -95,7 +95,7 @@ def simulation_plant(robot: RobotDescription) -> FJRModel:
         ``build_model(robot, symbolic=True)`` with ``M``, ``C``, ``tau_fl``, ``tau_fm`` replaced.
     """
     base = build_model(robot, symbolic=True)
-    n, w = base.n, base.coulomb_width
+    n, spec = base.n, base.friction
 
     def vec(key: str) -> ca.SX:
         return ca.vertcat(*(_param(base, f"{key}_{i + 1}") for i in range(n)))
@@ -104,8 +104,8 @@ def simulation_plant(robot: RobotDescription) -> FJRModel:
     g = gravity_torque(base)
     return dataclasses.replace(
         base, M=M, C=coriolis_matrix(M, base.q, base.dq), g=g, J_g=ca.jacobian(g, base.q),
-        tau_fl=vec("link_viscous") * base.dq + vec("link_coulomb") * tanh_exp(base.dq / w),
-        tau_fm=vec("motor_viscous") * base.dtheta + vec("motor_coulomb") * tanh_exp(base.dtheta / w))
+        tau_fl=friction_torque(base.dq, vec("link_viscous"), vec("link_coulomb"), spec, tanh_exp),
+        tau_fm=friction_torque(base.dtheta, vec("motor_viscous"), vec("motor_coulomb"), spec, tanh_exp))
 
 
 def plant_identity_residual(reference: FJRModel, fast: FJRModel, samples: int = 50, seed: int = 0,

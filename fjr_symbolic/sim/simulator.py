@@ -164,7 +164,7 @@ class Simulator:
         self._batch: dict[int, BufferedCall] = {}
         description = {
             "robot": {"gravity": robot.gravity, "joints": [repr(j) for j in robot.joints],
-                      "sensors": repr(robot.sensors)},
+                      "sensors": repr(robot.sensors), "friction": repr(robot.friction)},
             "law": self.law.value, "scheme": scenario.scheme.value, "ticks": scenario.ticks,
             "substeps": scenario.substeps_for(self.law), "ideal": self.ideal, "newton_cap": scenario.newton_cap,
             "egc_exact_state": scenario.egc_exact_state}

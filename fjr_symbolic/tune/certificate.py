@@ -19,6 +19,15 @@ LMI is posed as ``(A^T P A - P) / dt + c P <= -eps I``, i.e.
 this keeps its entries of the size of ``B`` instead of cancelling against 1.  The states
 are rescaled by one common diagonal balancing of the ``B_i`` (a similarity, which does
 not change the certificate).  ``P`` is normalised by ``P >= I``.
+
+What it covers and what it does not (:data:`CERTIFICATE_SCOPE`, printed by ``fjr tune``):
+it is *local* (the linearisation at the equilibrium, small deviations only), for the
+*sampled* plants of the tuning set only (not the held-out robots, not every plant in the
+uncertainty box), with every saturation *inactive* (sat = identity, so no statement about
+large errors where the sliding-mode and torque bounds act), for the *viscous* plant (the
+Coulomb terms are removed, :mod:`fjr_symbolic.sim.linear`; they only dissipate), and it is
+*blind to K_H and rho* of (29): the energy terms are third order at the equilibrium, so
+``A`` and the certificate do not change with them (``tests/test_tune_linear.py``).
 """
 
 from __future__ import annotations
@@ -32,6 +41,12 @@ import numpy as np
 import scipy.linalg
 
 from fjr_symbolic.sim import check_matrices, spectral_decay_rate
+
+
+CERTIFICATE_SCOPE = ("scope of the certificate: local (linearised at the equilibrium), for the sampled tuning "
+                     "plants only, with every saturation inactive, Coulomb friction removed (it only dissipates); "
+                     "blind to K_H and rho of (29) (third order at the equilibrium)")
+"""One line saying what the certificate covers and what it does not (module docstring)."""
 
 
 @dataclass(frozen=True)

@@ -30,6 +30,7 @@ from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GAIN_CLASSES, LawGains, LawName
 from fjr_symbolic.robot import RobotDescription
 from fjr_symbolic.sim import modes_table
+from fjr_symbolic.tune.certificate import CERTIFICATE_SCOPE
 from fjr_symbolic.tune.objective import Evaluation, TuneProblem
 from fjr_symbolic.tune.optimise import OptimResult, SearchSpace, optimise
 from fjr_symbolic.tune.perturb import RobotSets, robot_sets
@@ -186,6 +187,7 @@ def outcome_summary(o: TuneOutcome) -> list[str]:
     else:
         lines.append(f"NOT certified: no common quadratic Lyapunov function over the tuning set "
                      f"(bound {bound:g} 1/s); slowest mode decays at {cert.spectral_decay_rate:.4g} 1/s")
+    lines.append(CERTIFICATE_SCOPE)
     return lines
 
 
