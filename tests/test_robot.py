@@ -83,9 +83,9 @@ BAD_CASES = {
                           "joint[1].motor_viscous", ">= 0"),
     "zero torque limit": (lambda t: _replace_first(t, r"^torque_limit = 8.0$", "torque_limit = 0.0"),
                           "joint[2].torque_limit", "> 0"),
-    "sensor length": (lambda t: t.replace("[16000, 8000]", "[16000]"), "sensors.motor_counts_per_rev",
+    "sensor length": (lambda t: t.replace("[1600000, 800000]", "[1600000]"), "sensors.motor_counts_per_rev",
                       "one entry per joint"),
-    "sensor type": (lambda t: t.replace("[16000, 8000]", "[16000.5, 8000]"), "sensors.motor_counts_per_rev",
+    "sensor type": (lambda t: t.replace("[1600000, 800000]", "[1600000.5, 800000]"), "sensors.motor_counts_per_rev",
                     "positive integers"),
     "sensor missing": (lambda t: t.replace("link_counts_per_rev = [65536, 65536]\n", ""),
                        "sensors.link_counts_per_rev", "missing"),
@@ -128,9 +128,11 @@ def test_missing_file(tmp_path):
 
 def test_optional_fields_default(tmp_path):
     text = "\n".join(line for line in BUILTIN.splitlines()
-                     if not re.match(r"(motor_|link_)(viscous|coulomb)|torque_limit|\[sensors\]|\w+_counts", line))
+                     if not re.match(r"(motor_|link_)(viscous|coulomb)|torque_limit|\[sensors\]|\w+_counts|coulomb_width",
+                                     line))
     robot = load_robot(_write(tmp_path, text))
     assert robot.sensors is None
+    assert robot.friction.coulomb_width == 0.01 and robot.friction.model.value == "coulomb"
     assert robot.vector("motor_viscous").tolist() == [0.0, 0.0]
     assert all(math.isinf(x) for x in robot.vector("torque_limit"))
 
