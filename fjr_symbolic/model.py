@@ -40,7 +40,6 @@ from fjr_symbolic.robot import (
     validate_drive,
 )
 
-
 JgBoundMethod = Literal["vertex", "user", "sampled"]
 
 

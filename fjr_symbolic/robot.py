@@ -85,7 +85,8 @@ class FrictionSpec:
     breakaway_ratio: float = 1.5
     """Stribeck only: breakaway over Coulomb torque ``r_s = F_s / F_c`` [-], >= 1 (field ``breakaway_ratio``)."""
     stribeck_velocity: float = 0.05
-    """Stribeck only: velocity ``v_s`` over which the breakaway torque falls to F_c [rad/s] (field ``stribeck_velocity``)."""
+    """Stribeck only: velocity ``v_s`` over which the breakaway torque falls to F_c [rad/s]
+    (field ``stribeck_velocity``)."""
     source: str = field(default="<api>", compare=False, repr=False)
     """Where the values came from, for error messages."""
 

@@ -61,6 +61,8 @@ def sims(robot2: RobotDescription, short: Scenario) -> dict[tuple[str, bool], Si
     ({"case": "sideways"}, "case"), ({"scheme": "trapezoid"}, "scheme"),
     ({"disturbance_duration": -0.1}, "disturbance_duration"), ({"velocity_filter": -1.0}, "velocity_filter"),
     ({"substeps": 0}, "substeps"), ({"newton_cap": 1.5}, "newton_cap"), ({"disturbance_joint": 3}, "disturbance_joint"),
+    ({"disturbance": "wind"}, "disturbance"), ({"disturbance_force": (1.0,)}, "disturbance_force"),
+    ({"disturbance_point": 1.5}, "disturbance_point"), ({"disturbance_force": (1.0, float("nan"))}, "disturbance_force"),
 ])
 def test_scenario_rejects_bad_input(changes: dict, field: str) -> None:
     with pytest.raises(FJRInputError, match=field):
@@ -69,9 +71,10 @@ def test_scenario_rejects_bad_input(changes: dict, field: str) -> None:
 
 def test_scenario_defaults() -> None:
     s = Scenario(qd=QD, case="disturbance")
-    assert s.case is Case.DISTURBANCE and s.ticks == 4001
-    assert s.disturbance_vector().tolist() == [0.0, 1.0]
-    assert Scenario(qd=QD).disturbance_vector().tolist() == [0.0, 0.0]
+    assert s.case is Case.DISTURBANCE and s.ticks == 4001 and s.disturbance.value == "joint"
+    assert s.disturbance_input().tolist() == [0.0, 1.0, 0.3, 0.1, 0.0, 0.0, 1.0]
+    assert s.with_(disturbance="force").disturbance_input().tolist() == [0.0, 0.0, 0.3, 0.1, 5.0, 0.0, 1.0]
+    assert Scenario(qd=QD).disturbance_input().tolist() == [0.0, 0.0, 0.3, 0.1, 0.0, 0.0, 1.0]
     assert s.substeps_for("pbc_lse") == 2 and s.substeps_for("egc") == 8
     assert s.with_(dt=2e-3).substeps_for("pbc_lse") == 4
 
@@ -184,7 +187,7 @@ def test_encoders_in_the_loop(robot2: RobotDescription, gains2: GainSet) -> None
     tau0 = np.clip(Kp * (th_d - th0) + g_qd, -lim, lim)
     np.testing.assert_allclose(r.tau[:, 0], tau0, rtol=0, atol=1e-10)
     exact = np.clip(Kp * (th_d - r.theta[:, 0]) + g_qd, -lim, lim)
-    assert np.max(np.abs(exact - r.tau[:, 0])) > 1e-3  # not the exact theta
+    assert np.max(np.abs(exact - r.tau[:, 0])) > 1e-6  # not the exact theta (quantum 2 pi / 800000 rad)
     z1 = 1e-3 * (qd - Q(r.q[:, 0], link_res))
     tau1 = np.clip(Kp * (th_d - th1) - Kd * (th1 - th0) / 1e-3 + g_qd + Ki * z1, -lim, lim)
     np.testing.assert_allclose(r.tau[:, 1], tau1, rtol=0, atol=1e-9)
@@ -218,7 +221,7 @@ def test_saturation(robot2: RobotDescription, gains2: GainSet, sims: dict) -> No
 # ------------------------------------------------------------------ disturbance
 def test_disturbance_window(robot2: RobotDescription, gains2: GainSet, short: Scenario) -> None:
     nominal = Simulator(robot2, "pbc", short).run(gains2)
-    sc = short.with_(case=Case.DISTURBANCE, disturbance_start=0.3, disturbance_duration=0.1,
+    sc = short.with_(case=Case.DISTURBANCE, disturbance="joint", disturbance_start=0.3, disturbance_duration=0.1,
                      disturbance_torque=1.5)
     sim = Simulator(robot2, "pbc", sc)
     assert sim.load_info.cache_hit  # the case is an input, not a new compile

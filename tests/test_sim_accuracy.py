@@ -34,7 +34,7 @@ def reference(robot2: RobotDescription) -> dict[str, Simulator]:
 def test_default_substeps_meet_the_error_bound(robot2: RobotDescription, gains2: GainSet, reference: dict,
                                                law: str, case: Case) -> None:
     sc = Scenario(qd=(0.6, 0.5), ideal_sensors=True, case=case)
-    dist = np.concatenate([sc.disturbance_vector(), [sc.disturbance_start, sc.disturbance_duration]])
+    dist = sc.disturbance_input()
     fast = Simulator(robot2, law, sc).run(gains2)
     ref = reference[law].run(gains2, disturbance=dist)
     err = np.max(np.abs(fast.q - ref.q))

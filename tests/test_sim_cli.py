@@ -92,8 +92,8 @@ def test_compare_tables_json_plots(tmp_path: Path, capsys: pytest.CaptureFixture
     # the paper's numbers are printed beside the simulated ones
     assert f"{PAPER_TABLES['table1'][LAW_ORDER[0]]['overshoot_pct']:.3f}" in text
     doc = json.loads(out_json.read_text())
-    assert set(doc) == {"nominal", "disturbance"}
-    for case in doc.values():
+    assert set(doc) == {"nominal", "disturbance", "modes", "ablation"}
+    for case in (doc["nominal"], doc["disturbance"]):
         assert set(case) == {"pbc_lse", "pbc", "egc", "pid"}
         assert len(case["pbc_lse"]["joints"]) == 2
     names = sorted(p.name for p in plots.iterdir())
@@ -108,7 +108,8 @@ def test_compare_single_case(tmp_path: Path, capsys: pytest.CaptureFixture) -> N
     out_json = tmp_path / "c.json"
     assert main(["compare", "--case", "nominal", "--duration", "1.0", "--json", str(out_json)]) == 0
     assert "Table 3" not in capsys.readouterr().out
-    assert set(json.loads(out_json.read_text())) == {"nominal"}
+    doc = json.loads(out_json.read_text())
+    assert set(doc) == {"nominal", "modes", "ablation"} and {r["case"] for r in doc["ablation"]} == {"nominal"}
 
 
 def test_compare_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:

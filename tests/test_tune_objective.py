@@ -100,10 +100,12 @@ def test_runs_are_the_simulator_runs(problem: TuneProblem, tiny: Study) -> None:
         gains = problem.gain_vectors(X[c:c + 1])[0]
         for r, robot in enumerate(problem.robots):
             for s, sc in enumerate(tiny.scenarios):
-                dist = np.zeros(4)                      # built by hand, not by Scenario.disturbance_input
+                dist = np.zeros(7)                      # built by hand, not by Scenario.disturbance_input
+                dist[6] = 1.0                           # push point (unused: no push in the study)
                 if sc.case.value == "disturbance":
+                    assert sc.disturbance.value == "joint"
                     dist[sc.disturbance_joint - 1] = sc.disturbance_torque
-                    dist[2:] = (sc.disturbance_start, sc.disturbance_duration)
+                    dist[2:4] = (sc.disturbance_start, sc.disturbance_duration)
                 m = sim.run(gains, robot, qd=np.array(sc.qd), disturbance=dist,
                             resolution=resolution_vector(robot)).metrics()
                 np.testing.assert_allclose(ind["amp"][c, r, s], [j.amp for j in m.joints], rtol=1e-12, atol=1e-15)

@@ -16,7 +16,22 @@ from pathlib import Path
 from fjr_symbolic.cli.common import add_robot_args, load_inputs, report_backend
 from fjr_symbolic.cli.simulate_cmd import CLI, add_scenario_args, scenario_from_args
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.sim import LAW_ORDER, Case, format_tables, law_modes, modes_table, run_comparison, write_plots
+from fjr_symbolic.fileio import atomic_write
+from fjr_symbolic.sim import (
+    LAW_ORDER,
+    Case,
+    ablation_json,
+    format_ablation,
+    format_changes,
+    format_tables,
+    law_modes,
+    modes_json,
+    modes_table,
+    run_ablation,
+    run_comparison,
+    table3_changes,
+    write_plots,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -27,7 +42,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "beside the simulated ones; plots are the counterparts of Figs. 2-9.")
     add_robot_args(p)
     add_scenario_args(p, ("all", Case.NOMINAL.value, Case.DISTURBANCE.value))
-    p.add_argument("--json", metavar="FILE", help='write {"nominal": {law: {"joints": [...]}}, "disturbance": ...}')
+    p.add_argument("--json", metavar="FILE",
+                   help='write {"nominal": {law: {"joints": [...]}}, "disturbance": ..., "modes": {law: [{"name", '
+                        '"rate", "damping"}]}, "ablation": [{"label", "law", "case", "gains", "joints", "modes"}]} '
+                        "(runs the ablation)")
+    p.add_argument("--ablation", action="store_true",
+                   help="also run PBC at PBC-LSE's proxy gains and PBC-LSE with K_H, rho -> 0 beside each law at "
+                        "its own gains, with their modes (what the energy feedback buys)")
     p.add_argument("--plots", metavar="DIR", help="write the Fig. 2-9 counterparts (PNG) to DIR")
     p.set_defaults(func=run)
 
@@ -46,15 +67,27 @@ def run(args: argparse.Namespace) -> int:
     s0 = scenario_from_args(args, robot, cases[0].value)
     print(f"{robot.name}: q_d = {list(s0.qd)} rad, {s0.duration} s at dt = {s0.dt} s, "
           f"{'exact state' if args.ideal or robot.sensors is None else 'encoders (EGC: exact state and model)'}; "
-          f"disturbance {s0.disturbance_torque} Nm on link {robot.n} for t in "
+          f"disturbance {s0.disturbance_label(robot.n)} for t in "
           f"[{s0.disturbance_start}, {s0.disturbance_start + s0.disturbance_duration}) s; settling band 2 %")
     print(format_tables(metrics))
-    print("Slowest modes of each law's sampled loop, linearised at its equilibrium (sat = identity there):")
-    print(modes_table({law.value: law_modes(robot, law, gains.for_law(law, robot.n), s0.qd, s0.dt)
-                       for law in LAW_ORDER}, count=4))
+    if len(cases) == 2:
+        print(format_changes(table3_changes(metrics), s0.with_(case=Case.DISTURBANCE).disturbance_label(robot.n)))
+    law_modes_by = {law: law_modes(robot, law, gains.for_law(law, robot.n), s0.qd, s0.dt) for law in LAW_ORDER}
+    print("Slowest modes of each law's sampled loop, linearised at its equilibrium (sat = identity there, "
+          "Coulomb friction removed: it only dissipates):")
+    print(modes_table({law.value: ms for law, ms in law_modes_by.items()}, count=4))
+    rows = []
+    if args.ablation or args.json:
+        rows = run_ablation(robot, gains, lambda case: scenario_from_args(args, robot, case.value), cases,
+                            backend=args.backend)
+        print("\nAblation: what the energy feedback buys (same robot, set point and cases)")
+        print(format_ablation(rows))
     if args.json:
-        doc = {case.value: {law.value: metrics[case][law].to_dict() for law in LAW_ORDER} for case in cases}
-        Path(args.json).write_text(json.dumps(doc, indent=2) + "\n")
+        doc: dict[str, object] = {case.value: {law.value: metrics[case][law].to_dict() for law in LAW_ORDER}
+                                  for case in cases}
+        doc["modes"] = {law.value: modes_json(ms) for law, ms in law_modes_by.items()}
+        doc["ablation"] = ablation_json(rows)
+        atomic_write(Path(args.json), json.dumps(doc, indent=2) + "\n")
     if args.plots:
         paths = write_plots(results, Path(args.plots))
         print(f"wrote {len(paths)} plots to {args.plots}")

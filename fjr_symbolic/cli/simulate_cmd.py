@@ -17,7 +17,7 @@ from fjr_symbolic.gains import LawName
 from fjr_symbolic.laws.common import ProxyScheme
 from fjr_symbolic.metrics import RunMetrics
 from fjr_symbolic.robot import RobotDescription
-from fjr_symbolic.sim import Backend, Case, Scenario, SimResult, Simulator
+from fjr_symbolic.sim import Backend, Case, Disturbance, Scenario, SimResult, Simulator
 
 CLI = "<command line>"
 
@@ -25,7 +25,7 @@ CLI = "<command line>"
 def add_scenario_args(p: argparse.ArgumentParser, case_choices: tuple[str, ...]) -> None:
     """Options shared by ``simulate`` and ``compare``."""
     p.add_argument("--case", choices=case_choices, default=case_choices[0],
-                   help="nominal step or step with the disturbance torque on the last link")
+                   help="nominal step or step with the disturbance (see --disturbance)")
     p.add_argument("--qd", metavar="Q1,Q2,...", help="set point [rad]; default 0.6,0.5 (the paper's)")
     p.add_argument("--q0", metavar="Q1,Q2,...", help="initial link and motor position [rad]; default 0")
     p.add_argument("--duration", type=float, default=4.0, help="simulated time [s] (default 4)")
@@ -35,8 +35,14 @@ def add_scenario_args(p: argparse.ArgumentParser, case_choices: tuple[str, ...])
                    help="proxy discretisation (PBC, PBC-LSE): explicit (25) or implicit backward Euler")
     p.add_argument("--velocity-filter", type=float, default=0.0, metavar="SECONDS",
                    help="time constant of the low-pass on differenced velocities [s] (default 0: none)")
+    p.add_argument("--disturbance", choices=[d.value for d in Disturbance], default=Disturbance.JOINT.value,
+                   help="disturbance case: a torque on the last joint (joint, the default: it reproduces the "
+                        "paper's Table 3 changes of joint 1 better, see the README) or a push on the end of the "
+                        "last link, J^T F (force)")
+    p.add_argument("--disturbance-force", metavar="FX,FY", default=None,
+                   help="force kind: the push [N], x horizontal, y up (default 5,0)")
     p.add_argument("--disturbance-torque", type=float, default=1.0, metavar="NM",
-                   help="disturbance case: torque on the last link [Nm] (default 1.0)")
+                   help="joint kind: torque on the last joint [Nm] (default 1.0)")
     p.add_argument("--backend", choices=[b.value for b in Backend], default=Backend.AUTO.value,
                    help="compiled C (cached) or CasADi's interpreter; auto = compiled if a C compiler exists")
 
@@ -51,8 +57,10 @@ def scenario_from_args(args: argparse.Namespace, robot: RobotDescription, case: 
             raise FJRInputError(CLI, flag, f"must be a finite number > 0 s, got {value!r}")
     if not math.isfinite(args.velocity_filter) or args.velocity_filter < 0:
         raise FJRInputError(CLI, "--velocity-filter", f"must be >= 0 s, got {args.velocity_filter!r}")
+    force = parse_vector(args.disturbance_force, 2, "--disturbance-force", (5.0, 0.0))
     return Scenario(qd=qd, q0=q0, case=Case(case), duration=args.duration, dt=args.dt, ideal_sensors=args.ideal,
                     scheme=ProxyScheme(args.scheme), velocity_filter=args.velocity_filter,
+                    disturbance=Disturbance(args.disturbance), disturbance_force=force,
                     disturbance_torque=args.disturbance_torque, source=CLI)
 
 

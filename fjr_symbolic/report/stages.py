@@ -27,7 +27,17 @@ from fjr_symbolic.metrics import RunMetrics
 from fjr_symbolic.model import build_model
 from fjr_symbolic.report.document import Block, Code, Image, Paragraph, Section, table
 from fjr_symbolic.robot import RobotDescription
-from fjr_symbolic.sim import LAW_ORDER, PAPER_TABLES, TABLES, Case, Scenario, run_comparison, write_plots
+from fjr_symbolic.sim import (
+    LAW_ORDER,
+    PAPER_TABLES,
+    TABLES,
+    Case,
+    Scenario,
+    mode_name,
+    run_ablation,
+    run_comparison,
+    write_plots,
+)
 from fjr_symbolic.verify import verify
 
 _INDEXES = (("amp", "Amp [rad]", "{:.4f}"), ("e_ss", "e_q [rad]", "{:.4f}"), ("t_s", "t_s [s]", "{:.3f}"),
@@ -116,7 +126,7 @@ def compare_section(robot: RobotDescription, gains: GainSet, qd: tuple[float, ..
         f"The paper's gains, q_d = {list(qd)} rad, {s.duration} s at dt = {s.dt} s with zero-order hold, "
         f"{'exact measurement' if robot.sensors is None else 'quantised encoders and backward-difference velocities'}"
         f" (EGC reads the exact state and model, as the paper assumes), torque limits. Case 2 adds "
-        f"{s.disturbance_torque} Nm on link {robot.n} for t in [{s.disturbance_start}, "
+        f"a {s.disturbance_label(robot.n)} for t in [{s.disturbance_start}, "
         f"{s.disturbance_start + s.disturbance_duration}) s. Settling band 2 % of the step. 'paper' is the hardware "
         "value of Tables 1-3 (an arm whose M(q), J and friction are unknown), 'sim' this simulation: compare the "
         "ordering, not the digits.")]
@@ -132,7 +142,26 @@ def compare_section(robot: RobotDescription, gains: GainSet, qd: tuple[float, ..
                        f"{case.replace('case', 'case ')}: {signal.replace('tau', 'tau_m')}, all four laws "
                        "(counterpart of the paper's Figs. 2-9)")
             blocks.append(Image(f"compare_{path.stem}", path.read_bytes(), caption))
+    blocks += ablation_blocks(robot, gains, qd)
     return Section("The paper's comparison in simulation (fjr compare)", tuple(blocks))
+
+
+def ablation_blocks(robot: RobotDescription, gains: GainSet, qd: tuple[float, ...]) -> list[Block]:
+    """``fjr compare --ablation``: PBC at PBC-LSE's proxy gains, PBC-LSE with K_H, rho -> 0, each law at its own."""
+    rows = run_ablation(robot, gains, lambda case: Scenario(qd=qd, case=case))
+    body = []
+    for r in rows:
+        j, slow = r.metrics.joints, r.modes[0]
+        body.append([r.variant.label, r.case.value, *(f"{x.amp:.4f}" for x in j[:2]),
+                     *(f"{x.overshoot_pct:.2f}" for x in j[:2]),
+                     f"{mode_name(slow)}: {slow.decay_rate:.3g} 1/s, damping {slow.damping:.3f}"])
+    head = ["variant", "case", *(f"Amp{i + 1} [rad]" for i in range(min(2, robot.n))),
+            *(f"mu{i + 1} [%]" for i in range(min(2, robot.n))), "slowest mode (linearised, Coulomb removed)"]
+    return [Paragraph(
+        "Ablation (fjr compare --ablation): what the energy feedback of PBC-LSE buys. PBC-LSE = PBC + "
+        "(K_H H - 1) K (q - q_bar) + u, and H, u are of third order at the equilibrium, so the linear modes "
+        "do not see K_H or rho: compare PBC-LSE with PBC at the same proxy gains, and PBC-LSE with K_H, rho -> 0."),
+        table(head, body, caption="Ablation")]
 
 
 def codegen_section(robot: RobotDescription, gains: GainSet, qd: tuple[float, ...]) -> Section:

@@ -21,10 +21,21 @@
     linear.LinearStep       the sampled closed loop linearised at its equilibrium (the package's
                             one linearisation)  -->  modes.modes / law_modes / modes_table
     compare.run_comparison  the paper's experiment: four laws, Tables 1-3, Figs. 2-9
+    ablation.run_ablation   PBC-LSE vs PBC at the same proxy gains, K_H, rho -> 0, with modes
 
 Callers outside the branch import from this face.
 """
 
+from fjr_symbolic.sim.ablation import (
+                                       AblationRow,
+                                       Variant,
+                                       ablation_json,
+                                       ablation_variants,
+                                       format_ablation,
+                                       mode_name,
+                                       modes_json,
+                                       run_ablation,
+)
 from fjr_symbolic.sim.closed_loop import (
                                           STATE_BLOCKS,
                                           StateLayout,
@@ -36,14 +47,27 @@ from fjr_symbolic.sim.closed_loop import (
                                           plant_parameters,
                                           resolution_vector,
 )
-from fjr_symbolic.sim.compare import LAW_ORDER, PAPER_TABLES, TABLES, format_tables, run_comparison, write_plots
+from fjr_symbolic.sim.compare import (
+                                       LAW_ORDER,
+                                       PAPER_TABLES,
+                                       TABLES,
+                                       disturbance_fidelity,
+                                       format_changes,
+                                       format_tables,
+                                       run_comparison,
+                                       table3_changes,
+                                       write_plots,
+)
 from fjr_symbolic.sim.compiled import Backend, BackendStatus, LoadInfo, backend_status
 from fjr_symbolic.sim.linear import Linearisation, LinearStep, linear_step
 from fjr_symbolic.sim.modes import Mode, check_matrices, law_modes, modes, modes_table, spectral_decay_rate
-from fjr_symbolic.sim.scenario import Case, Scenario
+from fjr_symbolic.sim.scenario import Case, Disturbance, Scenario
 from fjr_symbolic.sim.simulator import BatchResult, SimResult, Simulator, simulate
 
-__all__ = ["LAW_ORDER", "PAPER_TABLES", "STATE_BLOCKS", "TABLES", "Backend", "BackendStatus", "BatchResult", "Case",
+__all__ = ["AblationRow", "Variant", "ablation_json", "ablation_variants", "disturbance_fidelity", "format_ablation",
+           "format_changes", "mode_name", "modes_json", "run_ablation", "table3_changes",
+           "LAW_ORDER", "PAPER_TABLES", "STATE_BLOCKS", "TABLES", "Backend", "BackendStatus", "BatchResult", "Case",
+           "Disturbance",
            "LinearStep", "Linearisation", "LoadInfo", "Mode", "Scenario", "SimResult", "Simulator", "StateLayout",
            "backend_status", "build_horizon", "build_tick", "check_matrices", "format_tables", "gain_names",
            "gain_vector", "law_modes", "linear_step", "modes", "modes_table", "plant_parameter_names",

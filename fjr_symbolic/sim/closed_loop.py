@@ -46,7 +46,7 @@ from fjr_symbolic.gains import GAIN_CLASSES, LawName, law_gain_names
 from fjr_symbolic.laws import LAWS, build_law_function
 from fjr_symbolic.model import build_model, rk4_hold
 from fjr_symbolic.robot import RobotDescription
-from fjr_symbolic.sim.plant import simulation_plant
+from fjr_symbolic.sim.plant import push_torque, simulation_plant
 from fjr_symbolic.sim.scenario import Scenario
 from fjr_symbolic.sim.sensors import encoder, initial_memory
 
@@ -134,7 +134,9 @@ def build_tick(robot: RobotDescription, law: LawName | str, scenario: Scenario,
 
     Inputs (:data:`TICK_INPUTS`): ``xc`` (10 n, :class:`StateLayout`), ``t`` [s], ``qd``
     (n) [rad], ``gains`` (:func:`gain_names`), ``plant`` (:func:`plant_parameter_names`),
-    ``disturbance`` (n + 2: per-joint external torque [Nm], start [s], duration [s]),
+    ``disturbance`` (n + 5: per-joint external torque [Nm], start [s], duration [s], push
+    F_x, F_y [N] on the last link and its point [fraction of the link], see
+    :meth:`~fjr_symbolic.sim.scenario.Scenario.disturbance_input`),
     ``dt`` [s], ``tau_limit`` (n) [Nm], ``resolution`` (2 n: motor, link) [rad],
     ``filter_tc`` [s].
 
@@ -161,7 +163,7 @@ def build_tick(robot: RobotDescription, law: LawName | str, scenario: Scenario,
     sizes = gain_sizes(law, n)
     gains = ca.SX.sym("gains", sum(sizes.values()))
     p = ca.SX.sym("plant", plant.params.numel())
-    dist = ca.SX.sym("disturbance", n + 2)
+    dist = ca.SX.sym("disturbance", n + 5)
     limit = ca.SX.sym("tau_limit", n)
     res = ca.SX.sym("resolution", 2 * n)
     blk = {name: xc[layout.block(name)] for name in STATE_BLOCKS}
@@ -195,16 +197,19 @@ def build_tick(robot: RobotDescription, law: LawName | str, scenario: Scenario,
 
     # plant, zero-order hold
     tau_m, tau_e = ca.SX.sym("tau_m", n), ca.SX.sym("tau_ext", n)
-    rhs = named_function("fjr_plant_rhs", {"x": plant.state, "tau_m": tau_m, "tau_ext": tau_e, "plant": plant.params},
-                         {"xdot": plant.rhs(tau_m, tau_e)})
+    force, point = ca.SX.sym("force", 2), ca.SX.sym("point")
+    rhs = named_function("fjr_plant_rhs", {"x": plant.state, "tau_m": tau_m, "tau_ext": tau_e, "force": force,
+                                           "point": point, "plant": plant.params},
+                         {"xdot": plant.rhs(tau_m, tau_e + push_torque(plant, force, point))})
     # ticks with start <= t_k < start + duration (t_k = k dt), compared with a margin of 1e-9 of a
     # period against round-off in k dt, so that the first tick on is the first at or after start
     eps = 1e-9 * dt
     on = ca.logic_and(t >= dist[n] - eps, t < dist[n] + dist[n + 1] - eps)
     tau_ext = ca.if_else(on, dist[:n], ca.SX.zeros(n))
+    push = ca.if_else(on, dist[n + 2:n + 4], ca.SX.zeros(2))
     x = ca.vertcat(blk["q"], blk["theta"], blk["dq"], blk["dtheta"])
     substeps = scenario.substeps_for(law)
-    x = rk4_hold(rhs, x, dt / substeps, substeps, tau, tau_ext, p)
+    x = rk4_hold(rhs, x, dt / substeps, substeps, tau, tau_ext, push, dist[n + 4], p)
 
     z_next = blk["z"] + dt * out["z_dot"]
     xc_next = ca.vertcat(x, z_next, out["qbar"], *mem)

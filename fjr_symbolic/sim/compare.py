@@ -88,6 +88,35 @@ def format_tables(metrics: dict[Case, dict[LawName, RunMetrics]]) -> str:
     return "\n".join(out)
 
 
+def table3_changes(metrics: dict[Case, dict[LawName, RunMetrics]],
+                   joint: int = 0) -> dict[LawName, tuple[float, float]]:
+    """Per law: (simulated, paper) change of joint 1's Amp from case 1 to case 2 [rad]
+    (``Table 3 - Table 1`` on the hardware)."""
+    out = {}
+    for law in LAW_ORDER:
+        sim = metrics[Case.DISTURBANCE][law].joints[joint].amp - metrics[Case.NOMINAL][law].joints[joint].amp
+        out[law] = (sim, PAPER_TABLES["table3"][law]["amp"] - PAPER_TABLES["table1"][law]["amp"])
+    return out
+
+
+def disturbance_fidelity(changes: dict[LawName, tuple[float, float]]) -> tuple[float, int]:
+    """How well a disturbance reproduces Table 3's joint-1 changes: (sum over the laws of
+    |simulated - paper| change of Amp [rad], number of laws whose change has the paper's sign)."""
+    err = sum(abs(s - p) for s, p in changes.values())
+    signs = sum(1 for s, p in changes.values() if math.copysign(1, s) == math.copysign(1, p))
+    return float(err), signs
+
+
+def format_changes(changes: dict[LawName, tuple[float, float]], label: str) -> str:
+    """One table of :func:`table3_changes` with its :func:`disturbance_fidelity`."""
+    err, signs = disturbance_fidelity(changes)
+    lines = [f"Joint 1 Amp change, case 2 - case 1 [rad] ({label}); paper = Table 3 - Table 1",
+             f"{'law':9s} | {'paper':>8s} | {'sim':>8s}"]
+    lines += [f"{law.value:9s} | {p:8.4f} | {s:8.4f}" for law, (s, p) in changes.items()]
+    lines.append(f"sum |sim - paper| = {err:.4f} rad; sign as on the hardware for {signs} of {len(changes)} laws")
+    return "\n".join(lines) + "\n"
+
+
 def write_plots(results: dict[Case, dict[LawName, SimResult]], directory: Path) -> list[Path]:
     """Per case: q1, q2, tau_m1, tau_m2 (four laws each, q_d dashed); and one grid figure."""
     import matplotlib

@@ -115,7 +115,7 @@ class LinearStep:
         for b, src in (("q_meas", "q"), ("theta_meas", "theta"), ("dq_meas", "dq"), ("dtheta_meas", "dtheta")):
             full[layout.block(b)] = full[layout.block(src)]
         ins = {k: ca.SX.sym(k, *tick.size_in(k)) for k in ("qd", "gains", "plant", "dt", "tau_limit")}
-        out = tick.call({"xc": full, "t": ca.SX(0), "disturbance": ca.SX.zeros(n + 2),
+        out = tick.call({"xc": full, "t": ca.SX(0), "disturbance": ca.SX.zeros(n + 5),
                          "resolution": ca.SX.ones(2 * n), "filter_tc": ca.SX(0), **ins})
         xn = out["xc_next"][idx.tolist()]
         self.fn = named_function("fjr_linear_step", {"x": x, **ins},

@@ -86,6 +86,23 @@ def relative_angle_inertia(model: FJRModel) -> ca.SX:
     return M
 
 
+def push_torque(model: FJRModel, force: ca.SX, point: ca.SX) -> ca.SX:
+    """Joint torques ``J_p(q)^T F`` of a Cartesian force on the last link [Nm].
+
+    The point lies on the last link at ``point`` (a fraction of its length) from its joint:
+    ``p(q) = sum_{k<n} l_k (sin s_k, -cos s_k) + point l_n (sin s_n, -cos s_n)`` (x horizontal,
+    y up, ``q = 0`` hanging down), ``J_p = dp/dq``; ``force = (F_x, F_y)`` [N].  The link
+    lengths are the plant's (``model.params``).
+    """
+    n = model.n
+    S, C = absolute_angle_trig(model.q)
+    arm = [_param(model, f"link_length_{k + 1}") for k in range(n)]
+    arm[-1] = point * arm[-1]
+    px = sum((arm[k] * S[k] for k in range(n)), ca.SX(0))
+    py = -sum((arm[k] * C[k] for k in range(n)), ca.SX(0))
+    return ca.mtimes(ca.jacobian(ca.vertcat(px, py), model.q).T, force)
+
+
 def simulation_plant(robot: RobotDescription) -> FJRModel:
     """The symbolic-parameter plant of ``robot`` with the fast, identical M, C and friction.
 

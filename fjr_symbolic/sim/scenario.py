@@ -9,11 +9,25 @@ turns it, with a robot and a law, into the one-tick step function.  Fields split
   control period, disturbance magnitude/start/duration, velocity filter): changing them
   costs nothing.
 
-The disturbance (case 2 of the paper, section 5) is the workbench's choice, the paper
-does not give it: a constant torque of ``disturbance_torque`` Nm on the last link,
-switched on at ``disturbance_start`` for ``disturbance_duration`` seconds, during the
-transient.  Like the control torque it is sampled at the control ticks and held over
-each period (active on ticks with ``start <= t_k < start + duration``).
+The disturbance (case 2 of the paper, section 5) is the workbench's choice; the paper
+says only "an external torque applied to the second link".  Two kinds
+(:class:`Disturbance`), both switched on at ``disturbance_start`` for
+``disturbance_duration`` seconds during the transient, on the ticks with
+``start <= t_k < start + duration``:
+
+* ``force``: a Cartesian push ``F = disturbance_force`` [N] (x horizontal,
+  y up) at a point of the last link (``disturbance_point``, a fraction of its length),
+  entering the plant (1) as ``J_p(q)^T F`` with ``J_p`` the Jacobian of that point,
+  evaluated along the motion inside the RK4 steps; it loads every joint, as a hand
+  pushing link 2 does;
+* ``joint`` (the default): a constant torque of ``disturbance_torque`` Nm on one joint
+  (``disturbance_joint``, default the last), held over each period; it reaches the
+  other joints only through the inertia coupling M_12.
+
+Which reproduces the paper's Table 3 changes of joint 1 (case 2 minus case 1) better is
+measured by :func:`fjr_symbolic.sim.compare.disturbance_fidelity` (README, tested): the
+joint torque, at every magnitude tried (the simulated PBC-LSE's lightly damped link mode
+answers a push on link 2 with a large swing of joint 1, where the hardware hardly moved).
 """
 
 from __future__ import annotations
@@ -25,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from fjr_symbolic.checks import API, enum_value, integer, is_finite, vector
+from fjr_symbolic.checks import API, enum_value, integer, is_finite, number, vector
 from fjr_symbolic.defaults import CONTROL_PERIOD, SIM_NEWTON_CAP
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import LawName
@@ -39,6 +53,15 @@ class Case(str, Enum):
     """Case 1: a set-point step, no external torque."""
     DISTURBANCE = "disturbance"
     """Case 2: the same step with an external torque on the last link during the transient."""
+
+
+class Disturbance(str, Enum):
+    """Kind of external load in the disturbance case (module docstring)."""
+
+    FORCE = "force"
+    """A Cartesian push at a point of the last link, J_p(q)^T F."""
+    JOINT = "joint"
+    """A torque on one joint."""
 
 
 DEFAULT_SUBSTEPS: tuple[tuple[LawName, int], ...] = (
@@ -73,8 +96,15 @@ class Scenario:
     """Simulated time [s]; the run has ``round(duration / dt)`` periods and ``ticks = that + 1`` samples."""
     dt: float = CONTROL_PERIOD
     """Control period [s] (zero-order hold of the torque over each period)."""
+    disturbance: Disturbance = Disturbance.JOINT
+    """Kind of external load in the disturbance case: a push on the last link or a joint torque."""
     disturbance_torque: float = 1.0
-    """External torque on ``disturbance_joint`` in the disturbance case [Nm] (the workbench's choice)."""
+    """``joint`` kind: external torque on ``disturbance_joint`` [Nm] (the workbench's choice)."""
+    disturbance_force: tuple[float, ...] = (5.0, 0.0)
+    """``force`` kind: the push (F_x horizontal, F_y up) [N] (the workbench's choice: a firm 5 N
+    horizontal push, chosen before any run was looked at)."""
+    disturbance_point: float = 1.0
+    """``force`` kind: where the push acts, as a fraction of the last link's length from its joint [-]."""
     disturbance_start: float = 0.3
     """When the external torque is switched on [s] (during the transient)."""
     disturbance_duration: float = 0.1
@@ -108,6 +138,9 @@ class Scenario:
             raise FJRInputError(src, "name", f"must be a string, got {self.name!r}")
         object.__setattr__(self, "case", enum_value(Case, self.case, src, "case"))
         object.__setattr__(self, "scheme", enum_value(ProxyScheme, self.scheme, src, "scheme"))
+        object.__setattr__(self, "disturbance", enum_value(Disturbance, self.disturbance, src, "disturbance"))
+        object.__setattr__(self, "disturbance_force", vector(self.disturbance_force, src, "disturbance_force", 2))
+        number(self.disturbance_point, src, "disturbance_point", 0.0, hi=1.0)
         qd = vector(self.qd, src, "qd")
         object.__setattr__(self, "qd", qd)
         if self.q0 is not None:
@@ -160,16 +193,32 @@ class Scenario:
         return np.zeros(self.n) if self.q0 is None else np.asarray(self.q0, dtype=float)
 
     def disturbance_vector(self) -> np.ndarray:
-        """External torque per joint while the disturbance is on [Nm] (zeros in the nominal case)."""
+        """External joint torque per joint while a ``joint`` disturbance is on [Nm] (zeros otherwise)."""
         out = np.zeros(self.n)
-        if self.case is Case.DISTURBANCE:
+        if self.case is Case.DISTURBANCE and self.disturbance is Disturbance.JOINT:
             out[(self.disturbance_joint or self.n) - 1] = self.disturbance_torque
         return out
 
+    def push_vector(self) -> np.ndarray:
+        """``(F_x, F_y, point)`` of a ``force`` disturbance [N, N, -] (zero force otherwise)."""
+        on = self.case is Case.DISTURBANCE and self.disturbance is Disturbance.FORCE
+        force = np.asarray(self.disturbance_force, dtype=float) if on else np.zeros(2)
+        return np.concatenate([force, [self.disturbance_point]])
+
     def disturbance_input(self) -> np.ndarray:
-        """The simulator's ``disturbance`` input, shape (n + 2,): the torque per joint [Nm], then the
-        start [s] and the length [s] of the pulse.  In the nominal case the torque is zero."""
-        return np.concatenate([self.disturbance_vector(), [self.disturbance_start, self.disturbance_duration]])
+        """The simulator's ``disturbance`` input, shape (n + 5,): the joint torque per joint [Nm], the
+        start [s] and the length [s] of the pulse, then the push F_x, F_y [N] and its point on the last
+        link [fraction of its length].  In the nominal case torque and force are zero."""
+        return np.concatenate([self.disturbance_vector(), [self.disturbance_start, self.disturbance_duration],
+                               self.push_vector()])
+
+    def disturbance_label(self, robot_n: int) -> str:
+        """One phrase for tables and headers, e.g. ``push (5, 0) N at the end of link 2``."""
+        if self.disturbance is Disturbance.JOINT:
+            return f"{self.disturbance_torque:g} Nm on joint {self.disturbance_joint or robot_n}"
+        fx, fy = self.disturbance_force
+        where = "the end" if self.disturbance_point == 1.0 else f"{self.disturbance_point:g} of the length"
+        return f"push ({fx:g}, {fy:g}) N at {where} of link {robot_n}"
 
     def with_(self, **changes: Any) -> Scenario:
         """A copy with some fields changed (validated again)."""

@@ -42,7 +42,6 @@ import scipy.linalg
 
 from fjr_symbolic.sim import check_matrices, spectral_decay_rate
 
-
 CERTIFICATE_SCOPE = ("scope of the certificate: local (linearised at the equilibrium), for the sampled tuning "
                      "plants only, with every saturation inactive, Coulomb friction removed (it only dissipates); "
                      "blind to K_H and rho of (29) (third order at the equilibrium)")

@@ -18,7 +18,7 @@ from fjr_symbolic.checks import API, integer, number
 from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GAIN_CLASSES, LawName
-from fjr_symbolic.sim import Case, Scenario
+from fjr_symbolic.sim import Case, Disturbance, Scenario
 
 INDEXES: tuple[str, ...] = ("amp", "e_ss", "t_s", "overshoot", "effort", "chatter")
 """The indexes an objective may weigh: the paper's four (the paper's section 7), the control
@@ -260,8 +260,9 @@ class Study:
 def _canonical(value: object) -> object:
     """The study-relevant content of a field for the fingerprint (scenarios by their run-defining fields)."""
     if isinstance(value, tuple) and value and isinstance(value[0], Scenario):
-        return tuple((sc.name, sc.case.value, sc.qd, sc.disturbance_joint, sc.disturbance_torque,
-                      sc.disturbance_start, sc.disturbance_duration) for sc in value)
+        return tuple((sc.name, sc.case.value, sc.qd, sc.disturbance.value, sc.disturbance_joint, sc.disturbance_torque,
+                      sc.disturbance_force, sc.disturbance_point, sc.disturbance_start, sc.disturbance_duration)
+                     for sc in value)
     return value
 
 
@@ -345,8 +346,10 @@ def _check_scenarios(s: Study) -> None:
             raise FJRInputError(src, where, f"runs at dt = {sc.dt} s for {sc.duration} s; the study's simulation "
                                             f"is dt = {s.dt} s for {s.duration} s")
         if sc.case is Case.DISTURBANCE:
-            if sc.disturbance_torque == 0:
+            if sc.disturbance is Disturbance.JOINT and sc.disturbance_torque == 0:
                 raise FJRInputError(src, f"{where}.torque", "must be non-zero for a disturbance scenario")
+            if sc.disturbance is Disturbance.FORCE and not any(sc.disturbance_force):
+                raise FJRInputError(src, f"{where}.force", "must be non-zero for a disturbance scenario")
             if sc.disturbance_start > s.duration:
                 raise FJRInputError(src, f"{where}.start", f"must be <= {s.duration:g}, got {sc.disturbance_start!r}")
             if sc.disturbance_duration <= 0:

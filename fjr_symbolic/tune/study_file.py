@@ -25,7 +25,9 @@ checked, and an error names the file, the field and the reason
     name = "nominal"
     kind = "nominal"             # nominal | disturbance (the Scenario's case)
     qd = [0.6, 0.5]              # set point [rad]
-    # disturbance only, all four required: joint (1-based), torque [Nm], start [s], length [s]
+    # disturbance only: start [s], length [s], and either joint (1-based) + torque [Nm]
+    # (a joint torque) or force = [F_x, F_y] [N] with optional point (fraction of the last
+    # link from its joint, default 1 = its end): a push on the last link, J^T F
 
     [uncertainty]                # relative spreads s: factor 1 + s u, u ~ U[-1, 1]
     link_mass = 0.1
@@ -62,7 +64,7 @@ from fjr_symbolic.checks import API, boolean, enum_value, integer, is_number, nu
 from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GAIN_CLASSES, LawName
-from fjr_symbolic.sim import Case, Scenario
+from fjr_symbolic.sim import Case, Disturbance, Scenario
 from fjr_symbolic.tune.study import (
     INDEXES,
     GainBounds,
@@ -77,7 +79,11 @@ _TOP = ("name", "law", "budget", "seed", "simulation", "tune", "fixed", "scenari
         "optimiser")
 _PULSE = {"joint": "disturbance_joint", "torque": "disturbance_torque", "start": "disturbance_start",
           "length": "disturbance_duration"}
-"""Study-file key of a disturbance scenario -> :class:`~fjr_symbolic.sim.Scenario` field."""
+"""Study-file key of a joint-torque disturbance scenario -> :class:`~fjr_symbolic.sim.Scenario` field."""
+_PUSH = {"force": "disturbance_force", "point": "disturbance_point", "start": "disturbance_start",
+         "length": "disturbance_duration"}
+"""Study-file key of a push (force) disturbance scenario -> :class:`~fjr_symbolic.sim.Scenario` field."""
+_KEYS = tuple(dict.fromkeys([*_PULSE, *_PUSH]))
 
 
 def _number_keys(tab: dict[str, Any], keys: tuple[str, ...], source: str, prefix: str) -> None:
@@ -88,12 +94,21 @@ def _number_keys(tab: dict[str, Any], keys: tuple[str, ...], source: str, prefix
 
 def _scenario(tab: Any, i: int, dt: float, duration: float, source: str) -> Scenario:
     pre = f"scenario[{i}]."
-    tab = take(tab, ("name", "kind", "qd", *_PULSE), ("name", "kind", "qd"), source, pre)
+    tab = take(tab, ("name", "kind", "qd", *_KEYS), ("name", "kind", "qd"), source, pre)
     case = enum_value(Case, tab["kind"], source, pre + "kind")
-    if case is Case.NOMINAL and any(k in tab for k in _PULSE):
-        raise FJRInputError(source, pre + next(k for k in _PULSE if k in tab), "only a disturbance scenario takes it")
+    if case is Case.NOMINAL and any(k in tab for k in _KEYS):
+        raise FJRInputError(source, pre + next(k for k in _KEYS if k in tab), "only a disturbance scenario takes it")
     pulse: dict[str, Any] = {}
-    if case is Case.DISTURBANCE:
+    if case is Case.DISTURBANCE and "force" in tab:
+        take(tab, tuple(tab), ("force", "start", "length"), source, pre)
+        for key in ("joint", "torque"):
+            if key in tab:
+                raise FJRInputError(source, pre + key, "a push (force) scenario takes no joint torque")
+        _number_keys(tab, ("point", "start", "length"), source, pre)
+        pulse = {field: (numbers(tab[key], source, pre + key) if key == "force" else float(tab[key]))
+                 for key, field in _PUSH.items() if key in tab}
+        pulse["disturbance"] = Disturbance.FORCE
+    elif case is Case.DISTURBANCE:
         take(tab, tuple(tab), tuple(_PULSE), source, pre)
         joint = tab["joint"]
         if isinstance(joint, bool) or not isinstance(joint, int):
@@ -103,6 +118,7 @@ def _scenario(tab: Any, i: int, dt: float, duration: float, source: str) -> Scen
         if not 1 <= joint <= qd_len:
             raise FJRInputError(source, pre + "joint", f"must be a joint number in 1..{qd_len}, got {joint}")
         pulse = {field: (tab[key] if key == "joint" else float(tab[key])) for key, field in _PULSE.items()}
+        pulse["disturbance"] = Disturbance.JOINT
     if not isinstance(tab["name"], str):
         raise FJRInputError(source, pre + "name", f"must be a non-empty, unique string, got {tab['name']!r}")
     try:
