@@ -9,7 +9,12 @@ Runs, for the built-in robot and the paper's gains:
   repetitions (``-O2``, generic x86-64), and ``valgrind --tool=callgrind`` instructions per
   call (a count is repeatable where a time is not);
 * the same for a naive baseline: CasADi's own code of ``build_law_function`` (Newton fully
-  unrolled to the cap, no CSE, libm sin/cos at every iteration) plus saturation;
+  unrolled to the cap, no CSE, libm sin/cos at every iteration) plus saturation, at the
+  simulator's cap (``SIM_NEWTON_CAP`` = 3, which a competent engineer would pick: it gives
+  the same run as 5, tested) and, for reference, at the generated code's loop bound; the
+  torque difference between the two caps along the trajectory is printed beside the ratios
+  (the generated code exits its loop when the step is below tol, so its cost does not grow
+  with its bound);
 * the Cortex-M4F code size of the single-precision build (``arm-none-eabi-gcc -O2``).
 
 Usage: ``python benchmarks/bench_codegen.py [--reps 51]``.  Targets: <= 150 ns and <= 1,300
@@ -28,6 +33,7 @@ import numpy as np
 
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files
 from fjr_symbolic.codegen.measure import OURS, callgrind_per_call, compile_bench, m4_size, record_trajectory, time_step
+from fjr_symbolic.defaults import SIM_NEWTON_CAP
 from fjr_symbolic.gains import paper_gains
 from fjr_symbolic.laws import build_law_function
 from fjr_symbolic.model import build_model
@@ -85,6 +91,25 @@ def build_naive(work: Path, cap: int) -> None:
     (work / "naive.h").write_text(header)
 
 
+def law_torques(cap: int, xs: np.ndarray, gains, dt: float) -> np.ndarray:  # noqa: ANN001
+    """The CasADi law (Newton unrolled to ``cap``) along the recorded sensor signals, warm-started
+    and with e_p integrated as on the controller: tau per tick, shape (ticks, n)."""
+    model = build_model(load_robot(None))
+    f = build_law_function(model, "pbc_lse", newton_cap=cap)
+    n = model.n
+    g = gains.arrays()
+    g["newton_max_iter"] = np.array([float(gains.newton_max_iter)])
+    z, qbar = np.zeros(n), xs[0, n:2 * n].copy()
+    out = np.zeros((xs.shape[0], n))
+    for k, x in enumerate(xs):
+        r = f(q=x[:n], theta=x[n:2 * n], dq=x[2 * n:3 * n], dtheta=x[3 * n:], z=z, qbar0=qbar, qd=np.array(QD),
+              dt=dt, **g)
+        out[k] = np.array(r["tau"]).ravel()
+        z = z + dt * np.array(r["z_dot"]).ravel()
+        qbar = np.array(r["qbar"]).ravel()
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--reps", type=int, default=51, help="timed passes over the trajectory (default 51)")
@@ -102,12 +127,20 @@ def main() -> None:
         print(f"trajectory: {TICKS} ticks (3 s step response to q_d = {QD}); Newton iterations per tick: "
               + ", ".join(f"{k}: {c}" for k, c in enumerate(hist) if c) + f" (mean {iters.mean():.2f})")
         cap = generate(robot, gains, CodegenOptions(qd=QD)).info.newton_cap  # FJR_NEWTON_CAP of `ours`
-        build_naive(work, cap)
-        (work / "naive_step.c").write_text(NAIVE_SOURCE)
-        exes = {"fjr_step (generated)": (compile_bench(work, ours, "ours", OURS, []), "fjr_step"),
-                f"naive CasADi law (cap {cap})": (compile_bench(work, ours, "naive", NAIVE,
-                                                                [work / "naive_step.c", work / "naive.c"]),
-                                                  "naive_step")}
+        exes = {"fjr_step (generated)": (compile_bench(work, ours, "ours", OURS, []), "fjr_step")}
+        caps = (SIM_NEWTON_CAP, cap) if cap != SIM_NEWTON_CAP else (cap,)
+        for c in caps:
+            d = work / f"naive{c}"
+            d.mkdir()
+            build_naive(d, c)
+            (d / "naive_step.c").write_text(NAIVE_SOURCE)
+            exes[f"naive CasADi law (cap {c})"] = (compile_bench(d, ours, f"naive{c}", NAIVE,
+                                                                 [d / "naive_step.c", d / "naive.c"]), "naive_step")
+        dt = 1e-3
+        taus = {c: law_torques(c, xs, gains.pbc_lse, dt) for c in caps}
+        dtau = float(np.max(np.abs(taus[caps[0]] - taus[caps[-1]])))
+        print(f"accuracy: max |tau(cap {caps[0]}) - tau(cap {caps[-1]})| = {dtau:.1e} Nm along the trajectory "
+              f"(the generated code computes the cap-{cap} law: tests/test_codegen_c.py)")
         rows = []
         for label, (exe, fn) in exes.items():
             median, best = time_step(exe, traj, args.reps)
@@ -118,9 +151,11 @@ def main() -> None:
         print(f"{'variant':<32}{'median ns/call':>16}{'min ns/call':>14}{'instr/call':>14}")
         for label, med, mn, ir in rows:
             print(f"{label:<32}{med:>16.1f}{mn:>14.1f}{(f'{ir:,.0f}' if ir else 'n/a'):>14}")
-        (l0, m0, _, i0), (_, m1, _, i1) = rows
-        ratio_i = f"{i1 / i0:.2f}" if i0 and i1 else "n/a"
-        print(f"{'ratio naive / generated':<32}{m1 / m0:>16.2f}{'':>14}{ratio_i:>14}")
+        (l0, m0, _, i0) = rows[0]
+        for label, m1, _, i1 in rows[1:]:
+            ratio_i = f"{i1 / i0:.2f}" if i0 and i1 else "n/a"
+            print(f"{'ratio ' + label.split(' (')[1].rstrip(')') + ' / generated':<32}{m1 / m0:>16.2f}{'':>14}"
+                  f"{ratio_i:>14}   (torque within {dtau:.1e} Nm)")
         ok_t, ok_i = m0 <= 150, (i0 is not None and i0 <= 1300)
         print(f"targets: median <= 150 ns: {'met' if ok_t else 'NOT met'} ({m0:.1f}); "
               f"<= 1,300 instructions: {'met' if ok_i else 'NOT met'} ({i0:,.0f})" if i0 else "")

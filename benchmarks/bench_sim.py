@@ -2,11 +2,13 @@
 
 Built-in robot, 4 s at 1 kHz, PBC-LSE with the paper's gains, nominal case.
 
-1. baseline: numpy right-hand side of (1) (2-DOF closed form, checked against the model) +
-   ``scipy.integrate.solve_ivp`` RK45 (rtol 1e-8, atol 1e-10) between ticks, the law as the
-   CasADi law Function called once per tick, same sensors/saturation/ZOH as the simulator;
-2. compiled single run (generated C, cached), its speed-up and its error against the
-   baseline and against a 64-substep reference (exact state: an encoder count flipped by
+1. baseline (``numpy_baseline.py``): PBC-LSE (29) and the plant (1) hand-written on Python
+   floats (2 x 2 algebra written out, no CasADi in the loop), the same sensors, saturation,
+   ZOH, proxy and Newton cap as the simulator, and fixed-step RK4 with the simulator's
+   substeps: the *same accuracy* (both errors against a 64-substep reference are printed
+   next to the ratio, and the two trajectories against each other);
+2. compiled single run (generated C, cached), its speed-up; both sides timed the same way,
+   best of the same number of runs (exact state for the error: an encoder count flipped by
    round-off would otherwise dominate the comparison);
 3. a batch of 64 perturbed robots (every physical parameter x U(0.8, 1.2), seeded) in one
    call, ``map(64, 'thread', 2)``;
@@ -26,102 +28,16 @@ import tempfile
 import time
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
-from scipy.integrate import solve_ivp
+from numpy_baseline import Plain2DOF, run_baseline
 
 from fjr_symbolic.gains import LawName, paper_gains
-from fjr_symbolic.laws import build_law_function
-from fjr_symbolic.model import build_model
-from fjr_symbolic.robot import RobotDescription, load_robot
-from fjr_symbolic.sim.closed_loop import gain_names, plant_parameters
+from fjr_symbolic.robot import load_robot
+from fjr_symbolic.sim.closed_loop import plant_parameters
 from fjr_symbolic.sim.scenario import Scenario
 from fjr_symbolic.sim.simulator import Simulator
 
 QD = (0.6, 0.5)
-
-
-def numpy_rhs(robot: RobotDescription):  # noqa: ANN201
-    """Plain numpy right-hand side of (1) for the 2-DOF planar arm (closed form)."""
-    v = {k: robot.vector(k) for k in ("link_mass", "link_length", "link_com", "link_inertia", "stiffness",
-                                       "motor_inertia", "motor_viscous", "motor_coulomb", "link_viscous",
-                                       "link_coulomb")}
-    m1, m2 = v["link_mass"]
-    l1 = v["link_length"][0]
-    lc1, lc2 = v["link_com"]
-    i1, i2 = v["link_inertia"]
-    a = i1 + i2 + m1 * lc1 ** 2 + m2 * (l1 ** 2 + lc2 ** 2)
-    b = m2 * l1 * lc2
-    c = i2 + m2 * lc2 ** 2
-    c1, c2 = robot.gravity * (m1 * lc1 + m2 * l1), robot.gravity * m2 * lc2
-    K, J = v["stiffness"], v["motor_inertia"]
-    w = 0.01
-
-    def f(t: float, x: np.ndarray, tau: np.ndarray, tau_ext: np.ndarray) -> np.ndarray:
-        q1, q2, th1, th2, dq1, dq2, dth1, dth2 = x
-        cq2, sq2 = np.cos(q2), np.sin(q2)
-        M = np.array([[a + 2 * b * cq2, c + b * cq2], [c + b * cq2, c]])
-        cdq = np.array([-b * sq2 * (2 * dq1 * dq2 + dq2 ** 2), b * sq2 * dq1 ** 2])
-        s12 = np.sin(q1 + q2)
-        g = np.array([c1 * np.sin(q1) + c2 * s12, c2 * s12])
-        dq, dth = np.array([dq1, dq2]), np.array([dth1, dth2])
-        tc = K * (np.array([th1, th2]) - np.array([q1, q2]))
-        fl = v["link_viscous"] * dq + v["link_coulomb"] * np.tanh(dq / w)
-        fm = v["motor_viscous"] * dth + v["motor_coulomb"] * np.tanh(dth / w)
-        ddq = np.linalg.solve(M, tc - cdq - g - fl + tau_ext)
-        ddth = (tau - fm - tc) / J
-        return np.concatenate([dq, dth, ddq, ddth])
-
-    return f
-
-
-def check_numpy_rhs(robot: RobotDescription, f) -> float:  # noqa: ANN001
-    """Largest difference between the numpy rhs and the symbolic model's, at random states."""
-    m = build_model(robot)
-    tm = ca.SX.sym("tm", 2)
-    fm = ca.Function("rhs", [m.state, tm], [m.rhs(tm)])
-    rng = np.random.default_rng(1)
-    worst = 0.0
-    for _ in range(200):
-        x, tau = rng.uniform(-2, 2, 8), rng.uniform(-5, 5, 2)
-        worst = max(worst, float(np.max(np.abs(f(0, x, tau, np.zeros(2)) - np.array(fm(x, tau)).ravel()))))
-    return worst
-
-
-def baseline(robot: RobotDescription, law: LawName, gains, sc: Scenario, ideal: bool) -> tuple[np.ndarray, float]:
-    """The plain baseline run; returns (q of shape (2, T), seconds)."""
-    f = numpy_rhs(robot)
-    law_fn = build_law_function(build_model(robot), law, sc.scheme, sc.newton_cap)
-    g = gains.arrays()
-    extra = {"newton_tol": g.pop("newton_tol"), "newton_max_iter": float(gains.newton_max_iter)} \
-        if "newton_tol" in gain_names(law) else {}
-    g = {**g, **extra}
-    lim = robot.vector("torque_limit")
-    mres, lres = robot.sensors.resolution()
-    Q = lambda x, r: r * np.floor(x / r + 0.5)  # noqa: E731
-    dt, T, n = sc.dt, sc.ticks, 2
-    x = np.zeros(8)
-    z, qbar = np.zeros(n), np.zeros(n)
-    prev_q, prev_th = (x[:2].copy(), x[2:4].copy()) if ideal else (Q(x[:2], lres), Q(x[2:4], mres))
-    qs = np.zeros((n, T))
-    start = time.perf_counter()
-    for k in range(T):
-        qs[:, k] = x[:2]
-        if ideal:
-            qm, thm, dqm, dthm = x[:2], x[2:4], x[4:6], x[6:8]
-        else:
-            qm, thm = Q(x[:2], lres), Q(x[2:4], mres)
-            dqm, dthm = (qm - prev_q) / dt, (thm - prev_th) / dt
-            prev_q, prev_th = qm, thm
-        out = law_fn(q=qm, theta=thm, dq=dqm, dtheta=dthm, z=z, qbar0=qbar, qd=np.array(QD), dt=dt, **g)
-        tau = np.clip(np.array(out["tau"]).ravel(), -lim, lim)
-        if k == T - 1:
-            break
-        sol = solve_ivp(f, (0.0, dt), x, method="RK45", rtol=1e-8, atol=1e-10, args=(tau, np.zeros(n)))
-        x = sol.y[:, -1]
-        z = z + dt * np.array(out["z_dot"]).ravel()
-        qbar = np.array(out["qbar"]).ravel()
-    return qs, time.perf_counter() - start
 
 
 def best_of(fn, repeat: int) -> float:  # noqa: ANN001
@@ -144,7 +60,8 @@ def main() -> None:
     gains = paper_gains(2)
     law = LawName.PBC_LSE
     sc = Scenario(qd=QD)
-    print(f"numpy rhs vs symbolic model: max diff {check_numpy_rhs(robot, numpy_rhs(robot)):.1e}")
+    plain = Plain2DOF(robot)
+    reps = 5
 
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["FJR_CACHE_DIR"] = tmp
@@ -161,26 +78,28 @@ def main() -> None:
         ref = Simulator(robot, law, sc.with_(ideal_sensors=True, substeps=64), backend="interpreted")
         interp = Simulator(robot, law, sc, backend="interpreted")
 
-        print("\n== single run: 4 s at 1 kHz, PBC-LSE, nominal ==")
-        q_base, t_base = baseline(robot, law, gains.pbc_lse, sc, ideal=True)
-        _, t_base_enc = baseline(robot, law, gains.pbc_lse, sc, ideal=False)
-        t_comp = best_of(lambda: sim.run(gains), 20)
-        t_comp_ideal = best_of(lambda: sim_ideal.run(gains), 20)
-        t_interp = best_of(lambda: interp.run(gains), 5)
+        print(f"\n== single run: 4 s at 1 kHz, PBC-LSE, nominal; best of {reps} runs on both sides ==")
+        args = (plain, robot, gains.pbc_lse, QD, sc.ticks, sc.dt, sc.substeps_for(law), sc.newton_cap)
+        q_base = run_baseline(*args, ideal=True)
+        t_base = best_of(lambda: run_baseline(*args, ideal=True), reps)
+        t_base_enc = best_of(lambda: run_baseline(*args, ideal=False), reps)
+        t_comp = best_of(lambda: sim.run(gains), reps)
+        t_comp_ideal = best_of(lambda: sim_ideal.run(gains), reps)
+        t_interp = best_of(lambda: interp.run(gains), reps)
         q_fast = sim_ideal.run(gains).q
         q_ref = ref.run(gains).q
-        print(f"baseline numpy + solve_ivp RK45 (exact state) {t_base * 1e3:9.1f} ms")
-        print(f"baseline numpy + solve_ivp RK45 (encoders)    {t_base_enc * 1e3:9.1f} ms")
+        e_fast, e_base = np.max(np.abs(q_fast - q_ref)), np.max(np.abs(q_base - q_ref))
+        print(f"accuracy (exact state, max |q - q_ref| vs 64 RK4 substeps): compiled {e_fast:.1e} rad, "
+              f"baseline {e_base:.1e} rad ({sc.substeps_for(law)} RK4 substeps each); "
+              f"compiled vs baseline {np.max(np.abs(q_fast - q_base)):.1e} rad")
+        print(f"baseline, plain Python + RK4, exact state     {t_base * 1e3:9.1f} ms")
+        print(f"baseline, plain Python + RK4, encoders        {t_base_enc * 1e3:9.1f} ms")
         print(f"compiled, encoders                            {t_comp * 1e3:9.2f} ms   "
-              f"speed-up {t_base_enc / t_comp:6.0f}x  (target >= 300x)")
+              f"speed-up {t_base_enc / t_comp:6.0f}x at matched accuracy ({e_fast:.1e} vs {e_base:.1e} rad)")
         print(f"compiled, exact state                         {t_comp_ideal * 1e3:9.2f} ms   "
-              f"speed-up {t_base / t_comp_ideal:6.0f}x")
+              f"speed-up {t_base / t_comp_ideal:6.0f}x at matched accuracy ({e_fast:.1e} vs {e_base:.1e} rad)")
         print(f"interpreted fallback, encoders                {t_interp * 1e3:9.1f} ms   "
-              f"speed-up {t_base_enc / t_interp:6.0f}x  (target >= 30x)")
-        print(f"error of the compiled run ({sc.substeps_for(law)} RK4 substeps): max|q - q_ref| = "
-              f"{np.max(np.abs(q_fast - q_ref)):.1e} rad vs 64 substeps, "
-              f"{np.max(np.abs(q_fast - q_base)):.1e} rad vs the solve_ivp baseline (target <= 1e-6)")
-        print(f"64-substep reference vs solve_ivp baseline: {np.max(np.abs(q_ref - q_base)):.1e} rad")
+              f"speed-up {t_base_enc / t_interp:6.1f}x at matched accuracy")
 
         print("\n== batch of 64 perturbed robots (all physical parameters x U(0.8, 1.2)) ==")
         rng = np.random.default_rng(2019)
