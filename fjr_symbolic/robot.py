@@ -122,6 +122,9 @@ class SensorSpec:
     """Motor encoder counts per link-side revolution, one per joint [counts/rev]."""
     link_counts_per_rev: tuple[int, ...]
     """Link encoder counts per revolution, one per joint [counts/rev]."""
+    velocity_filter: float = 0.0
+    """Time constant of the firmware's first-order low-pass on the differenced velocities [s]
+    (field ``velocity_filter``, optional, default 0 = raw differences)."""
 
     def resolution(self) -> tuple[np.ndarray, np.ndarray]:
         """Quantisation steps (motor, link) [rad/count]."""
@@ -308,11 +311,12 @@ def parse_robot(data: dict[str, Any], source: str = _API) -> RobotDescription:
         if not isinstance(top["sensors"], dict):
             raise FJRInputError(source, "sensors", "must be a table")
         keys = ("motor_counts_per_rev", "link_counts_per_rev")
-        raw = take(top["sensors"], keys, keys, source, "sensors.", word="field")
+        raw = take(top["sensors"], (*keys, "velocity_filter"), keys, source, "sensors.", word="field")
         for key in keys:
             if not isinstance(raw[key], list):
                 raise FJRInputError(source, f"sensors.{key}", "must be a list of integers")
-        sensors = SensorSpec(tuple(raw[keys[0]]), tuple(raw[keys[1]]))
+        tf = number(raw.get("velocity_filter", 0.0), source, "sensors.velocity_filter", 0.0, hi=1.0, unit="s")
+        sensors = SensorSpec(tuple(raw[keys[0]]), tuple(raw[keys[1]]), tf)
     friction = FrictionSpec(**{("model" if k == "friction_model" else k): top[k]
                                for k in _FRICTION_KEYS if k in top}, source=source)
     return RobotDescription(name=top["name"], gravity=top["gravity"], joints=tuple(joints),

@@ -128,8 +128,8 @@ def test_missing_file(tmp_path):
 
 def test_optional_fields_default(tmp_path):
     text = "\n".join(line for line in BUILTIN.splitlines()
-                     if not re.match(r"(motor_|link_)(viscous|coulomb)|torque_limit|\[sensors\]|\w+_counts|coulomb_width",
-                                     line))
+                     if not re.match(r"(motor_|link_)(viscous|coulomb)|torque_limit|\[sensors\]|\w+_counts|"
+                                     r"coulomb_width|velocity_filter", line))
     robot = load_robot(_write(tmp_path, text))
     assert robot.sensors is None
     assert robot.friction.coulomb_width == 0.01 and robot.friction.model.value == "coulomb"

@@ -9,7 +9,8 @@ import re
 import numpy as np
 import pytest
 
-from fjr_symbolic.robot import RobotDescription, SensorSpec, builtin_robot_path
+from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.robot import RobotDescription, SensorSpec, builtin_robot_path, load_robot
 from fjr_symbolic.sim import Scenario, Simulator
 
 QD = (0.6, 0.5)
@@ -43,3 +44,28 @@ def test_steady_state_torque_chatter_before_and_after(robot2: RobotDescription, 
     assert np.max(before) > 0.25          # measured: pbc_lse 0.41 / 0.003, pbc 0.30 / 1.02 Nm per tick
     assert np.max(after) < 0.03           # measured: pbc_lse 0.014 / 0.002, pbc 0.011 / 0.009 Nm per tick
     assert np.max(after) < 0.05 * np.max(before)
+
+
+def test_transient_chatter_from_the_link_encoder_and_the_velocity_filter(robot2: RobotDescription, gains2) -> None:
+    """The link-encoder velocity quantum (0.096 rad/s at 1 kHz) through PBC-LSE's K_H H term makes
+    tau_m1 chatter during the transient; the robot file's 2 ms velocity filter cuts it 4x
+    (measured 0.33 -> 0.08 Nm per tick) and leaves the indexes (Amp1 within 1 mrad)."""
+    assert robot2.sensors is not None and robot2.sensors.velocity_filter == 0.002
+
+    def run(tf: float):  # noqa: ANN202
+        res = Simulator(robot2, "pbc_lse", Scenario(qd=QD, duration=1.0, velocity_filter=tf)).run(gains2.pbc_lse)
+        w = (res.t > 0.1) & (res.t < 1.0)
+        return np.mean(np.abs(np.diff(res.tau[0, w]))), res.q[0]
+
+    (raw, q_raw), (filtered, q_f) = run(0.0), run(0.002)
+    assert raw > 0.25 and filtered < 0.1
+    assert np.max(np.abs(q_raw - q_f)) < 5e-3
+
+
+@pytest.mark.parametrize("value", ["-0.001", "2.0", '"fast"'])
+def test_bad_velocity_filter(tmp_path, value: str) -> None:
+    path = tmp_path / "r.toml"
+    path.write_text(builtin_robot_path().read_text().replace("velocity_filter = 0.002", f"velocity_filter = {value}"))
+    with pytest.raises(FJRInputError) as err:
+        load_robot(path)
+    assert err.value.field == "sensors.velocity_filter"

@@ -171,7 +171,7 @@ def test_quantiser_and_differences() -> None:
 def test_encoders_in_the_loop(robot2: RobotDescription, gains2: GainSet) -> None:
     """PID reads quantised theta and backward-difference velocities: tau_0, tau_1 by hand."""
     q0 = (0.1234567, 0.2345678)
-    sc = Scenario(qd=QD, q0=q0, duration=0.01)
+    sc = Scenario(qd=QD, q0=q0, duration=0.01, velocity_filter=0.0)  # raw differences, as written out below
     sim = Simulator(robot2, "pid", sc)
     r = sim.run(gains2)
     motor_res, link_res = robot2.sensors.resolution()

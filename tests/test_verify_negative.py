@@ -62,6 +62,15 @@ def gravity_offset(m):
     return replace(m, g=m.g + 0.3)
 
 
+def phantom_potential(m):
+    """A potential that is not the chain's: U_g - 0.5 cos(q_n), with g and J_g its AD (self-consistent,
+    so the AD identities hold); the plant, the law and every check see it.  Only the hand-derived g,
+    J_g of the planar kinematics (verify/planar_reference.py) can catch it."""
+    U = m.U_g - 0.5 * ca.cos(m.q[m.n - 1])
+    g = ca.gradient(U, m.q)
+    return replace(m, U_g=U, g=g, J_g=ca.jacobian(g, m.q))
+
+
 def hessian_scaled(m):
     return replace(m, J_g=1.2 * m.J_g)
 
@@ -137,6 +146,9 @@ CASES = {
     "gravity_offset": ({"model_variant": gravity_offset},
                        {"gravity_gradient", "static_gradient", "energy_nonnegative", "energy_rate",
                         "lyapunov_rate", "lyapunov_nonincreasing"}),
+    "phantom_potential": ({"model_variant": phantom_potential},
+                          {"gravity_gradient", "gravity_hessian", "total_hessian", "static_gradient",
+                           "total_hessian_positive", "energy_nonnegative", "lyapunov_nonincreasing"}),
     "hessian_scaled": ({"model_variant": hessian_scaled},
                        {"gravity_hessian", "total_hessian", "total_hessian_positive", "implicit_derivative",
                         "energy_nonnegative", "lyapunov_nonincreasing"}),
@@ -192,12 +204,14 @@ def test_every_obligation_has_a_negative_test() -> None:
     assert covered == set(obligation_names())
 
 
-@pytest.mark.parametrize("case", ["coriolis_not_skew", "dropped_kh_g", "no_transpose", "gravity_offset"])
+@pytest.mark.parametrize("case", ["coriolis_not_skew", "dropped_kh_g", "no_transpose", "gravity_offset",
+                                  "phantom_potential"])
 def test_exact_check_itself_catches_the_break(reports, case: str) -> None:
     """The SymPy residual is nonzero (method exact), not only the samples."""
     report = reports(case)
     target = {"coriolis_not_skew": "skew_symmetry", "dropped_kh_g": "lyapunov_rate",
-              "no_transpose": "lyapunov_rate", "gravity_offset": "gravity_gradient"}[case]
+              "no_transpose": "lyapunov_rate", "gravity_offset": "gravity_gradient",
+              "phantom_potential": "gravity_gradient"}[case]
     rec = report[target]
     assert not rec.passed and rec.method.value == "exact"
     assert "nonzero after simplification" in rec.detail

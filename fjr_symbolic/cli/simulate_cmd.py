@@ -33,8 +33,9 @@ def add_scenario_args(p: argparse.ArgumentParser, case_choices: tuple[str, ...])
     p.add_argument("--ideal", action="store_true", help="exact state measurement (no encoder model)")
     p.add_argument("--scheme", choices=[s.value for s in ProxyScheme], default=ProxyScheme.EXPLICIT.value,
                    help="proxy discretisation (PBC, PBC-LSE): explicit (25) or implicit backward Euler")
-    p.add_argument("--velocity-filter", type=float, default=0.0, metavar="SECONDS",
-                   help="time constant of the low-pass on differenced velocities [s] (default 0: none)")
+    p.add_argument("--velocity-filter", type=float, default=None, metavar="SECONDS",
+                   help="time constant of the low-pass on differenced velocities [s] (default: the robot file's "
+                        "[sensors] velocity_filter, 0 if absent)")
     p.add_argument("--disturbance", choices=[d.value for d in Disturbance], default=Disturbance.JOINT.value,
                    help="disturbance case: a torque on the last joint (joint, the default: it reproduces the "
                         "paper's Table 3 changes of joint 1 better, see the README) or a push on the end of the "
@@ -55,7 +56,7 @@ def scenario_from_args(args: argparse.Namespace, robot: RobotDescription, case: 
     for flag, value in (("--duration", args.duration), ("--dt", args.dt)):
         if not math.isfinite(value) or value <= 0:
             raise FJRInputError(CLI, flag, f"must be a finite number > 0 s, got {value!r}")
-    if not math.isfinite(args.velocity_filter) or args.velocity_filter < 0:
+    if args.velocity_filter is not None and (not math.isfinite(args.velocity_filter) or args.velocity_filter < 0):
         raise FJRInputError(CLI, "--velocity-filter", f"must be >= 0 s, got {args.velocity_filter!r}")
     force = parse_vector(args.disturbance_force, 2, "--disturbance-force", (5.0, 0.0))
     return Scenario(qd=qd, q0=q0, case=Case(case), duration=args.duration, dt=args.dt, ideal_sensors=args.ideal,

@@ -116,8 +116,9 @@ class Scenario:
     ideal_sensors: bool = False
     """True: the controller sees the exact state.  False: encoder quantisation and
     backward-difference velocities, if the robot has a ``[sensors]`` table."""
-    velocity_filter: float = 0.0
-    """Time constant of the first-order low-pass on the differenced velocities [s]; 0 = none."""
+    velocity_filter: float | None = None
+    """Time constant of the first-order low-pass on the differenced velocities [s]; 0 = none;
+    ``None`` = the robot's (``[sensors] velocity_filter``, 0 if absent)."""
     substeps: int | None = None
     """Fixed RK4 steps of the plant (1) per control period [-]; ``None`` = the law's
     default (:data:`DEFAULT_SUBSTEPS`), scaled up with dt for periods above 1 ms."""
@@ -155,6 +156,8 @@ class Scenario:
             raise FJRInputError(src, "duration", f"{self.duration / self.dt:.3g} ticks is too many (max 1e7)")
         for name in ("disturbance_torque", "disturbance_start", "disturbance_duration", "velocity_filter"):
             v = getattr(self, name)
+            if v is None and name == "velocity_filter":
+                continue
             if not is_finite(v):
                 raise FJRInputError(src, name, f"must be a finite number, got {v!r}")
             if name != "disturbance_torque" and v < 0:

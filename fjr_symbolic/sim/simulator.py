@@ -232,7 +232,14 @@ class Simulator:
                 "plant": plant_parameters(self.robot),
                 "disturbance": sc.disturbance_input(),
                 "dt": np.array([sc.dt]), "tau_limit": self.robot.vector("torque_limit"),
-                "resolution": resolution_vector(self.robot), "filter_tc": np.array([sc.velocity_filter])}
+                "resolution": resolution_vector(self.robot), "filter_tc": np.array([self.velocity_filter])}
+
+    @property
+    def velocity_filter(self) -> float:
+        """The velocity low-pass time constant in use [s]: the scenario's, else the robot's sensors'."""
+        if self.scenario.velocity_filter is not None:
+            return float(self.scenario.velocity_filter)
+        return self.robot.sensors.velocity_filter if self.robot.sensors is not None else 0.0
 
     # ----------------------------------------------------------------- running
     def _check_overrides(self, overrides: Mapping[str, object]) -> None:

@@ -95,7 +95,8 @@ def perturb_robot(robot: RobotDescription, unc: Uncertainty, rng: np.random.Gene
             def scale(counts: tuple[int, ...]) -> tuple[int, ...]:
                 return tuple(max(1, int(round(c / (1.0 + unc.sensor_resolution * rng.uniform(-1.0, 1.0)))))
                              for c in counts)
-            sensors = SensorSpec(scale(sensors.motor_counts_per_rev), scale(sensors.link_counts_per_rev))
+            sensors = SensorSpec(scale(sensors.motor_counts_per_rev), scale(sensors.link_counts_per_rev),
+                                 sensors.velocity_filter)
         try:
             return dataclasses.replace(robot, name=f"{robot.name} ({label})", joints=tuple(joints), sensors=sensors)
         except FJRInputError as exc:

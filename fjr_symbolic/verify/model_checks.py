@@ -12,6 +12,7 @@ from fjr_symbolic.robot import gravity_hessian_bound
 from fjr_symbolic.verify.cas import exact_zero
 from fjr_symbolic.verify.context import Context, evaluate, timed
 from fjr_symbolic.verify.identity import check_identity
+from fjr_symbolic.verify.planar_reference import planar_gravity
 from fjr_symbolic.verify.report import ObligationResult
 
 Done = Mapping[str, ObligationResult]
@@ -21,38 +22,75 @@ def _abs_sum(*exprs: ca.SX) -> ca.SX:
     return sum((ca.sum1(ca.sum2(ca.fabs(ca.densify(e)))) for e in exprs), ca.SX(0))
 
 
+def _reference(ctx: Context, m) -> tuple[ca.SX, ca.SX] | None:
+    """The hand-derived planar-chain g and J_g on ``m.q`` (:mod:`~fjr_symbolic.verify.planar_reference`)."""
+    return planar_gravity(m, ctx.symbolic)
+
+
+def _by_construction(result: tuple[str, float, bool, str], what: str) -> tuple[str, float, bool, str]:
+    method, res, ok, detail = result
+    return method, res, ok, f"{what}; {detail}"
+
+
 @timed("gravity_gradient", "(4)", "g(q) = dU_g/dq")
 def gravity_gradient(ctx: Context, done: Done):
-    """(4): the gravity torque is the gradient of the gravitational potential."""
+    """(4): the gravity torque is the gradient of the gravitational potential.
+
+    The model's g is compared with g derived by hand from the planar kinematics
+    (:func:`~fjr_symbolic.verify.planar_reference.planar_gravity`, no AD) and with the AD
+    of U_g; for an arm built from expressions only the latter exists, and it holds by
+    construction (g is the AD of the given U_g), which the detail says.
+    """
     def build(ctx, m, exact):
-        return m.g - ca.gradient(m.U_g, m.q), _abs_sum(m.g), None
-    return check_identity(ctx, build, 1)
+        ref = _reference(ctx, m)
+        res = m.g - ca.gradient(m.U_g, m.q)
+        if ref is not None:
+            res = ca.vertcat(res, m.g - ref[0])
+        return res, _abs_sum(m.g), None
+    out = check_identity(ctx, build, 1)
+    if _reference(ctx, ctx.numeric) is None:
+        return _by_construction(out, "holds by construction (g is the AD of the given U_g; no independent form)")
+    return _by_construction(out, "against g derived by hand from the link kinematics and the AD of U_g")
 
 
 @timed("spring_gradient", "(4)", "tau_c(phi) = dU_c/dphi")
 def spring_gradient(ctx: Context, done: Done):
-    """(4): the spring torque is the gradient of the elastic energy."""
+    """(4): the spring torque is the gradient of the elastic energy, and the linear spring ``K phi``.
+
+    ``FJRModel`` writes tau_c and U_c from K, so for the library's models this holds by
+    construction; it fails for a model whose spring is not the linear ``K phi`` of the robot file.
+    """
     def build(ctx, m, exact):
         phi = ca.SX.sym("phi", m.n)
-        return m.tau_c(phi) - ca.gradient(m.U_c(phi), phi), _abs_sum(m.tau_c(phi)), None
-    return check_identity(ctx, build, 2)
+        return (ca.vertcat(m.tau_c(phi) - ca.gradient(m.U_c(phi), phi), m.tau_c(phi) - m.K * phi),
+                _abs_sum(m.tau_c(phi)), None)
+    return _by_construction(check_identity(ctx, build, 2),
+                            "holds by construction for FJRModel's linear spring (tau_c, U_c from K)")
 
 
 @timed("gravity_hessian", "(5)", "J_g(q) = dg/dq")
 def gravity_hessian(ctx: Context, done: Done):
-    """(5): J_g is the Hessian of U_g."""
+    """(5): J_g is the Hessian of U_g: against J_g derived by hand (planar chain), and dg/dq by AD."""
     def build(ctx, m, exact):
-        return m.J_g - ca.jacobian(m.g, m.q), _abs_sum(m.J_g), None
-    return check_identity(ctx, build, 3)
+        ref = _reference(ctx, m)
+        res = m.J_g - ca.jacobian(m.g, m.q)
+        if ref is not None:
+            res = ca.vertcat(res, m.J_g - ref[1])
+        return res, _abs_sum(m.J_g), None
+    out = check_identity(ctx, build, 3)
+    if _reference(ctx, ctx.numeric) is None:
+        return _by_construction(out, "holds by construction (J_g is the AD of g; no independent form)")
+    return _by_construction(out, "against J_g derived by hand from the link kinematics and the AD of g")
 
 
 @timed("spring_hessian", "(5)", "J_c = dtau_c/dphi")
 def spring_hessian(ctx: Context, done: Done):
-    """(5): J_c is the Hessian of U_c."""
+    """(5): J_c is the Hessian of U_c (holds by construction for FJRModel's linear spring: J_c = diag(K))."""
     def build(ctx, m, exact):
         phi = ca.SX.sym("phi", m.n)
         return m.J_c - ca.jacobian(m.tau_c(phi), phi), _abs_sum(m.J_c), None
-    return check_identity(ctx, build, 4)
+    return _by_construction(check_identity(ctx, build, 4),
+                            "holds by construction for FJRModel's linear spring (J_c = diag(K))")
 
 
 @timed("inertia_symmetric", "P1", "M(q) = M(q)^T")
@@ -126,12 +164,19 @@ def skew_symmetry(ctx: Context, done: Done):
 
 @timed("total_hessian", "(8)", "J_t = d^2 U_t / dq^2 = J_g + J_c")
 def total_hessian(ctx: Context, done: Done):
-    """(8): the q-Hessian of the total potential is J_g + J_c."""
+    """(8): the q-Hessian of the total potential is J_g + J_c, against the hand-derived J_g + diag(K)."""
     def build(ctx, m, exact):
         hess = ca.hessian(m.U_t(m.q, m.theta), m.q)[0]
         Jt = m.J_t(m.q)
-        return ca.vertcat(Jt - hess, Jt - (m.J_g + m.J_c)), _abs_sum(Jt), None
-    return check_identity(ctx, build, 8)
+        res = ca.vertcat(Jt - hess, Jt - (m.J_g + m.J_c))
+        ref = _reference(ctx, m)
+        if ref is not None:
+            res = ca.vertcat(res, Jt - (ref[1] + ca.diag(m.K)))
+        return res, _abs_sum(Jt), None
+    out = check_identity(ctx, build, 8)
+    if _reference(ctx, ctx.numeric) is None:
+        return _by_construction(out, "holds by construction (J_t = J_g + J_c in FJRModel; no independent form)")
+    return _by_construction(out, "against J_g derived by hand plus diag(K)")
 
 
 def _param(m, name: str) -> list:
@@ -212,11 +257,19 @@ def total_hessian_positive(ctx: Context, done: Done):
 
 @timed("static_gradient", "(10)", "dU_t/dq (q, theta) = g(q) - tau_c(theta - q), the residual of (9)")
 def static_gradient(ctx: Context, done: Done):
-    """(10): q_bar solving (9) is a stationary point of U_t(., theta)."""
+    """(10): q_bar solving (9) is a stationary point of U_t(., theta); the residual of (9) is also
+    compared with the hand-derived ``g(q) - K (theta - q)``."""
     def build(ctx, m, exact):
         grad = ca.gradient(m.U_t(m.q, m.theta), m.q)
-        return grad - static_residual(m, m.q, m.theta), _abs_sum(grad), None
-    return check_identity(ctx, build, 10)
+        res = grad - static_residual(m, m.q, m.theta)
+        ref = _reference(ctx, m)
+        if ref is not None:
+            res = ca.vertcat(res, static_residual(m, m.q, m.theta) - (ref[0] - m.K * (m.theta - m.q)))
+        return res, _abs_sum(grad), None
+    out = check_identity(ctx, build, 10)
+    if _reference(ctx, ctx.numeric) is None:
+        return _by_construction(out, "holds by construction (g is the AD of U_g; no independent form)")
+    return _by_construction(out, "against g derived by hand minus K (theta - q)")
 
 
 NEWTON_CHECK_CAP = 30
