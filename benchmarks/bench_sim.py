@@ -91,7 +91,8 @@ def main() -> None:
         e_fast, e_base = np.max(np.abs(q_fast - q_ref)), np.max(np.abs(q_base - q_ref))
         print(f"accuracy (exact state, max |q - q_ref| vs 64 RK4 substeps): compiled {e_fast:.1e} rad, "
               f"baseline {e_base:.1e} rad ({sc.substeps_for(law)} RK4 substeps each); "
-              f"compiled vs baseline {np.max(np.abs(q_fast - q_base)):.1e} rad")
+              f"compiled vs baseline {np.max(np.abs(q_fast - q_base)):.1e} rad "
+              f"(with encoders {np.max(np.abs(sim.run(gains).q - run_baseline(*args, ideal=False))):.1e} rad)")
         print(f"baseline, plain Python + RK4, exact state     {t_base * 1e3:9.1f} ms")
         print(f"baseline, plain Python + RK4, encoders        {t_base_enc * 1e3:9.1f} ms")
         print(f"compiled, encoders                            {t_comp * 1e3:9.2f} ms   "

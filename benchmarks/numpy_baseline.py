@@ -2,9 +2,9 @@
 
 What a competent engineer writes without the workbench: the 2 x 2 algebra written out on
 Python floats (no CasADi call, no per-tick keyword dicts, no numpy small-array overhead),
-the same closed loop as the simulator (encoders: mid-tread quantiser and backward
-differences; saturation; zero-order hold; the explicit proxy (25); Newton (11) warm-started
-with the simulator's cap and stopping rule) and a fixed-step classical RK4 with the same
+the same closed loop as the simulator (encoders: mid-tread quantiser, backward
+differences and the robot's velocity low-pass; saturation; zero-order hold; the explicit
+proxy (25); Newton (11) warm-started with the simulator's cap and stopping rule) and a fixed-step classical RK4 with the same
 number of substeps per tick as the simulator, so that both sides have the same accuracy
 (``bench_sim.py`` prints both errors against a 64-substep reference).
 """
@@ -136,6 +136,7 @@ def run_baseline(plain: Plain2DOF, robot: RobotDescription, gains: object, qd: t
     lim = tuple(float(v) for v in robot.vector("torque_limit"))
     assert robot.sensors is not None
     mres, lres = (tuple(float(v) for v in r) for r in robot.sensors.resolution())
+    alpha = dt / (robot.sensors.velocity_filter + dt)   # first-order low-pass, backward Euler
 
     def quant(x: float, r: float) -> float:
         return r * math.floor(x / r + 0.5)
@@ -143,6 +144,7 @@ def run_baseline(plain: Plain2DOF, robot: RobotDescription, gains: object, qd: t
     x = [0.0] * 8
     ep, qbar = [0.0, 0.0], [0.0, 0.0]
     prev = [quant(0.0, lres[0]), quant(0.0, lres[1]), quant(0.0, mres[0]), quant(0.0, mres[1])]
+    vel = [0.0, 0.0, 0.0, 0.0]
     out = np.zeros((2, ticks))
     h = dt / substeps
     for k in range(ticks):
@@ -152,7 +154,8 @@ def run_baseline(plain: Plain2DOF, robot: RobotDescription, gains: object, qd: t
         else:
             m = [quant(x[0], lres[0]), quant(x[1], lres[1]), quant(x[2], mres[0]), quant(x[3], mres[1])]
             q, th = (m[0], m[1]), (m[2], m[3])
-            dq, dth = ((m[0] - prev[0]) / dt, (m[1] - prev[1]) / dt), ((m[2] - prev[2]) / dt, (m[3] - prev[3]) / dt)
+            vel = [v + alpha * ((mi - pi) / dt - v) for v, mi, pi in zip(vel, m, prev)]
+            dq, dth = (vel[0], vel[1]), (vel[2], vel[3])
             prev = m
         (t1, t2), epd = plain.pbc_lse(q, th, dq, dth, ep, qbar, qd, g, cap, tol, max_iter)
         t1, t2 = min(lim[0], max(-lim[0], t1)), min(lim[1], max(-lim[1], t2))

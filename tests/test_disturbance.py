@@ -53,7 +53,7 @@ def test_push_enters_as_jacobian_transpose_force(robot2: RobotDescription, gains
 def test_joint_torque_reproduces_table3_better_than_a_push(robot2: RobotDescription, gains2: GainSet) -> None:
     """The README's statement, from a run: at the defaults (1 Nm on joint 2, a 5 N horizontal push at the
     end of link 2) the joint torque's changes of joint 1's Amp are closer to the paper's and have its
-    sign for more laws; measured 0.104 rad, 3 of 4 laws vs 0.359 rad, 2 of 4."""
+    sign for more laws; measured 0.104 rad, 3 of 4 laws vs 0.362 rad, 2 of 4."""
     fid = {}
     for kind in ("joint", "force"):
         _, metrics = run_comparison(robot2, gains2,
