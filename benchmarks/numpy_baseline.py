@@ -5,8 +5,9 @@ Python floats (no CasADi call, no per-tick keyword dicts, no numpy small-array o
 the same closed loop as the simulator (encoders: mid-tread quantiser, backward
 differences and the robot's velocity low-pass; saturation; zero-order hold; the explicit
 proxy (25); Newton (11) warm-started with the simulator's cap and stopping rule) and a
-fixed-step classical RK4 with the same number of substeps per tick as the simulator, so that both sides have the same accuracy
-(``bench_sim.py`` prints both errors against a 64-substep reference).
+fixed-step classical RK4 with the same number of substeps per tick as the simulator, so
+that both sides have the same accuracy (``bench_sim.py`` prints both errors against a
+64-substep reference, and the two trajectories against each other).
 """
 
 from __future__ import annotations
