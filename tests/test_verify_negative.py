@@ -1,14 +1,26 @@
-"""Negative tests of fjr verify: a deliberately broken law, model or function makes exactly the
-intended obligations fail (the broken step, plus the conclusions whose premise it is)."""
+"""Negative tests of fjr verify: a deliberately broken law, model or library function makes exactly
+the intended obligations fail (the broken step, plus the conclusions whose premise it is).
+
+Every break acts end to end: a law variant is the law verified, a model variant is applied to
+the symbolic and the numeric model (the plant, the law's model and every check see it), and a
+broken library function (Newton (11), J_qbar (14), sat (17), theta_d (51)) replaces the
+package's function everywhere the package holds it -- in the laws (the controller) as well as in
+the checks (:func:`library_function_replaced`), not only inside one check.  The one exception
+is ``sgn_doubled``: the set-valued sgn of the proof is not a library function (the checks use
+``casadi.sign``), so it is passed to the checks only."""
 
 from __future__ import annotations
 
+import contextlib
+import sys
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, fields, replace
 
 import casadi as ca
 import pytest
 
 from fjr_symbolic import energy
+from fjr_symbolic.laws import common
 from fjr_symbolic.laws.common import LawOutput
 from fjr_symbolic.laws.pbc_lse import pbc_lse
 from fjr_symbolic.model import FJRModel
@@ -16,6 +28,25 @@ from fjr_symbolic.robot import load_robot
 from fjr_symbolic.verify import verify
 
 SAMPLES = 2000
+_ORIGINAL_J_QBAR = energy.J_qbar
+
+
+@contextlib.contextmanager
+def library_function_replaced(original: Callable, broken: Callable) -> Iterator[list[str]]:
+    """Replace ``original`` by ``broken`` in every loaded ``fjr_symbolic`` module that holds it
+    (the laws, the energy module, the checks); yields the ``module.name`` places patched."""
+    patched = []
+    for mod in list(sys.modules.values()):
+        if getattr(mod, "__name__", "").startswith("fjr_symbolic"):
+            for name, value in list(vars(mod).items()):
+                if value is original:
+                    setattr(mod, name, broken)
+                    patched.append((mod, name))
+    try:
+        yield [f"{m.__name__}.{n}" for m, n in patched]
+    finally:
+        for mod, name in patched:
+            setattr(mod, name, original)
 
 
 # ---- broken laws (same signature as the law expression builders) -----------------------------
@@ -119,7 +150,7 @@ def newton_wrong_sign(model, theta, qbar0, tol, max_iter, cap=8):
 
 
 def j_qbar_transposed(model, qbar):
-    return energy.J_qbar(model, qbar).T
+    return _ORIGINAL_J_QBAR(model, qbar).T
 
 
 def sat_wide(z):
@@ -165,25 +196,57 @@ CASES = {
                      {"spring_gradient", "spring_hessian", "static_gradient", "implicit_derivative",
                       "energy_nonnegative", "energy_rate", "lyapunov_rate", "lyapunov_nonincreasing",
                       "equilibrium"}),
-    "newton_wrong_sign": ({"newton": newton_wrong_sign}, {"newton_fixed_point", "equilibrium"}),
-    "j_qbar_transposed": ({"j_qbar": j_qbar_transposed}, {"implicit_derivative"}),
-    "sat_wide": ({"sat": sat_wide}, {"sat_sgn"}),
+    "newton_wrong_sign": ({"library": (energy.newton_qbar, newton_wrong_sign)},
+                          {"newton_fixed_point", "equilibrium"}),
+    "j_qbar_transposed": ({"library": (energy.J_qbar, j_qbar_transposed)}, {"implicit_derivative"}),
+    "sat_wide": ({"library": (common.sat, sat_wide)},
+                 {"sat_sgn", "proxy_solves_implicit", "lyapunov_nonincreasing"}),
     "sgn_doubled": ({"sgn": sgn_doubled}, {"sign_lemma", "lyapunov_nonincreasing"}),
-    "theta_d_rigid": ({"theta_d": theta_d_rigid}, {"equilibrium"}),
+    "theta_d_rigid": ({"library": (energy.theta_d, theta_d_rigid)}, {"equilibrium"}),
 }
+"""Case -> (how it is broken, the obligations that must fail).  In the J_qbar case the law and the
+Lyapunov checks use the same transposed J_qbar, so only (13)-(14), which ties J_qbar to the
+implicit derivative of (9), can tell."""
+
+LIBRARY_REACH = {"newton_wrong_sign": "fjr_symbolic.laws.newton_qbar",
+                 "j_qbar_transposed": "fjr_symbolic.laws.pbc_lse.J_qbar",
+                 "sat_wide": "fjr_symbolic.laws.common.sat", "theta_d_rigid": "fjr_symbolic.laws.pid.theta_d"}
+"""Where each broken library function must reach: the law's own module (so the controller uses it)."""
+
+
+class BrokenRuns:
+    """The report of each broken variant on the built-in robot, computed once per module, and
+    where each broken library function was put."""
+
+    def __init__(self) -> None:
+        self.robot = load_robot(None)
+        self.reports: dict = {}
+        self.places: dict[str, list[str]] = {}
+
+    def __call__(self, case: str):
+        if case not in self.reports:
+            how = dict(CASES[case][0])
+            if "library" in how:
+                original, broken = how.pop("library")
+                with library_function_replaced(original, broken) as places:
+                    self.reports[case] = verify(self.robot, samples=SAMPLES, **how)
+                self.places[case] = places
+            else:
+                self.reports[case] = verify(self.robot, samples=SAMPLES, **how)
+        return self.reports[case]
 
 
 @pytest.fixture(scope="module")
-def reports():
-    """The report of each broken variant on the built-in robot, computed once per module."""
-    robot = load_robot(None)
-    cache = {}
+def reports() -> BrokenRuns:
+    """The broken variants' reports (lazily, once per module)."""
+    return BrokenRuns()
 
-    def get(case: str):
-        if case not in cache:
-            cache[case] = verify(robot, samples=SAMPLES, **CASES[case][0])
-        return cache[case]
-    return get
+
+@pytest.mark.parametrize("case", sorted(LIBRARY_REACH))
+def test_broken_library_function_reaches_the_law(reports: BrokenRuns, case: str) -> None:
+    """The replacement is end to end: the law's own module held the broken function during the run."""
+    reports(case)
+    assert LIBRARY_REACH[case] in reports.places[case]
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
@@ -196,6 +259,11 @@ def test_broken_variant_fails_exactly_the_intended_obligations(reports, case: st
     message = report.failure_message()
     for name in expected:
         assert name in message
+
+
+def test_library_functions_are_restored(reports: BrokenRuns) -> None:
+    reports("sat_wide")
+    assert energy.J_qbar is _ORIGINAL_J_QBAR and common.sat(ca.DM(3.0)) == 1
 
 
 def test_every_obligation_has_a_negative_test() -> None:
