@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import tomllib
 from pathlib import Path
 
@@ -181,3 +182,25 @@ def test_shipped_tuned_gains_load_and_lie_in_the_study_box() -> None:
         x = vector_from_gains(st, gains.for_law(law, 2))
         assert np.all((lo <= x) & (x <= hi)) and not np.allclose(x, vector_from_gains(st, paper_gains(2).for_law(law)))
     assert gains.egc == paper_gains(2).egc and gains.pid == paper_gains(2).pid
+
+
+def test_push_disturbance_scenario(tiny_data: dict) -> None:
+    """A disturbance scenario with ``force = [Fx, Fy]`` (and ``point``) is a push on the last link."""
+    data = copy.deepcopy(tiny_data)
+    dist = next(sc for sc in data["scenario"] if sc["kind"] == "disturbance")
+    for key in ("joint", "torque"):
+        dist.pop(key)
+    dist.update(force=[3.0, -1.0], point=0.5)
+    study = parse_study(data)
+    sc = next(s for s in study.scenarios if s.case is Case.DISTURBANCE)
+    assert sc.disturbance.value == "force" and sc.disturbance_force == (3.0, -1.0) and sc.disturbance_point == 0.5
+    assert sc.disturbance_input()[:2].tolist() == [0.0, 0.0]
+    assert study.fingerprint() != parse_study(tiny_data).fingerprint()
+    dist["torque"] = 1.0
+    with pytest.raises(FJRInputError) as info:
+        parse_study(data)
+    assert info.value.field.endswith(".torque")
+    dist.pop("torque")
+    dist["force"] = [0.0, 0.0]
+    with pytest.raises(FJRInputError, match="non-zero"):
+        parse_study(data)
