@@ -16,6 +16,7 @@ from fjr_symbolic.sim.modes import law_modes
 
 QD = (0.6, 0.5)
 BUILTIN = builtin_robot_path().read_text()
+WIDTH_LINE = "coulomb_width = 0.01   # [rad/s], the default\n"
 
 
 def _with_friction(robot: RobotDescription, **changes: object) -> RobotDescription:
@@ -24,7 +25,9 @@ def _with_friction(robot: RobotDescription, **changes: object) -> RobotDescripti
 
 def test_robot_file_fields(tmp_path):
     path = tmp_path / "r.toml"
-    path.write_text('coulomb_width = 0.1\nfriction_model = "stribeck"\nbreakaway_ratio = 2.0\n' + BUILTIN)
+    assert WIDTH_LINE in BUILTIN
+    path.write_text('coulomb_width = 0.1\nfriction_model = "stribeck"\nbreakaway_ratio = 2.0\n'
+                    + BUILTIN.replace(WIDTH_LINE, ""))
     robot = load_robot(path)
     assert robot.friction == FrictionSpec(FrictionModel.STRIBECK, 0.1, 2.0, 0.05)
     assert build_model(robot).coulomb_width == 0.1
@@ -39,7 +42,7 @@ def test_robot_file_fields(tmp_path):
                                           ("stribeck_velocity = 0", "stribeck_velocity")])
 def test_bad_friction_fields(tmp_path, line, field):
     path = tmp_path / "r.toml"
-    path.write_text(line + "\n" + BUILTIN)
+    path.write_text(line + "\n" + BUILTIN.replace(WIDTH_LINE, ""))
     with pytest.raises(FJRInputError) as err:
         load_robot(path)
     assert err.value.field == field and str(path) in str(err.value)
