@@ -69,3 +69,11 @@ def test_bad_velocity_filter(tmp_path, value: str) -> None:
     with pytest.raises(FJRInputError) as err:
         load_robot(path)
     assert err.value.field == "sensors.velocity_filter"
+
+
+def test_the_robot_files_filter_is_the_default(robot2: RobotDescription) -> None:
+    sim = Simulator(robot2, "pbc_lse", Scenario(qd=QD))
+    assert sim.velocity_filter == 0.002 and float(sim.default_inputs()["filter_tc"][0]) == 0.002
+    assert Simulator(robot2, "pbc_lse", Scenario(qd=QD, velocity_filter=0.0)).velocity_filter == 0.0
+    bare = dataclasses.replace(robot2, sensors=None)
+    assert Simulator(bare, "pbc_lse", Scenario(qd=QD, ideal_sensors=True)).velocity_filter == 0.0

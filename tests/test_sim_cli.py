@@ -49,7 +49,7 @@ def test_simulate_writes_csv_json_plot(tmp_path: Path, capsys: pytest.CaptureFix
 def test_simulate_options_change_the_run(tmp_path: Path) -> None:
     docs = {}
     for label, extra in (("base", []), ("qd", ["--qd", "0.3,0.2"]), ("ideal", ["--ideal"]),
-                         ("implicit", ["--scheme", "implicit"]), ("filter", ["--velocity-filter", "0.002"]),
+                         ("implicit", ["--scheme", "implicit"]), ("filter", ["--velocity-filter", "0.005"]),  # the robot file says 0.002
                          ("q0", ["--q0", "0.1,0.1"]), ("dt", ["--dt", "0.002"])):
         path = tmp_path / f"{label}.csv"
         assert main(["simulate", "--law", "pbc_lse", *SHORT, "--csv", str(path), *extra]) == 0
