@@ -103,3 +103,10 @@ def test_linear_link_mode_of_pbc_lse_is_light(robot2, gains2):
     ms = law_modes(robot2, "pbc_lse", gains2.pbc_lse, QD)
     slow = ms[0]
     assert slow.dominant == "link" and slow.damping < 0.05 and slow.decay_rate < 0.5
+
+
+def test_verify_proves_the_stribeck_model_dissipative(robot2):
+    from fjr_symbolic.verify import verify
+    rep = verify(_with_friction(robot2, model=FrictionModel.STRIBECK, breakaway_ratio=2.0), samples=500)
+    rec = rep["friction_dissipative"]
+    assert rec.passed and rec.method.value == "proof" and "stribeck" in rec.detail

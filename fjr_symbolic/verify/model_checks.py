@@ -349,14 +349,22 @@ def implicit_derivative(ctx: Context, done: Done):
 
 
 def _friction_certificate(m) -> bool | None:
-    """Whether tau_fl, tau_fm are exactly ``b v + F tanh(v / w)`` with the parameters b, F >= 0."""
+    """Whether tau_fl, tau_fm are exactly ``b v + F level(v) tanh(v / w)`` with the parameters b, F >= 0 and
+    ``level = 1`` (Coulomb) or ``1 + (r_s - 1) exp(-(v / v_s)^2) >= 1`` (Stribeck, ``r_s >= 1``)."""
     if not m.param_names:
         return None
+    spec = m.friction
+    stribeck = spec.model.value == "stribeck"
+
+    def level(x: ca.SX) -> ca.SX:
+        return 1 + (spec.breakaway_ratio - 1) * ca.exp(-(x / spec.stribeck_velocity) ** 2) if stribeck else ca.SX(1)
+
     terms = []
     for v, tau, side in ((m.dq, m.tau_fl, "link"), (m.dtheta, m.tau_fm, "motor")):
         b, _ = _param(m, f"{side}_viscous")
         F, _ = _param(m, f"{side}_coulomb")
-        form = ca.vertcat(*(b[i] * v[i] + F[i] * ca.tanh(v[i] / m.coulomb_width) for i in range(m.n)))
+        form = ca.vertcat(*(b[i] * v[i] + F[i] * level(v[i]) * ca.tanh(v[i] / spec.coulomb_width)
+                            for i in range(m.n)))
         terms.append(tau - form)
     ok, _ = exact_zero(ca.vertcat(*terms))
     return ok
@@ -366,8 +374,9 @@ def _friction_certificate(m) -> bool | None:
 def friction_dissipative(ctx: Context, done: Done):
     """A2 (15): both friction torques are dissipative.
 
-    Proof for the workbench's friction model: tau = b v + F tanh(v / w) elementwise (exact),
-    and v b v >= 0, v F tanh(v / w) >= 0 for b, F >= 0 (tanh is odd and increasing); also
+    Proof for the workbench's friction models: tau = b v + F level(v) tanh(v / w) elementwise
+    (exact; level = 1 for Coulomb, 1 + (r_s - 1) exp(-(v / v_s)^2) >= 1 for Stribeck), and
+    v b v >= 0, v F level tanh(v / w) >= 0 for b, F >= 0 (tanh is odd and increasing); also
     sampled, velocities 0 included.
     """
     m = ctx.numeric
@@ -387,7 +396,8 @@ def friction_dissipative(ctx: Context, done: Done):
     params = ctx.numeric.param_values if ctx.numeric.param_names else None
     cert = _friction_certificate(ctx.symbolic) if ctx.options.exact else None
     if cert and (params is None or np.all(params >= 0)):
-        return "proof", max(0.0, -lo), ok, "tau = b v + F tanh(v/w) with b, F >= 0 exactly; " + detail
+        return "proof", max(0.0, -lo), ok, (f"tau = b v + F level(v) tanh(v/w) ({m.friction.model.value}) with "
+                                            "b, F >= 0, level >= 1 exactly; " + detail)
     return "numeric", max(0.0, -lo), ok, ("friction is not of the form b v + F tanh(v/w): sampled; " if cert is False
                                           else "sampled; ") + detail
 
