@@ -27,7 +27,7 @@ import casadi as ca
 import numpy as np
 
 from fjr_symbolic.functions import named_function
-from fjr_symbolic.model import FJRModel, build_model, coriolis_matrix
+from fjr_symbolic.model import FJRModel, build_model, coriolis_matrix, friction_torque
 from fjr_symbolic.robot import RobotDescription
 
 
@@ -86,6 +86,23 @@ def relative_angle_inertia(model: FJRModel) -> ca.SX:
     return M
 
 
+def push_torque(model: FJRModel, force: ca.SX, point: ca.SX) -> ca.SX:
+    """Joint torques ``J_p(q)^T F`` of a Cartesian force on the last link [Nm].
+
+    The point lies on the last link at ``point`` (a fraction of its length) from its joint:
+    ``p(q) = sum_{k<n} l_k (sin s_k, -cos s_k) + point l_n (sin s_n, -cos s_n)`` (x horizontal,
+    y up, ``q = 0`` hanging down), ``J_p = dp/dq``; ``force = (F_x, F_y)`` [N].  The link
+    lengths are the plant's (``model.params``).
+    """
+    n = model.n
+    S, C = absolute_angle_trig(model.q)
+    arm = [_param(model, f"link_length_{k + 1}") for k in range(n)]
+    arm[-1] = point * arm[-1]
+    px = sum((arm[k] * S[k] for k in range(n)), ca.SX(0))
+    py = -sum((arm[k] * C[k] for k in range(n)), ca.SX(0))
+    return ca.mtimes(ca.jacobian(ca.vertcat(px, py), model.q).T, force)
+
+
 def simulation_plant(robot: RobotDescription) -> FJRModel:
     """The symbolic-parameter plant of ``robot`` with the fast, identical M, C and friction.
 
@@ -95,7 +112,7 @@ def simulation_plant(robot: RobotDescription) -> FJRModel:
         ``build_model(robot, symbolic=True)`` with ``M``, ``C``, ``tau_fl``, ``tau_fm`` replaced.
     """
     base = build_model(robot, symbolic=True)
-    n, w = base.n, base.coulomb_width
+    n, spec = base.n, base.friction
 
     def vec(key: str) -> ca.SX:
         return ca.vertcat(*(_param(base, f"{key}_{i + 1}") for i in range(n)))
@@ -104,8 +121,8 @@ def simulation_plant(robot: RobotDescription) -> FJRModel:
     g = gravity_torque(base)
     return dataclasses.replace(
         base, M=M, C=coriolis_matrix(M, base.q, base.dq), g=g, J_g=ca.jacobian(g, base.q),
-        tau_fl=vec("link_viscous") * base.dq + vec("link_coulomb") * tanh_exp(base.dq / w),
-        tau_fm=vec("motor_viscous") * base.dtheta + vec("motor_coulomb") * tanh_exp(base.dtheta / w))
+        tau_fl=friction_torque(base.dq, vec("link_viscous"), vec("link_coulomb"), spec, tanh_exp),
+        tau_fm=friction_torque(base.dtheta, vec("motor_viscous"), vec("motor_coulomb"), spec, tanh_exp))
 
 
 def plant_identity_residual(reference: FJRModel, fast: FJRModel, samples: int = 50, seed: int = 0,
