@@ -17,7 +17,8 @@ from pathlib import Path
 from fjr_symbolic.cli.common import add_robot_args, load_inputs, report_backend
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import LawName, save_gains
-from fjr_symbolic.tune import TuneProblem, load_study, outcome_report, plot_steps, study_for_law, tune
+from fjr_symbolic.tune import (TuneProblem, describe, load_study, open_engine, outcome_report, parse_scheduler,
+                               plot_steps, study_for_law, tune)
 
 CLI = "<command line>"
 
@@ -38,6 +39,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, default=2,
                    help="K > 1: a local process pool of K workers (default 2, one per core); "
                         "1: evaluate in this process on 2 simulator threads")
+    p.add_argument("--scheduler", metavar="ADDR",
+                   help="evaluate on Dask: tcp://HOST:PORT of a running scheduler, or local:N for a LocalCluster "
+                        "of N worker processes on 127.0.0.1 for this run (needs the 'cluster' extra)")
+    p.add_argument("--chunks", type=int, help="tasks per population (default: one per worker slot, each at least "
+                                              "~0.3 s of simulation); the tuned gains do not depend on it")
     p.add_argument("--compare", metavar="LAW", choices=[law.value for law in LawName],
                    help="also tune this law with the same budget, scenarios and robots (e.g. pbc)")
     p.add_argument("--no-plot", action="store_true", help="skip the step-response plots")
@@ -54,6 +60,9 @@ def run(args: argparse.Namespace) -> int:
             raise FJRInputError(CLI, flag, f"must be {'>= 1' if flag == '--budget' else '>= 0'}, got {value}")
     if args.workers < 1:
         raise FJRInputError(CLI, "--workers", f"must be >= 1, got {args.workers}")
+    if args.chunks is not None and args.chunks < 1:
+        raise FJRInputError(CLI, "--chunks", f"must be >= 1, got {args.chunks}")
+    scheduler = parse_scheduler(args.scheduler) if args.scheduler else None
     popsize = study.optimiser.popsize
     study = study.with_overrides(budget=args.budget, seed=args.seed)
     if study.optimiser.popsize != popsize:
@@ -65,12 +74,15 @@ def run(args: argparse.Namespace) -> int:
     report_backend()
     laws = [study.law] + ([LawName(args.compare)] if args.compare and LawName(args.compare) is not study.law else [])
     outcomes = []
-    for law in laws:
-        st = study_for_law(study, law)
-        start = gainset.for_law(law, robot.n)
-        ckpt = out.with_name(f"{out.name}.{law.value}.ckpt.npz")
-        outcomes.append(tune(robot, st, start, checkpoint=ckpt, resume=args.resume, workers=args.workers,
-                             progress=not args.quiet))
+    with open_engine(args.workers, scheduler) as engine:
+        for line in describe(engine):
+            print(line, file=sys.stderr)
+        for law in laws:
+            st = study_for_law(study, law)
+            start = gainset.for_law(law, robot.n)
+            ckpt = out.with_name(f"{out.name}.{law.value}.ckpt.npz")
+            outcomes.append(tune(robot, st, start, checkpoint=ckpt, resume=args.resume, progress=not args.quiet,
+                                 chunks=args.chunks, engine=engine))
     tuned_set = dataclasses.replace(gainset, **{o.study.law.value: o.tuned for o in outcomes})
     save_gains(tuned_set, out)
     text = "\n".join(outcome_report(o) for o in outcomes)

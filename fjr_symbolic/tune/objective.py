@@ -30,6 +30,7 @@ residual amplitude is 0 -- does not look good).  The candidate's objective is th
 from __future__ import annotations
 
 import functools
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,9 +57,10 @@ def sim_scenario(study: Study) -> Scenario:
     return study.scenarios[0]
 
 
-@functools.lru_cache(maxsize=4)
-def _simulator(robot: RobotDescription, law: LawName, scenario: Scenario, threads: int) -> Simulator:
-    """One simulator per process (compiled horizon from the disk cache after the first build)."""
+@functools.lru_cache(maxsize=16)
+def _simulator(robot: RobotDescription, law: LawName, scenario: Scenario, threads: int, thread_id: int) -> Simulator:
+    """One simulator per process and thread (a Simulator's buffers are not shared between threads,
+    e.g. in a Dask worker with several threads); compiled horizon from the disk cache after the first build."""
     return Simulator(robot, law, scenario, threads=threads)
 
 
@@ -119,7 +121,7 @@ class TuneProblem:
     def simulate(self, G: np.ndarray, return_batches: bool = False) -> dict[str, np.ndarray] | tuple:
         """Indexes of gain vectors ``G`` (C, G) on every robot x scenario, arrays (C, R, S, ...)."""
         study, n = self.study, self.robot.n
-        sim = _simulator(self.robot, study.law, sim_scenario(study), self.threads)
+        sim = _simulator(self.robot, study.law, sim_scenario(study), self.threads, threading.get_ident())
         C, R, S = G.shape[0], len(self.robots), len(study.scenarios)
         plants = param_matrix(self.robots)                                   # (R, P)
         res = np.stack([resolution_vector(r) for r in self.robots])         # (R, 2n)

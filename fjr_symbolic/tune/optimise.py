@@ -33,7 +33,7 @@ import json
 import math
 import os
 from collections.abc import Callable
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import BrokenExecutor, CancelledError, Executor, ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -120,6 +120,11 @@ class CheckpointMismatch(FJRInputError):
     """The checkpoint belongs to another run (other study, seed or settings)."""
 
 
+class ExecutorLost(FJRInputError):
+    """The executor went away during a population (a Dask scheduler stopped, a pool broke):
+    the checkpoint keeps every finished population; ``--resume`` continues from it."""
+
+
 class Evaluator:
     """Evaluates populations through an Executor, replays and writes the checkpoint.
 
@@ -188,8 +193,19 @@ class Evaluator:
         if self.executor is None:
             outs = [np.asarray(self.objective(p), dtype=float) for p in parts]
         else:
-            futures = [self.executor.submit(self.objective, p) for p in parts]
-            outs = [np.asarray(f.result(), dtype=float) for f in futures]
+            futures = []
+            try:
+                futures = [self.executor.submit(self.objective, p) for p in parts]
+                # gathered in submission order: the result never depends on which chunk finished first
+                outs = [np.asarray(f.result(), dtype=float) for f in futures]
+            except (CancelledError, BrokenExecutor) as exc:
+                for f in futures:
+                    f.cancel()
+                kept = f"the checkpoint {self.checkpoint} keeps the {len(self.F)} finished batches" \
+                    if self.checkpoint is not None else "no checkpoint was written"
+                raise ExecutorLost(getattr(self.executor, "label", type(self.executor).__name__), "executor",
+                                   f"went away during batch {len(self.F) + 1} ({type(exc).__name__}); {kept}: "
+                                   "restart it and rerun with --resume") from None
         F = np.concatenate([o.ravel() for o in outs])
         if F.shape != (len(X),):
             raise ValueError(f"objective returned {F.shape} values for {len(X)} candidates")

@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import os
@@ -30,7 +31,9 @@ from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GAIN_CLASSES, LawGains, LawName
 from fjr_symbolic.robot import RobotDescription
 from fjr_symbolic.tune.objective import Evaluation, TuneProblem
-from fjr_symbolic.tune.optimise import OptimResult, SearchSpace, optimise
+from fjr_symbolic.tune.cluster import Engine, SchedulerSpec, chunk_count, external_engine, open_engine
+from fjr_symbolic.tune.optimise import ExecutorLost, OptimResult, SearchSpace, optimise, population_size
+from fjr_symbolic.tune.robustness import Robustness, evaluate_robustness, limits_lines
 from fjr_symbolic.sim.modes import modes_table
 from fjr_symbolic.tune.perturb import RobotSets, robot_sets
 from fjr_symbolic.tune.report import LinearReport, compare_table, linear_analysis, select_certified
@@ -64,6 +67,8 @@ class TuneOutcome:
     """Rank of the returned candidate among those tried for the certificate (0 = the best)."""
     seconds: float
     """Wall time of the whole run [s]."""
+    robustness: dict[str, Robustness] = dataclasses.field(default_factory=dict)
+    """``start`` / ``tuned``: the Monte-Carlo over the held-out robots (empty without held-out robots)."""
 
     def improvement(self, which: str) -> float:
         """``1 - J(tuned) / J(start)`` on ``"tuning"`` or ``"held-out"`` [-]."""
@@ -106,7 +111,8 @@ def search_space(study: Study) -> SearchSpace:
 
 def tune(robot: RobotDescription, study: Study, start: LawGains, checkpoint: str | Path | None = None,
          resume: bool = False, workers: int = 1, executor: Executor | None = None,
-         progress: bool = True) -> TuneOutcome:
+         progress: bool = True, scheduler: SchedulerSpec | str | None = None, chunks: int | None = None,
+         engine: Engine | None = None) -> TuneOutcome:
     """Tune ``study.law`` on ``robot``: search, certify, and evaluate before/after.
 
     Parameters
@@ -119,41 +125,69 @@ def tune(robot: RobotDescription, study: Study, start: LawGains, checkpoint: str
     checkpoint, resume :
         Checkpoint file and whether to replay it (:func:`fjr_symbolic.tune.optimise.optimise`).
     workers : int
-        ``<= 1``: evaluate in this process with 2 simulator threads; ``K >= 2``: a local
-        process pool of K workers (one simulator thread each unless there are more cores).
+        Without ``scheduler``/``executor``: ``<= 1`` evaluate in this process with 2 simulator
+        threads; ``K >= 2`` a local process pool of K workers (one simulator thread each on 2 cores).
     executor : concurrent.futures.Executor, optional
-        Use this Executor (e.g. Dask's ``client.get_executor()``) instead; ``workers``
-        then only sets how many chunks each population is split into.
+        Use this Executor instead; ``workers`` then sets how many chunks each population is split into.
     progress : bool
         Show the tqdm bar.
+    scheduler : SchedulerSpec or str, optional
+        ``local:N`` (a Dask LocalCluster for the run) or ``tcp://HOST:PORT`` (a running Dask
+        cluster); see :mod:`fjr_symbolic.tune.cluster`.
+    chunks : int, optional
+        Chunks per population (default :func:`~fjr_symbolic.tune.cluster.chunk_count`: one per
+        slot of the engine, none below ``MIN_CHUNK_TICKS``).  The tuned gains do not depend on it.
+    engine : Engine, optional
+        An engine already open (e.g. shared by two laws); overrides the three above.
+
+    The held-out evaluation is the Monte-Carlo of :func:`fjr_symbolic.tune.robustness.evaluate`
+    over the held-out robots, through the same engine (hundreds of robots are fine).
     """
     t0 = time.perf_counter()
     if not isinstance(start, GAIN_CLASSES[study.law]):
         raise FJRInputError("<api>", "start", f"start gains must be {GAIN_CLASSES[study.law].__name__}")
     start.check_joints(robot.n)
     sets = robot_sets(robot, study)
-    cores = os.cpu_count() or 2
-    pooled = executor is not None or workers > 1
-    threads = max(1, cores // max(1, workers)) if pooled else min(2, cores)
-    problem = TuneProblem(robot, study, start, sets.tuning, threads=threads)
-    space = search_space(study)
-    x_start = vector_from_gains(study, start)
-    res = optimise(problem, space, study.optimiser, study.budget, study.seed, x0=x_start, executor=executor,
-                   workers=max(1, workers), checkpoint=checkpoint, resume=resume, progress=progress,
-                   run_id=f"{study.fingerprint()}:{robot.name}:{hash_robot(robot)}")
-    local = dataclasses.replace(problem, threads=min(2, cores))
-    x_t, _, rep_t, rank = select_certified(local, res.X, res.F, res.x, res.fun)
-    tuned = gains_from_vector(study, start, x_t)
-    held = dataclasses.replace(local, robots=sets.held_out) if sets.held_out else None
-    evals, linear = {}, {}
-    for name, x in (("start", x_start), ("tuned", x_t)):
-        evals[f"{name}/tuning"] = local.evaluate(x[None])
-        linear[f"{name}/tuning"] = rep_t if name == "tuned" else linear_analysis(local, x)
-        if held is not None:
-            evals[f"{name}/held-out"] = held.evaluate(x[None])
-            linear[f"{name}/held-out"] = linear_analysis(held, x)
+    with contextlib.ExitStack() as stack:
+        if engine is None:
+            engine = external_engine(executor, max(1, workers)) if executor is not None else \
+                stack.enter_context(open_engine(workers, scheduler))
+        res, problem = _search(robot, study, start, sets, engine, checkpoint, resume, progress, chunks)
+        cores = os.cpu_count() or 2
+        local = dataclasses.replace(problem, threads=min(2, cores))
+        x_t, _, rep_t, rank = select_certified(local, res.X, res.F, res.x, res.fun)
+        tuned = gains_from_vector(study, start, x_t)
+        x_start = vector_from_gains(study, start)
+        evals, linear, robust = {}, {}, {}
+        for name, x, g in (("start", x_start, start), ("tuned", x_t, tuned)):
+            evals[f"{name}/tuning"] = local.evaluate(x[None])
+            linear[f"{name}/tuning"] = rep_t if name == "tuned" else linear_analysis(local, x)
+            if sets.held_out:
+                rob = evaluate_robustness(robot, study, gains_from_vector(study, start, x), sets.held_out, engine,
+                                          label=name, chunks=chunks)
+                robust[name] = rob
+                evals[f"{name}/held-out"] = rob.evaluation
+                linear[f"{name}/held-out"] = linear_analysis(dataclasses.replace(local, robots=sets.held_out), x)
     return TuneOutcome(study, sets, start, tuned, x_start, x_t, evals, linear, res, rank,
-                       time.perf_counter() - t0)
+                       time.perf_counter() - t0, robust)
+
+
+def _search(robot: RobotDescription, study: Study, start: LawGains, sets: RobotSets, engine: Engine,
+            checkpoint: str | Path | None, resume: bool, progress: bool,
+            chunks: int | None) -> tuple[OptimResult, TuneProblem]:
+    """The global search (and polish) on the tuning set through ``engine``."""
+    problem = TuneProblem(robot, study, start, sets.tuning, threads=engine.threads)
+    space = search_space(study)
+    pop = population_size(study.optimiser, study.dimension)
+    k = chunks or chunk_count(pop, len(sets.tuning) * len(study.scenarios), study.scenarios[0].ticks, engine.slots)
+    try:
+        res = optimise(problem, space, study.optimiser, study.budget, study.seed,
+                       x0=vector_from_gains(study, start), executor=engine.executor, workers=k,
+                       checkpoint=checkpoint, resume=resume, progress=progress,
+                       run_id=f"{study.fingerprint()}:{robot.name}:{hash_robot(robot)}")
+    except ExecutorLost as exc:
+        raise ExecutorLost(engine.label, exc.field, exc.reason) from None
+    return res, problem
 
 
 def hash_robot(robot: RobotDescription) -> str:
@@ -175,6 +209,8 @@ def outcome_summary(o: TuneOutcome) -> list[str]:
         lines.append(f"objective on the held-out set ({len(o.sets.held_out)} robots, never seen by the search): "
                      f"start {float(ev['start/held-out'].objective[0]):.4g} -> tuned "
                      f"{float(ev['tuned/held-out'].objective[0]):.4g}  ({100 * o.improvement('held-out'):.1f} % better)")
+    if o.robustness:
+        lines += ["held-out " + line for line in limits_lines(list(o.robustness.values()))]
     cert = o.linear["tuned/tuning"].certificate
     bound = s.objective.min_decay_rate
     if cert.certified:
