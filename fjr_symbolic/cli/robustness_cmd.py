@@ -1,0 +1,105 @@
+"""``fjr robustness``: Monte-Carlo of given gains over a population of robots x a study's scenarios.
+
+The population is ``--count`` robots drawn from the study's uncertainty box (the held-out
+stream of its seed: robot ``i`` is the ``i``-th held-out robot of ``fjr tune``), or the
+robot files of ``--robots``.  Prints, per index, scenario and joint, the quantiles and the
+worst case over the robots, the fraction meeting the study's limits
+(:mod:`fjr_symbolic.tune.robustness`) and the failing robots; ``--json`` and ``--plot``
+write the same to files; ``--compare GAINS2`` runs a second gains file on the same robots.
+Runs in this process, a local pool (``--workers``) or on Dask (``--scheduler``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from fjr_symbolic.cli.common import add_robot_args, load_inputs, report_backend
+from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.gains import LawName, load_gains
+from fjr_symbolic.robot import load_robot
+from fjr_symbolic.tune import (Limits, describe, draw_population, evaluate_robustness, failing_lines, limits_lines,
+                               load_study, open_engine, parse_limit, parse_scheduler, plot_robustness, study_for_law,
+                               summary_table, write_robustness_json)
+
+CLI = "<command line>"
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``robustness`` subcommand."""
+    p = sub.add_parser("robustness", help="Monte-Carlo of gains over many perturbed robots x the study's scenarios",
+                       description="Simulates the gains on a population of robots drawn from the study's uncertainty "
+                                   "box (or given as files) in every scenario of the study; reports the "
+                                   "distribution of every index per joint, the fraction meeting the study's limits "
+                                   "and the robots that fail.")
+    add_robot_args(p, gains=True)
+    p.add_argument("--study", metavar="FILE", help="study file (TOML): scenarios, uncertainty, limits; default: "
+                                                   "the shipped study (tuning/paper_2dof.toml)")
+    p.add_argument("--law", choices=[law.value for law in LawName], help="law to evaluate (default: the study's)")
+    who = p.add_mutually_exclusive_group()
+    who.add_argument("--count", type=int, default=200, help="robots drawn from the study's uncertainty (default 200)")
+    who.add_argument("--robots", metavar="FILE", nargs="+", help="robot files (TOML) instead of drawn robots")
+    p.add_argument("--seed", type=int, help="seed of the drawn robots (default: the study's)")
+    p.add_argument("--compare", metavar="GAINS2", help="a second gains file, run on the same robots")
+    p.add_argument("--limit", metavar="INDEX=V[,V...]", action="append", default=[],
+                   help="an upper bound per joint on amp, e_ss [rad], t_s [s], overshoot [%%] or chatter [Nm/s] "
+                        "(repeatable); the study's saturation and decay-rate limits always apply")
+    p.add_argument("--workers", type=int, default=1, help="K > 1: a local process pool of K (default 1: this process)")
+    p.add_argument("--scheduler", metavar="ADDR", help="tcp://HOST:PORT or local:N (Dask; the 'cluster' extra)")
+    p.add_argument("--json", metavar="FILE", help="write the summary (every failing robot included) as JSON")
+    p.add_argument("--plot", metavar="FILE", help="histogram and CDF of every index per joint (PNG)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the Monte-Carlo; returns the exit status (0 also when robots fail: it is a report)."""
+    robot, gainset = load_inputs(args)
+    study = load_study(args.study)
+    if args.seed is not None:
+        if args.seed < 0:
+            raise FJRInputError(CLI, "--seed", f"must be >= 0, got {args.seed}")
+        study = study.with_overrides(seed=args.seed)
+    if args.law:
+        study = study_for_law(study, args.law)
+    if args.workers < 1:
+        raise FJRInputError(CLI, "--workers", f"must be >= 1, got {args.workers}")
+    for opt in ("json", "plot"):
+        path = getattr(args, opt)
+        if path and not Path(path).resolve().parent.exists():
+            raise FJRInputError(CLI, f"--{opt}", f"directory {Path(path).parent} does not exist")
+    limits = Limits.from_study(study, [parse_limit(t, robot.n) for t in args.limit])
+    scheduler = parse_scheduler(args.scheduler) if args.scheduler else None
+    if args.robots:
+        robots = tuple(load_robot(p) for p in args.robots)
+        origin = f"{len(robots)} robot files"
+    else:
+        robots = draw_population(robot, study, args.count)
+        origin = f"{len(robots)} robots drawn from the uncertainty of study {study.name!r} (seed {study.seed})"
+    sets = [(Path(args.gains).name if args.gains else "paper gains", gainset)]
+    if args.compare:
+        sets.append((Path(args.compare).name, load_gains(args.compare)))
+    report_backend()
+    t0 = time.perf_counter()
+    results = []
+    with open_engine(args.workers, scheduler) as engine:
+        for line in describe(engine):
+            print(line, file=sys.stderr)
+        for label, gs in sets:
+            results.append(evaluate_robustness(robot, study, gs.for_law(study.law, robot.n), robots, engine,
+                                               limits, label=label))
+    seconds = time.perf_counter() - t0
+    lines = [f"# fjr robustness: {study.law.value} on {origin} x {len(study.scenarios)} scenarios "
+             f"({', '.join(sc.name for sc in study.scenarios)}), {seconds:.1f} s", "", *limits_lines(results), "",
+             summary_table(results), ""]
+    for res in results:
+        lines.append(f"failing robots with {res.label}: {len(res.failures)} of {len(res.robots)}")
+        lines += failing_lines(res)
+    print("\n".join(lines))
+    if args.json:
+        print(f"summary written to {write_robustness_json(results, args.json)}")
+    if args.plot:
+        print(f"plot written to {plot_robustness(results, args.plot)}")
+    return 0
+
