@@ -178,14 +178,16 @@ def _dask_imports() -> tuple[object, object]:
 def _quiet_distributed() -> Iterator[None]:
     """Dask's own log lines (tracebacks on a lost connection, restarts) are kept off stderr:
     the run reports what happened in one line."""
-    log = logging.getLogger("distributed")
-    level, propagate = log.level, log.propagate
-    log.setLevel(logging.CRITICAL + 1)
+    names = ["distributed", *(n for n in logging.root.manager.loggerDict if n.startswith("distributed."))]
+    loggers = [logging.getLogger(n) for n in names]
+    levels = [log.level for log in loggers]
+    for log in loggers:
+        log.setLevel(logging.CRITICAL + 1)
     try:
         yield
     finally:
-        log.setLevel(level)
-        log.propagate = propagate
+        for log, level in zip(loggers, levels):
+            log.setLevel(level)
 
 
 def _close_quietly(*things: object) -> None:
