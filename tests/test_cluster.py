@@ -68,7 +68,7 @@ def test_scheduler_addresses() -> None:
 
 @pytest.mark.parametrize(("args", "want"), [
     ((65, 6, 3000, 2), 2),          # the shipped study: one chunk per slot
-    ((65, 6, 3000, 64), 11),        # never below MIN_CHUNK_TICKS of simulation per chunk
+    ((65, 6, 3000, 64), 9),        # never below MIN_CHUNK_TICKS of simulation per chunk
     ((16, 4, 400, 2), 1),           # the tiny study: one chunk is already small
     ((3, 1000, 3000, 8), 3),        # never more chunks than candidates
 ])

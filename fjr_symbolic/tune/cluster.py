@@ -33,9 +33,9 @@ never silent.
 
 Chunk sizing.  :func:`chunk_count`: one chunk per slot (every worker busy, one scheduling
 round trip per population), never fewer than :data:`MIN_CHUNK_TICKS` simulated ticks per
-chunk: a Dask round trip costs a few milliseconds (``benchmarks/bench_cluster.py``
-measures it), a chunk of that many ticks about 0.3 s of one core, so scheduling stays
-below 5 % of the run.
+chunk: Dask's scheduling costs 10-25 ms per population (``benchmarks/bench_cluster.py``
+measures it), a chunk of that many ticks 0.2-0.4 s of one core, so scheduling stays below
+5 % of the run.  Chunks split candidates (the search) or robots (:mod:`~fjr_symbolic.tune.robustness`).
 """
 
 from __future__ import annotations
@@ -54,9 +54,10 @@ from fjr_symbolic.errors import FJRInputError
 
 CLI = "<command line>"
 
-MIN_CHUNK_TICKS = 100_000
-"""Fewest simulated control periods (runs x ticks) in one chunk [-]: about 0.3 s of one core
-on this machine's compiled 2-joint simulator, against a few ms of Dask scheduling."""
+MIN_CHUNK_TICKS = 120_000
+"""Fewest simulated control periods (runs x ticks) in one chunk [-]: 0.2-0.4 s of one core of
+this machine's compiled 2-joint simulator (more when the machine is loaded), against 10-25 ms
+of Dask scheduling per population (``benchmarks/bench_cluster.py``): under 5 %."""
 
 CONNECT_TIMEOUT = 30.0
 """Seconds to reach a ``tcp://`` scheduler and to wait for its first worker [s]."""

@@ -122,9 +122,22 @@ def draw_population(robot: RobotDescription, study: Study, count: int) -> tuple[
     return robot_sets(robot, dataclasses.replace(study, uncertainty=unc)).held_out
 
 
+BATCH_RUNS = 64
+"""Runs per simulator call of the Monte-Carlo [-].  Every call has exactly this many columns
+(the last group of robots is padded with copies of its last robot, dropped afterwards): the
+mapped horizon is built once per process and size (building it costs ~5 ms per column,
+:func:`fjr_symbolic.sim.batch.mapped`), so a varying last batch would cost more than its runs."""
+
+
 def _chunk(problem: TuneProblem, G: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """Indexes and decay rates of gain vectors ``G`` on the chunk's robots (runs on a worker)."""
-    return problem.simulate(G), problem.decay_rates(G)
+    R, S = len(problem.robots), len(problem.study.scenarios)
+    per_call = max(1, BATCH_RUNS // S)
+    padded = -(-R // per_call) * per_call
+    robots = problem.robots + (problem.robots[-1],) * (padded - R)
+    sim = dataclasses.replace(problem, robots=robots, max_batch=per_call * S)
+    ind = {k: v[:, :R] for k, v in sim.simulate(G).items()}
+    return ind, problem.decay_rates(G)
 
 
 @dataclass(frozen=True, eq=False)
@@ -359,12 +372,18 @@ def plot_robustness(results: Sequence[Robustness], path: str | Path) -> Path:
         for j in range(n):
             ax = axes[row][j]
             cdf = ax.twinx()
+            pooled = np.concatenate([res.values(k)[:, :, j].ravel() for res in results])
+            finite_all = pooled[np.isfinite(pooled)]
+            bins = np.histogram_bin_edges(finite_all, bins=30) if finite_all.size else 30
             for c, res in enumerate(results):
                 v = res.values(k)[:, :, j].ravel()
                 finite = v[np.isfinite(v)]
                 colour = f"C{c}"
                 if finite.size:
-                    ax.hist(finite, bins=30, color=colour, alpha=0.35, label=res.label)
+                    ax.hist(finite, bins=bins, color=colour, alpha=0.35, label=res.label)
+                if finite.size < v.size:
+                    ax.text(0.02, 0.92 - 0.1 * c, f"{res.label}: {100 * (1 - finite.size / v.size):.0f} % never",
+                            transform=ax.transAxes, fontsize=7, color=colour)
                 xs = np.sort(v)
                 ys = np.arange(1, xs.size + 1) / xs.size
                 cdf.step(np.where(np.isfinite(xs), xs, np.nan), ys, where="post", color=colour, lw=1.2)
