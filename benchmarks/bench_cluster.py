@@ -120,18 +120,21 @@ def main() -> None:
              else ""))
     by = {r[0]: r for r in rows}
     t_cand = by["Dask LocalCluster, 1 worker"][6]      # s of one slot per candidate (in-worker compute)
-    t_over = by["Dask LocalCluster, 2 workers"][7]     # s of scheduling per generation (wall - compute)
-    t_chunk = MIN_CHUNK_TICKS / (runs * ticks) * t_cand
+    t_over = by["Dask LocalCluster, 1 worker"][7]      # s of scheduling per generation (wall - compute, 1 worker:
+    t_chunk = MIN_CHUNK_TICKS / (runs * ticks) * t_cand  # no imbalance between chunks in it)
     print(f"  Dask round trip of an empty task: {rt_ms:.1f} ms; a chunk of MIN_CHUNK_TICKS = {MIN_CHUNK_TICKS} ticks "
           f"~ {t_chunk:.2f} s of one slot (round trip / chunk = {100 * rt_ms / 1e3 / t_chunk:.1f} %)")
-    print(f"  measured: one candidate on one slot {1e3 * t_cand:.0f} ms of compute; scheduling of a 2-worker "
-          f"generation {1e3 * t_over:.0f} ms")
-    print("\n  predicted for N machines of 2 worker slots (this study; T_gen = T_sched + ceil(65 / chunks) t_cand):")
-    for n in (1, 2, 4, 8, 16, 32):
-        chunks = chunk_count(pop, runs, ticks, 2 * n)
-        t_gen = t_over + math.ceil(pop / chunks) * t_cand
-        print(f"    N = {n:>2}: {chunks:>3} chunks, {pop / t_gen:7.1f} candidates/s ({t_cand * pop / t_gen:5.1f} x one "
-              f"slot), scheduling {100 * t_over / t_gen:.1f} % of the run")
+    print(f"  measured: one candidate on one slot {1e3 * t_cand:.0f} ms of compute; scheduling per generation "
+          f"{1e3 * t_over:.0f} ms (1 worker), {1e3 * by['Dask LocalCluster, 2 workers'][7]:.0f} ms (2 workers, "
+          "with the imbalance of two chunks on a loaded machine)")
+    for name, rpc in ((f"this study ({runs} runs per candidate)", runs), ("500 robots x 10 scenarios", 5000)):
+        print(f"\n  predicted for N machines of 2 worker slots, {name}: T_gen = T_sched + ceil(65 / chunks) t_cand")
+        tc = t_cand * rpc / runs
+        for n in (1, 2, 4, 8, 16, 32):
+            chunks = chunk_count(pop, rpc, ticks, 2 * n)
+            t_gen = t_over + math.ceil(pop / chunks) * tc
+            print(f"    N = {n:>2}: {chunks:>3} chunks, {pop / t_gen:9.2f} candidates/s ({tc * pop / t_gen:5.1f} x one "
+                  f"slot), scheduling {100 * t_over / t_gen:.1f} % of the run")
 
 if __name__ == "__main__":
     main()

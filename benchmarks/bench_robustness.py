@@ -80,7 +80,7 @@ def main() -> None:
         same = all(np.array_equal(v, res.evaluation.indexes[k]) for k, v in base.items())
         print(f"  {label:<34}{t_draw + t_run:>9.1f}{args.count * len(study.scenarios) / t_run:>9.0f}"
               f"{per * args.count / t_run:>8.1f}x{'yes' if same else 'NO':>11}")
-    print(f"  (seconds include drawing the robots; target: 1,000 robots x 2 scenarios under 120 s)")
+    print("  (seconds include drawing the robots; target: 1,000 robots x 2 scenarios under 120 s)")
     print(f"  load average after: {os.getloadavg()[0]:.2f} (before {load0:.2f})"
           + ("  -- measured on a LOADED machine" if max(load0, os.getloadavg()[0]) > (os.cpu_count() or 2) else ""))
     print("\n" + "\n".join(limits_lines([ref])))

@@ -22,7 +22,16 @@ from fjr_symbolic.cli import main
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import paper_gains
 from fjr_symbolic.robot import RobotDescription
-from fjr_symbolic.tune import EngineKind, Study, TuneOutcome, chunk_count, load_study, open_engine, parse_scheduler, tune
+from fjr_symbolic.tune import (
+    EngineKind,
+    Study,
+    TuneOutcome,
+    chunk_count,
+    load_study,
+    open_engine,
+    parse_scheduler,
+    tune,
+)
 
 distributed = pytest.importorskip("distributed")
 
@@ -68,7 +77,7 @@ def test_scheduler_addresses() -> None:
 
 @pytest.mark.parametrize(("args", "want"), [
     ((65, 6, 3000, 2), 2),          # the shipped study: one chunk per slot
-    ((65, 6, 3000, 64), 9),        # never below MIN_CHUNK_TICKS of simulation per chunk
+    ((65, 6, 3000, 64), 5),        # never below MIN_CHUNK_TICKS of simulation per chunk
     ((16, 4, 400, 2), 1),           # the tiny study: one chunk is already small
     ((3, 1000, 3000, 8), 3),        # never more chunks than candidates
 ])
@@ -105,7 +114,7 @@ def test_same_gains_in_process_pool_and_dask(robot2: RobotDescription, study: St
 
 def _batches(path: Path) -> int:
     with contextlib.suppress(OSError, ValueError, KeyError), np.load(path) as d:
-        return int(len(d["sizes"]))
+        return len(d["sizes"])
     return 0
 
 

@@ -14,8 +14,16 @@ from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import LawGains, paper_gains, save_gains
 from fjr_symbolic.robot import RobotDescription
 from fjr_symbolic.sim import Simulator
-from fjr_symbolic.tune import (Limits, Study, draw_population, evaluate_robustness, load_study, open_engine,
-                               parse_limit, robot_sets)
+from fjr_symbolic.tune import (
+    Limits,
+    Study,
+    draw_population,
+    evaluate_robustness,
+    load_study,
+    open_engine,
+    parse_limit,
+    robot_sets,
+)
 from fjr_symbolic.tune.perturb import PARAM_FIELDS
 from fjr_symbolic.tune.robustness import QUANTILES
 

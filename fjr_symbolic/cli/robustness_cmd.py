@@ -20,9 +20,22 @@ from fjr_symbolic.cli.common import add_robot_args, load_inputs, report_backend
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import LawName, load_gains
 from fjr_symbolic.robot import load_robot
-from fjr_symbolic.tune import (Limits, describe, draw_population, evaluate_robustness, failing_lines, limits_lines,
-                               load_study, open_engine, parse_limit, parse_scheduler, plot_robustness, study_for_law,
-                               summary_table, write_robustness_json)
+from fjr_symbolic.tune import (
+    Limits,
+    describe,
+    draw_population,
+    evaluate_robustness,
+    failing_lines,
+    limits_lines,
+    load_study,
+    open_engine,
+    parse_limit,
+    parse_scheduler,
+    plot_robustness,
+    study_for_law,
+    summary_table,
+    write_robustness_json,
+)
 
 CLI = "<command line>"
 

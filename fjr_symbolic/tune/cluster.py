@@ -34,7 +34,7 @@ never silent.
 Chunk sizing.  :func:`chunk_count`: one chunk per slot (every worker busy, one scheduling
 round trip per population), never fewer than :data:`MIN_CHUNK_TICKS` simulated ticks per
 chunk: Dask's scheduling costs 10-25 ms per population (``benchmarks/bench_cluster.py``
-measures it), a chunk of that many ticks 0.2-0.4 s of one core, so scheduling stays below
+measures it), a chunk of that many ticks 0.3-0.6 s of one core, so scheduling stays below
 5 % of the run.  Chunks split candidates (the search) or robots (:mod:`~fjr_symbolic.tune.robustness`).
 """
 
@@ -54,10 +54,10 @@ from fjr_symbolic.errors import FJRInputError
 
 CLI = "<command line>"
 
-MIN_CHUNK_TICKS = 120_000
-"""Fewest simulated control periods (runs x ticks) in one chunk [-]: 0.2-0.4 s of one core of
-this machine's compiled 2-joint simulator (more when the machine is loaded), against 10-25 ms
-of Dask scheduling per population (``benchmarks/bench_cluster.py``): under 5 %."""
+MIN_CHUNK_TICKS = 200_000
+"""Fewest simulated control periods (runs x ticks) in one chunk [-]: 0.3-0.6 s of one core of
+this machine's compiled 2-joint simulator (the more, the more loaded the machine), against
+10-25 ms of Dask scheduling per population (``benchmarks/bench_cluster.py``): under 5 %."""
 
 CONNECT_TIMEOUT = 30.0
 """Seconds to reach a ``tcp://`` scheduler and to wait for its first worker [s]."""
