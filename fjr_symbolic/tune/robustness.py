@@ -291,7 +291,10 @@ def evaluate_robustness(robot: RobotDescription, study: Study, gains: LawGains, 
     runs = len(study.scenarios)
     ticks = study.scenarios[0].ticks
     k = chunks or chunk_count(len(robots), runs, ticks, engine.slots if engine is not None else 1)
-    parts = [p for p in np.array_split(np.arange(len(robots)), min(k, len(robots))) if p.size]
+    per_call = max(1, BATCH_RUNS // runs)          # robots per simulator call; chunks are whole calls
+    blocks = [np.arange(lo, min(lo + per_call, len(robots))) for lo in range(0, len(robots), per_call)]
+    edges = np.linspace(0, len(blocks), min(k, len(blocks)) + 1).round().astype(int)
+    parts = [np.concatenate(blocks[a:b]) for a, b in zip(edges[:-1], edges[1:]) if b > a]
     problems = [TuneProblem(robot, study, gains, tuple(robots[i] for i in p), threads=threads) for p in parts]
     if engine is None or engine.executor is None or engine.kind is EngineKind.IN_PROCESS:
         outs = [_chunk(p, G) for p in problems]
