@@ -25,6 +25,7 @@ from fjr_symbolic.tune import (
     robot_sets,
 )
 from fjr_symbolic.tune.perturb import PARAM_FIELDS
+from fjr_symbolic.tune.run import HELD_OUT_CERTIFIED, outcome_summary, tune
 from fjr_symbolic.tune.robustness import QUANTILES
 
 TUNING = Path(__file__).resolve().parents[1] / "tuning"
@@ -189,3 +190,19 @@ def _robot_toml(r: RobotDescription) -> str:
         lines += ["[sensors]", f"motor_counts_per_rev = {list(r.sensors.motor_counts_per_rev)}",
                   f"link_counts_per_rev = {list(r.sensors.link_counts_per_rev)}"]
     return "\n".join(lines) + "\n"
+
+
+@pytest.mark.slow
+@pytest.mark.needs_cc
+def test_tune_held_out_is_the_monte_carlo(robot2: RobotDescription, tiny: Study, start: LawGains) -> None:
+    """40 held-out robots: the held-out evaluation of tune() is evaluate_robustness on them (same bits),
+    its summary gives the fraction meeting the limits, and the LMI is over the first 16 only."""
+    study = dataclasses.replace(tiny, uncertainty=dataclasses.replace(tiny.uncertainty, held_out_robots=40))
+    out = tune(robot2, study, start, progress=False)
+    rob = out.robustness["tuned"]
+    assert len(rob.robots) == 40 and rob.robots == tuple(r.name for r in out.sets.held_out)
+    direct = evaluate_robustness(robot2, study, out.tuned, out.sets.held_out, chunks=5)
+    assert np.array_equal(direct.evaluation.objective, out.evaluations["tuned/held-out"].objective)
+    assert out.linear["tuned/held-out"].spectral_rates.shape == (HELD_OUT_CERTIFIED,)
+    text = "\n".join(outcome_summary(out))
+    assert "held-out tuned: " in text and "of 40 robots meet every limit" in text and "first 16 of the 40" in text

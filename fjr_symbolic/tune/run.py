@@ -41,6 +41,12 @@ from fjr_symbolic.tune.space import gains_from_vector, search_bounds, vector_fro
 from fjr_symbolic.tune.study import Study
 
 
+HELD_OUT_CERTIFIED = 16
+"""Held-out robots in the held-out LMI certificate [-]: the first 16.  The common Lyapunov LMI
+grows with the robots (300 robots: about 6 minutes of cvxpy on this machine); every held-out
+robot's own slowest decay rate is checked by the Monte-Carlo (:mod:`fjr_symbolic.tune.robustness`)."""
+
+
 @dataclass(frozen=True, eq=False)
 class TuneOutcome:
     """Everything a tuning run found, for the gains file, the table and the plots."""
@@ -167,7 +173,8 @@ def tune(robot: RobotDescription, study: Study, start: LawGains, checkpoint: str
                                           label=name, chunks=chunks)
                 robust[name] = rob
                 evals[f"{name}/held-out"] = rob.evaluation
-                linear[f"{name}/held-out"] = linear_analysis(dataclasses.replace(local, robots=sets.held_out), x)
+                certified = sets.held_out[:HELD_OUT_CERTIFIED]
+                linear[f"{name}/held-out"] = linear_analysis(dataclasses.replace(local, robots=certified), x)
     return TuneOutcome(study, sets, start, tuned, x_start, x_t, evals, linear, res, rank,
                        time.perf_counter() - t0, robust)
 
@@ -211,6 +218,9 @@ def outcome_summary(o: TuneOutcome) -> list[str]:
                      f"{float(ev['tuned/held-out'].objective[0]):.4g}  ({100 * o.improvement('held-out'):.1f} % better)")
     if o.robustness:
         lines += ["held-out " + line for line in limits_lines(list(o.robustness.values()))]
+        if len(o.sets.held_out) > HELD_OUT_CERTIFIED:
+            lines.append(f"held-out certificates below are over the first {HELD_OUT_CERTIFIED} of the "
+                         f"{len(o.sets.held_out)} held-out robots (each robot's decay rate is checked above)")
     cert = o.linear["tuned/tuning"].certificate
     bound = s.objective.min_decay_rate
     if cert.certified:
