@@ -103,6 +103,11 @@ def test_same_gains_in_process_pool_and_dask(robot2: RobotDescription, study: St
         assert engine.slots == 2 and engine.kind is EngineKind.DASK_LOCAL and "127.0.0.1" in engine.label
         assert engine.backends and all("compiled C" in line for line in engine.backends)
         dask = tune(robot2, study, start, chunks=2, progress=False, engine=engine)
+        builds = {}
+        for _ in range(12):
+            pid, misses = engine.executor.submit(_simulators_built).result()
+            builds[pid] = misses
+    assert len(builds) == 2 and set(builds.values()) == {1}   # each worker process built its simulator once
     for other in (pooled, dask):
         assert np.array_equal(other.x_tuned, reference.x_tuned)
         assert np.array_equal(other.result.F, reference.result.F)   # every objective value, bit for bit
@@ -110,6 +115,37 @@ def test_same_gains_in_process_pool_and_dask(robot2: RobotDescription, study: St
         for key in ("start", "tuned"):
             assert np.array_equal(other.robustness[key].evaluation.objective,
                                   reference.robustness[key].evaluation.objective)
+
+
+def _simulators_built() -> tuple[int, int]:
+    """(pid, simulators this worker process built): the misses of TuneProblem's per-process cache."""
+    from fjr_symbolic.tune.objective import _simulator
+
+    return os.getpid(), _simulator.cache_info().misses
+
+
+@pytest.mark.slow
+@pytest.mark.needs_cc
+def test_worker_without_a_compiler_says_so_and_falls_back(robot2: RobotDescription, study: Study,
+                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    """A worker whose C compiler does not work ($CC=/bin/false) reports INTERPRETED and gives the same numbers."""
+    from fjr_symbolic.tune import draw_population, evaluate_robustness
+
+    start = paper_gains(2).for_law(study.law)
+    robots = draw_population(robot2, study, 4)
+    here = evaluate_robustness(robot2, study, start, robots)
+    monkeypatch.setenv("CC", "/bin/false")               # inherited by the worker processes
+    with time_limit(120), open_engine(scheduler="local:1") as engine:
+        assert len(engine.backends) == 1 and "1 worker: simulator backend: INTERPRETED" in engine.backends[0]
+        there = evaluate_robustness(robot2, study, start, robots, engine)
+    for k, v in here.evaluation.indexes.items():
+        np.testing.assert_allclose(there.evaluation.indexes[k], v, rtol=1e-12, atol=1e-15, err_msg=k)
+
+
+def test_cli_refuses_a_bad_scheduler(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["tune", "--study", str(TINY), "--quiet", "--no-plot", "--scheduler", "local:0"]) == 2
+    err = capsys.readouterr().err
+    assert "--scheduler" in err and "Traceback" not in err
 
 
 def _batches(path: Path) -> int:

@@ -26,7 +26,7 @@ Compiled simulator on a worker.  Each worker process builds its simulator once
 the disk cache ``$FJR_CACHE_DIR`` keyed as on the client (robot, law, structure, sources,
 CasADi version, compiler); a worker that misses it compiles once (about a minute), then
 loads it.  A worker *without* a C compiler falls back to CasADi's interpreted backend: the
-same expressions, about 10x slower, results equal to rounding but not bit for bit.
+same expressions, about 10x slower, the same numbers (tested to 1e-12, not promised bit for bit).
 :func:`open_engine` asks every worker which backend it has and reports it
 (:attr:`Engine.backends`, printed by ``fjr tune``/``fjr robustness``), so a slow worker is
 never silent.
