@@ -26,6 +26,8 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_codegen.py
 	$(PY) benchmarks/bench_verify.py
 	$(PY) benchmarks/bench_tune.py
+	$(PY) benchmarks/bench_cluster.py
+	$(PY) benchmarks/bench_robustness.py
 
 codegen: $(STAMP)
 	$(VENV)/bin/fjr codegen --out codegen/nankai_2dof

@@ -5,6 +5,13 @@ from the start gains), a Markdown report next to it (``<out>.md``: paper vs tune
 tuning and held-out sets, certified decay rates, modes) and the step-response plots
 (``<out>.png``, and ``<out>.<law>.png`` for ``--compare``).  The checkpoint is
 ``<out>.<law>.ckpt.npz``; ``--resume`` continues it.
+
+``--workers K`` evaluates on a local process pool, ``--scheduler local:N`` on a Dask
+LocalCluster started for the run (127.0.0.1 only), ``--scheduler tcp://HOST:PORT`` on a
+running Dask cluster (:mod:`fjr_symbolic.tune.cluster`); the gains do not depend on which.
+stderr names the engine and each worker's simulator backend; a scheduler lost mid-run ends
+the run with one line (exit 2), after which ``--resume`` continues from the checkpoint.
+The held-out robots are evaluated by the Monte-Carlo of ``fjr robustness`` on the same engine.
 """
 
 from __future__ import annotations
