@@ -136,8 +136,9 @@ def _chunk(problem: TuneProblem, G: np.ndarray) -> tuple[dict[str, np.ndarray], 
     padded = -(-R // per_call) * per_call
     robots = problem.robots + (problem.robots[-1],) * (padded - R)
     sim = dataclasses.replace(problem, robots=robots, max_batch=per_call * S)
-    ind = {k: v[:, :R] for k, v in sim.simulate(G).items()}
-    return ind, problem.decay_rates(G)
+    full = sim.simulate(G)
+    assert isinstance(full, dict)
+    return {k: v[:, :R] for k, v in full.items()}, problem.decay_rates(G)
 
 
 @dataclass(frozen=True, eq=False)
@@ -199,7 +200,7 @@ class Robustness:
 
     def to_json(self) -> dict[str, object]:
         """JSON-ready summary (``inf`` as ``null``)."""
-        return _finite({"study": self.study.name, "gains": self.label, "robots": len(self.robots),
+        out = _finite({"study": self.study.name, "gains": self.label, "robots": len(self.robots),
                         "scenarios": [sc.name for sc in self.study.scenarios],
                         "limits": {"saturation_fraction": self.limits.saturation_fraction,
                                    "min_decay_rate": self.limits.min_decay_rate,
@@ -211,6 +212,8 @@ class Robustness:
                                                                   [1 - p for p in QUANTILES], method="inverted_cdf"))}},
                         "saturated_fraction_worst": float(np.max(self.values("saturated_fraction"))),
                         "failing": [{"robot": i, "name": self.robots[i], "reasons": r} for i, r in self.failures]})
+        assert isinstance(out, dict)
+        return out
 
 
 def _finite(obj: object) -> object:
@@ -321,9 +324,12 @@ def summary_table(results: Sequence[Robustness]) -> str:
         cells = [f"{row['index']} [{row['unit']}]", str(row["scenario"]), str(row["joint"])]
         for st in stats:
             r = st[i]
-            cells += [_fmt(v) for v in r["quantiles"].values()] + [_fmt(r["worst"])]  # type: ignore[union-attr]
+            quantiles = r["quantiles"]
+            assert isinstance(quantiles, dict)
+            cells += [_fmt(v) for v in quantiles.values()] + [_fmt(r["worst"])]
+            frac = r["fraction_meeting"]
             if first.limits.thresholds:
-                cells.append("" if r["fraction_meeting"] is None else f"{100 * r['fraction_meeting']:.1f} %")
+                cells.append("" if frac is None else f"{100 * float(frac):.1f} %")  # type: ignore[arg-type]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
