@@ -17,7 +17,8 @@ The search runs in internal coordinates: ``log10`` of a gain flagged log-scale, 
 itself otherwise (:class:`SearchSpace`).  Every population goes through an
 :class:`Evaluator`: split into ``chunks`` pieces, submitted to a
 ``concurrent.futures.Executor`` (a local process pool by default; a Dask
-``client.get_executor()`` or any other Executor works the same), gathered in order, then
+``client.get_executor()``, see :mod:`fjr_symbolic.tune.cluster` and ``tests/test_cluster.py``,
+or any other Executor), gathered in submission order, then
 appended to the checkpoint (``.npz`` written to a temporary file and moved over the
 target with :func:`os.replace`, so a kill leaves the previous complete checkpoint).
 ``resume=True`` replays the stored evaluations: the deterministic search asks for the same
