@@ -104,10 +104,13 @@ def test_same_gains_in_process_pool_and_dask(robot2: RobotDescription, study: St
         assert engine.backends and all("compiled C" in line for line in engine.backends)
         dask = tune(robot2, study, start, chunks=2, progress=False, engine=engine)
         builds = {}
+        addresses = set()
         for _ in range(12):
-            pid, misses = engine.executor.submit(_simulators_built).result()
+            pid, misses, address = engine.executor.submit(_simulators_built).result()
             builds[pid] = misses
+            addresses.add(address)
     assert len(builds) == 2 and set(builds.values()) == {1}   # each worker process built its simulator once
+    assert len(addresses) == 2 and all(a.startswith("tcp://127.0.0.1:") for a in addresses)   # loopback only
     for other in (pooled, dask):
         assert np.array_equal(other.x_tuned, reference.x_tuned)
         assert np.array_equal(other.result.F, reference.result.F)   # every objective value, bit for bit
@@ -117,11 +120,11 @@ def test_same_gains_in_process_pool_and_dask(robot2: RobotDescription, study: St
                                   reference.robustness[key].evaluation.objective)
 
 
-def _simulators_built() -> tuple[int, int]:
-    """(pid, simulators this worker process built): the misses of TuneProblem's per-process cache."""
+def _simulators_built() -> tuple[int, int, str]:
+    """(pid, simulators this worker process built, its address): the misses of TuneProblem's cache."""
     from fjr_symbolic.tune.objective import _simulator
 
-    return os.getpid(), _simulator.cache_info().misses
+    return os.getpid(), _simulator.cache_info().misses, distributed.get_worker().address
 
 
 @pytest.mark.slow

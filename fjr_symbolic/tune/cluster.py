@@ -240,7 +240,8 @@ def open_engine(workers: int = 1, scheduler: SchedulerSpec | str | None = None,
         try:
             if spec.kind is EngineKind.DASK_LOCAL:
                 cluster = LocalCluster(n_workers=spec.workers, threads_per_worker=1, processes=True,  # type: ignore
-                                       host="127.0.0.1", dashboard_address=None, silence_logs=logging.CRITICAL)
+                                       host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL,
+                                       scheduler_kwargs={"dashboard": False})
                 client = Client(cluster, timeout=connect_timeout)  # type: ignore[operator]
             else:
                 client = Client(spec.address, timeout=connect_timeout)  # type: ignore[operator]
