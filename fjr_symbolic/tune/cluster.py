@@ -24,8 +24,8 @@ finished population, ``--resume`` continues).
 Compiled simulator on a worker.  Each worker process builds its simulator once
 (:class:`~fjr_symbolic.tune.objective.TuneProblem` keeps one per process and thread) from
 the disk cache ``$FJR_CACHE_DIR`` keyed as on the client (robot, law, structure, sources,
-CasADi version, compiler); a worker that misses it compiles once (about a minute), then
-loads it.  A worker *without* a C compiler falls back to CasADi's interpreted backend: the
+CasADi version, compiler); a worker that misses it compiles once (about 1 s for 2 joints),
+then loads it.  A worker *without* a C compiler falls back to CasADi's interpreted backend: the
 same expressions, about 10x slower, the same numbers (tested to 1e-12, not promised bit for bit).
 :func:`open_engine` asks every worker which backend it has and reports it
 (:attr:`Engine.backends`, printed by ``fjr tune``/``fjr robustness``), so a slow worker is
