@@ -5,6 +5,7 @@ stopped mid-run ends ``fjr tune`` with one line and ``--resume`` finishes to the
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import signal
 import socket
@@ -239,3 +240,17 @@ def test_scheduler_stopped_then_resume(tmp_path: Path, study: Study, capsys: pyt
         assert main(["tune", "--study", str(TINY), "--budget", str(BUDGET), "--out", str(ref), "--quiet",
                      "--no-plot", "--workers", "1"]) == 0
     assert out.read_text() == ref.read_text()
+
+
+@pytest.mark.slow
+@pytest.mark.needs_cc
+def test_robustness_cli_on_dask_matches_this_process(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    here, there = tmp_path / "here.json", tmp_path / "there.json"
+    args = ["robustness", "--study", str(TINY), "--count", "12", "--limit", "amp=1e-3"]
+    assert main([*args, "--json", str(here)]) == 0
+    with time_limit(120):
+        assert main([*args, "--json", str(there), "--scheduler", "local:2"]) == 0
+    err = capsys.readouterr().err
+    assert "LocalCluster on 127.0.0.1, 2 workers" in err and "2 workers: simulator backend" in err
+    a, b = (json.loads(p.read_text())["results"][0] for p in (here, there))
+    assert a["stats"] == b["stats"] and a["failing"] == b["failing"] and a["fraction_meeting"] == b["fraction_meeting"]
