@@ -31,6 +31,8 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_verify.py
 	$(PY) benchmarks/bench_tune.py
 	$(PY) benchmarks/bench_target.py
+	$(PY) benchmarks/bench_cluster.py
+	$(PY) benchmarks/bench_robustness.py
 
 codegen: $(STAMP)
 	$(VENV)/bin/fjr codegen --out codegen/nankai_2dof
