@@ -1,0 +1,338 @@
+"""The tuning panel: gain sliders, set point, disturbance and encoder switches, and the live figure.
+
+Every change re-runs the compiled closed loop (:class:`fjr_symbolic.sim.Simulator`, one per
+law x sensor model, built once and reused: only the gains, set point and disturbance inputs
+change), recomputes the paper's indexes (section 5) and the slowest modes of the law's
+sampled loop linearised at its equilibrium (51) (:func:`fjr_symbolic.sim.linear_step`,
+cached per process), puts the new data into the existing lines and redraws the figure once.
+
+The panel is an ordinary object, so the callback can be driven without a browser::
+
+    panel = TuningPanel(robot, paper_gains(2), compare=LawName.PBC)
+    panel.set("Kp[1]", 40.0)                 # what a slider move does
+    panel.last_result, panel.indexes, panel.modes, panel.figure, panel.last_seconds
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import replace
+from importlib import resources
+from pathlib import Path
+
+import ipywidgets as widgets
+import numpy as np
+
+from fjr_symbolic.checks import API
+from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.gains import GainSet, LawGains, LawName, load_gains, paper_gains, save_gains
+from fjr_symbolic.interactive.controls import SliderSpec, gains_with, slider_specs, value_of
+from fjr_symbolic.interactive.view import LAW_TITLES, PanelFigure, finite_run, indexes_html, modes_html
+from fjr_symbolic.metrics import RunMetrics
+from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.sim import (Backend, Case, Mode, Scenario, SimResult, Simulator, gain_vector, linear_step, modes,
+                              plant_parameters)
+from fjr_symbolic.tune import Study, default_study_path, load_study, study_for_law
+
+SET_POINT_RANGE = (-1.5, 1.5)
+"""Range of the set-point sliders [rad]."""
+
+
+def shipped_tuned_gains_path() -> Path:
+    """The tuned gains of the built-in robot (package data; the same file as ``tuning/paper_2dof_tuned_gains.toml``)."""
+    return Path(str(resources.files("fjr_symbolic") / "data" / "gains" / "paper_2dof_tuned.toml"))
+
+
+def _study_for(robot: RobotDescription, law: LawName) -> Study | None:
+    """The shipped study, for ``law``, when it is a study of a robot with as many joints."""
+    study = load_study(default_study_path())
+    if study.n != robot.n:
+        return None
+    try:
+        return study_for_law(study, law)
+    except FJRInputError:
+        return None
+
+
+def _slider(spec: SliderSpec, value: float) -> widgets.Widget:
+    style = {"description_width": "64px"}
+    layout = widgets.Layout(width="330px")
+    if spec.log:
+        return widgets.FloatLogSlider(value=value, base=10, min=math.log10(spec.lower), max=math.log10(spec.upper),
+                                      step=0.01, description=spec.key, readout_format=".4g", style=style,
+                                      layout=layout)
+    return widgets.FloatSlider(value=value, min=spec.lower, max=spec.upper, step=(spec.upper - spec.lower) / 200,
+                               description=spec.key, readout_format=".4g", style=style, layout=layout)
+
+
+class TuningPanel:
+    """Sliders over one law's gains with the closed loop re-simulated and redrawn on every change.
+
+    Parameters
+    ----------
+    robot : RobotDescription
+    gains : GainSet
+        Start gains (and the gains of the comparison law and of the other laws, written
+        back unchanged by the save button).
+    law : LawName or str
+        The law whose gains the sliders move (default PBC-LSE (29)).
+    compare : LawName or str, optional
+        A second law drawn dashed beside it, with its gains from ``gains`` (reset: the
+        paper's; load: the tuned file's).
+    study : Study, optional
+        Slider ranges and log scales (default: the shipped study of the built-in robot,
+        :func:`fjr_symbolic.tune.study_for_law` for another law, when the joint count fits).
+    tuned : GainSet or path, optional
+        What the load button loads (default: the shipped tuned gains when the robot is the
+        built-in one; otherwise the file named in the panel's path box).
+    qd : sequence of float, optional
+        Start set point [rad] (default: the paper's 0.6, 0.5 rad, 0.5 rad for further joints).
+    duration : float
+        Simulated time of each run [s] (4 s, as ``fjr simulate``).
+    backend : Backend
+        Compiled C (cached) or CasADi's interpreter.
+    mode_count : int
+        Slowest modes shown per law.
+    path : str
+        Gains file the save button writes (and the load button reads when ``tuned`` is not given).
+    """
+
+    def __init__(self, robot: RobotDescription, gains: GainSet, law: LawName | str = LawName.PBC_LSE,
+                 compare: LawName | str | None = None, study: Study | None = None,
+                 tuned: GainSet | str | Path | None = None, qd: tuple[float, ...] | None = None,
+                 duration: float = 4.0, backend: Backend | str = Backend.AUTO, mode_count: int = 4,
+                 path: str = "panel_gains.toml") -> None:
+        self.robot, self.law = robot, LawName(law)
+        self.compare = LawName(compare) if compare is not None else None
+        if self.compare is self.law:
+            raise FJRInputError(API, "compare", f"is the tuned law {self.law.value}; choose another law")
+        self.base = gains
+        self.start = gains.for_law(self.law, robot.n)
+        self.compare_gains = gains.for_law(self.compare, robot.n) if self.compare else None
+        self.study = study if study is not None else _study_for(robot, self.law)
+        if tuned is None and robot.name == "nankai-2dof" and robot.n == 2:
+            tuned = shipped_tuned_gains_path()
+        self.tuned = tuned
+        self.duration, self.backend, self.mode_count = float(duration), Backend(backend), int(mode_count)
+        n = robot.n
+        qd = tuple(qd) if qd is not None else (0.6, 0.5, *([0.5] * (n - 2)))[:n]
+        self._base_scenario = Scenario(qd=qd, duration=self.duration)
+        self._sims: dict[tuple[LawName, bool, Case], Simulator] = {}
+        self._compare_cache: dict[tuple[object, ...], tuple[SimResult, RunMetrics, tuple[Mode, ...] | None]] = {}
+        self._listeners: list[Callable[[TuningPanel], None]] = []
+        self._hold = False
+
+        self.specs = {s.key: s for s in slider_specs(self.law, self.start, self.study)}
+        self.sliders: dict[str, widgets.Widget] = {
+            key: _slider(spec, value_of(self.start, spec.gain, spec.joint)) for key, spec in self.specs.items()}
+        for i in range(n):
+            self.sliders[f"qd[{i + 1}]"] = widgets.FloatSlider(
+                value=qd[i], min=SET_POINT_RANGE[0], max=SET_POINT_RANGE[1], step=0.01, description=f"q_d{i + 1} [rad]",
+                readout_format=".3f", style={"description_width": "64px"}, layout=widgets.Layout(width="330px"))
+        self.disturbance = widgets.Checkbox(value=False, description="disturbance (case 2)", indent=False)
+        self.encoders = widgets.Checkbox(value=robot.sensors is not None, description="encoder model", indent=False,
+                                         disabled=robot.sensors is None)
+        self.reset_button = widgets.Button(description="reset: paper's gains")
+        self.load_button = widgets.Button(description="load tuned gains")
+        self.save_button = widgets.Button(description="save gains file")
+        self.path = widgets.Text(value=path, description="gains file", style={"description_width": "64px"},
+                                 layout=widgets.Layout(width="330px"))
+        self.status = widgets.HTML()
+        self.view = PanelFigure(n, (self.law, self.compare) if self.compare else (self.law,))
+        self.image = widgets.Image(format="png", layout=widgets.Layout(width="640px"))
+        self.tables = widgets.HTML()
+        for w in (*self.sliders.values(), self.disturbance, self.encoders):
+            w.observe(self._on_change, names="value")
+        self.reset_button.on_click(lambda _: self.reset())
+        self.load_button.on_click(lambda _: self.load_tuned())
+        self.save_button.on_click(lambda _: self.save())
+        controls = widgets.VBox([widgets.HTML(f"<b>{LAW_TITLES[self.law]} gains</b>"),
+                                 *(self.sliders[k] for k in self.specs),
+                                 widgets.HTML("<b>run</b>"), *(self.sliders[f"qd[{i + 1}]"] for i in range(n)),
+                                 self.disturbance, self.encoders,
+                                 widgets.HBox([self.reset_button, self.load_button]), self.path, self.save_button,
+                                 self.status])
+        self.widget = widgets.HBox([controls, widgets.VBox([self.image, self.tables])])
+        self.last_results: dict[LawName, SimResult] = {}
+        self.metrics: dict[LawName, RunMetrics] = {}
+        self.modes: dict[LawName, tuple[Mode, ...] | None] = {}
+        self.last_seconds = math.nan
+        self.png = b""
+        self.update()
+
+    # ------------------------------------------------------------------ state
+    @property
+    def figure(self):  # noqa: ANN201 - matplotlib.figure.Figure
+        """The matplotlib Figure (Agg canvas) the image shows."""
+        return self.view.figure
+
+    @property
+    def last_result(self) -> SimResult:
+        """The last run of the tuned law."""
+        return self.last_results[self.law]
+
+    @property
+    def indexes(self) -> RunMetrics:
+        """The paper's indexes of the last run of the tuned law."""
+        return self.metrics[self.law]
+
+    def values(self) -> dict[str, float]:
+        """Slider key -> value (gains and set point)."""
+        return {k: float(w.value) for k, w in self.sliders.items()}
+
+    def gains(self) -> LawGains:
+        """The tuned law's gains the sliders show."""
+        return gains_with(self.start, {k: float(self.sliders[k].value) for k in self.specs})
+
+    def gain_set(self) -> GainSet:
+        """The start gain set with the tuned law's (and the comparison law's) current gains."""
+        changes: dict[str, LawGains] = {self.law.value: self.gains()}
+        if self.compare is not None and self.compare_gains is not None:
+            changes[self.compare.value] = self.compare_gains
+        return replace(self.base, **changes)
+
+    def scenario(self) -> Scenario:
+        """The run the panel shows: set point, case, sensors (``fjr simulate``'s defaults otherwise)."""
+        n = self.robot.n
+        return self._base_scenario.with_(
+            qd=tuple(float(self.sliders[f"qd[{i + 1}]"].value) for i in range(n)),
+            case=Case.DISTURBANCE if self.disturbance.value else Case.NOMINAL,
+            ideal_sensors=not self.encoders.value)
+
+    # ------------------------------------------------------------------ actions
+    def set(self, key: str, value: float) -> None:
+        """Move one slider (a gain ``"Kp[1]"``, ``"KH"`` or a set point ``"qd[1]"``), as a user would; redraws."""
+        if key not in self.sliders:
+            raise FJRInputError(API, key, f"is not a slider of the panel (sliders: {', '.join(self.sliders)})")
+        self._put(key, float(value))
+
+    def set_gains(self, gains: LawGains, compare: LawGains | None = None) -> None:
+        """Put a whole gain set into the sliders (one redraw)."""
+        gains.check_joints(self.robot.n)
+        self._hold = True
+        try:
+            for key, spec in self.specs.items():
+                self._put(key, value_of(gains, spec.gain, spec.joint))
+            self.start = gains
+            if compare is not None:
+                compare.check_joints(self.robot.n)
+                self.compare_gains = compare
+        finally:
+            self._hold = False
+        self.update()
+
+    def reset(self) -> None:
+        """The reset button: the paper's gains (PAPER.md section 7) for the tuned and the comparison law."""
+        paper = paper_gains(self.robot.n)
+        self.set_gains(paper.for_law(self.law), paper.for_law(self.compare) if self.compare else None)
+        self._say("paper's gains")
+
+    def load_tuned(self) -> None:
+        """The load button: the tuned gains (``tuned``, else the file in the path box)."""
+        try:
+            tuned = self.tuned if isinstance(self.tuned, GainSet) else load_gains(self.tuned or self.path.value)
+            self.set_gains(tuned.for_law(self.law, self.robot.n),
+                           tuned.for_law(self.compare, self.robot.n) if self.compare else None)
+        except FJRInputError as exc:
+            self._say(f"not loaded: {exc}", error=True)
+            return
+        self._say(f"loaded {tuned.source}")
+
+    def save(self, path: str | Path | None = None) -> Path | None:
+        """The save button: write the current gains as a gains file (atomically); returns the path."""
+        target = Path(path if path is not None else self.path.value)
+        try:
+            save_gains(self.gain_set(), target)
+        except FJRInputError as exc:
+            self._say(f"not saved: {exc}", error=True)
+            return None
+        self._say(f"wrote {target}")
+        return target
+
+    def on_change(self, callback: Callable[[TuningPanel], None]) -> None:
+        """Call ``callback(panel)`` after every redraw."""
+        self._listeners.append(callback)
+
+    # ------------------------------------------------------------------ the callback
+    def _put(self, key: str, value: float) -> None:
+        w = self.sliders[key]
+        if key in self.specs:
+            spec = self.specs[key].widened(value)
+            if spec != self.specs[key]:
+                self.specs[key] = spec
+                lo, hi = (math.log10(spec.lower), math.log10(spec.upper)) if spec.log else (spec.lower, spec.upper)
+                w.max, w.min = max(w.max, hi), min(w.min, lo)
+        elif not w.min <= value <= w.max:
+            raise FJRInputError(API, key, f"must be in [{w.min}, {w.max}] rad, got {value}")
+        w.value = value
+
+    def _on_change(self, _change: object) -> None:
+        if not self._hold:
+            self.update()
+
+    def _simulator(self, law: LawName, scenario: Scenario) -> Simulator:
+        key = (law, scenario.ideal_sensors, scenario.case)
+        if key not in self._sims:
+            self._sims[key] = Simulator(self.robot, law, scenario, backend=self.backend)
+        return self._sims[key]
+
+    def _run(self, law: LawName, gains: LawGains, scenario: Scenario) -> SimResult:
+        sim = self._simulator(law, scenario)
+        return sim.run(gains, qd=np.asarray(scenario.qd), disturbance=scenario.disturbance_input())
+
+    def _modes(self, law: LawName, gains: LawGains, qd: tuple[float, ...]) -> tuple[Mode, ...] | None:
+        """As :func:`fjr_symbolic.sim.law_modes`, but ``None`` where no unsaturated equilibrium exists."""
+        sc = Scenario(qd=qd, ideal_sensors=True, dt=self._base_scenario.dt)
+        step = linear_step(self.robot, law, sc.substeps_for(law), sc.newton_cap)
+        lin = step.linearise(np.asarray(qd)[None], gain_vector(law, gains, self.robot.n)[None],
+                             plant_parameters(self.robot)[None], sc.dt, self.robot.vector("torque_limit"))
+        return modes(lin.A[0], sc.dt, lin.groups) if bool(lin.ok[0]) else None
+
+    def update(self) -> None:
+        """Re-run, re-measure and redraw (the callback of every slider and switch)."""
+        t0 = time.perf_counter()
+        sc = self.scenario()
+        gains = self.gains()
+        result = self._run(self.law, gains, sc)
+        self.last_results = {self.law: result}
+        self.metrics = {self.law: result.metrics()}
+        self.modes = {self.law: self._modes(self.law, gains, sc.qd)}
+        if self.compare is not None and self.compare_gains is not None:
+            key = (sc.qd, sc.case, sc.ideal_sensors, self.compare_gains)
+            if key not in self._compare_cache:
+                res = self._run(self.compare, self.compare_gains, sc)
+                self._compare_cache.clear()
+                self._compare_cache[key] = (res, res.metrics(), self._modes(self.compare, self.compare_gains, sc.qd))
+            res, met, mds = self._compare_cache[key]
+            self.last_results[self.compare] = res
+            self.metrics[self.compare] = met
+            self.modes[self.compare] = mds
+        sensors = "encoders" if not sc.ideal_sensors else "exact state"
+        self.view.show(self.last_results, f"{self.robot.name}: {sc.case.value}, q_d = "
+                                          f"{', '.join(f'{v:.3f}' for v in sc.qd)} rad, {sensors}")
+        self.tables.value = indexes_html(self.metrics) + modes_html(self.modes, self.mode_count)
+        diverged = [LAW_TITLES[law] for law, r in self.last_results.items() if not finite_run(r)]
+        if diverged:
+            self._say(f"the closed loop diverged ({', '.join(diverged)}): indexes are NaN", error=True)
+        self.png = self.view.png()
+        self.image.value = self.png
+        self.last_seconds = time.perf_counter() - t0
+        for callback in self._listeners:
+            callback(self)
+
+    def _say(self, text: str, error: bool = False) -> None:
+        import html
+        colour = "#b00" if error else "#060"
+        self.status.value = f"<span style='color:{colour}'>{html.escape(text)}</span>"
+
+    def _repr_mimebundle_(self, **kwargs: object) -> dict | None:
+        """Display the panel's widget in a notebook."""
+        return self.widget._repr_mimebundle_(**kwargs)
+
+
+def tuning_panel(robot: RobotDescription, gains: GainSet | None = None, law: LawName | str = LawName.PBC_LSE,
+                 **options: object) -> TuningPanel:
+    """The tuning panel of ``law`` on ``robot`` (gains default: the paper's); options as :class:`TuningPanel`."""
+    return TuningPanel(robot, gains if gains is not None else paper_gains(robot.n), law, **options)  # type: ignore[arg-type]

@@ -1,0 +1,206 @@
+"""The panel's figure and tables, without widgets: built once, then only their data change.
+
+:class:`PanelFigure` owns one matplotlib :class:`~matplotlib.figure.Figure` on an Agg canvas
+(no pyplot, no GUI backend) with two axes, link positions q_i and applied motor torques
+tau_m,i against time, one line per law and joint (the comparison law dashed) and q_d
+dotted.  :meth:`PanelFigure.show` sets the lines' data and rescales; :meth:`PanelFigure.png`
+draws the canvas and encodes it (what the browser receives).  :func:`indexes_html` and
+:func:`modes_html` are the tables beside it: the paper's indexes per joint (section 5,
+Tables 1-3), the saturation share, and the slowest modes of each law's linearised loop.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+
+from fjr_symbolic.gains import LawName
+from fjr_symbolic.metrics import RunMetrics
+from fjr_symbolic.sim import Mode, SimResult
+
+MIN_FILL = 0.6
+"""The y-limits of an axes are recomputed when its data fill less than this share of them [-]."""
+
+PNG_COMPRESSION = 1
+"""zlib level of the figure's PNG (1: fastest; the figure is mostly flat colour) [-]."""
+
+LAW_TITLES = {LawName.PBC_LSE: "PBC-LSE (29)", LawName.PBC: "PBC (28)", LawName.EGC: "EGC (52)",
+              LawName.PID: "PID (53)"}
+"""Legend names of the laws, with the paper's equation numbers."""
+
+
+class PanelFigure:
+    """Step response and torque of one or two laws on an ``n``-joint robot.
+
+    Parameters
+    ----------
+    n : int
+        Number of joints.
+    laws : sequence of LawName
+        The tuned law first, then (optionally) the comparison law, drawn dashed.
+    figsize : (float, float)
+        Figure size [in].
+    dpi : float
+        Resolution of the PNG [dots per inch].
+    """
+
+    def __init__(self, n: int, laws: Sequence[LawName], figsize: tuple[float, float] = (8.0, 5.6),
+                 dpi: float = 80.0) -> None:
+        self.n = n
+        self.laws = tuple(laws)
+        self.figure = Figure(figsize=figsize, dpi=dpi)  # fixed margins: no layout engine to run on every draw
+        self.figure.subplots_adjust(left=0.1, right=0.98, top=0.94, bottom=0.09, hspace=0.08)
+        FigureCanvasAgg(self.figure)
+        self.ax_q, self.ax_tau = self.figure.subplots(2, 1, sharex=True)
+        self.q_lines: dict[tuple[LawName, int], Line2D] = {}
+        self.tau_lines: dict[tuple[LawName, int], Line2D] = {}
+        self.qd_lines: dict[int, Line2D] = {}
+        for k, law in enumerate(self.laws):
+            style = {"ls": "-" if k == 0 else "--", "lw": 1.2 if k == 0 else 1.0, "alpha": 1.0 if k == 0 else 0.8}
+            for i in range(n):
+                colour = f"C{i}"
+                self.q_lines[law, i], = self.ax_q.plot([], [], color=colour, label=f"q{i + 1} {LAW_TITLES[law]}",
+                                                       **style)
+                self.tau_lines[law, i], = self.ax_tau.plot([], [], color=colour, drawstyle="steps-post",
+                                                           label=f"tau_m{i + 1} {LAW_TITLES[law]}", **style)
+        for i in range(n):
+            self.qd_lines[i] = self.ax_q.axhline(0.0, color=f"C{i}", ls=":", lw=0.8)
+        self.ax_q.set_ylabel("link position q [rad]")
+        self.ax_tau.set_ylabel("motor torque tau_m [Nm]")
+        self.ax_tau.set_xlabel("t [s]")
+        for ax in (self.ax_q, self.ax_tau):
+            ax.grid(alpha=0.3)
+            ax.legend(loc="lower right", fontsize="small", ncols=len(self.laws))
+        self.title = self.ax_q.set_title("")
+        self._background: object = None
+        self._shown: dict[LawName, SimResult] = {}
+
+    def show(self, results: Mapping[LawName, SimResult], title: str = "") -> None:
+        """Put the runs' q and tau into the lines (the full record, every tick).
+
+        The y-limits change only when the data leave them or fill less than
+        :data:`MIN_FILL` of them (then the next :meth:`png` redraws the axes too).
+        """
+        for law, res in results.items():
+            if law is not self.laws[0] and self._shown.get(law) is res:
+                continue  # the comparison run did not change: its lines stay in the background
+            self._shown[law] = res
+            if law is not self.laws[0]:
+                self._background = None
+            for i in range(self.n):
+                self.q_lines[law, i].set_data(res.t, res.q[i])
+                self.tau_lines[law, i].set_data(res.t, res.tau[i])
+        first = results[self.laws[0]]
+        for i in range(self.n):
+            if self.qd_lines[i].get_ydata()[0] != first.qd[i]:
+                self.qd_lines[i].set_ydata([first.qd[i], first.qd[i]])
+                self._background = None
+        t_end = float(first.t[-1])
+        if self.ax_q.get_xlim() != (0.0, t_end):
+            self.ax_q.set_xlim(0.0, t_end)
+            self._background = None
+        q_data = [*(r.q for r in results.values()), first.qd[:, None]]
+        for ax, data in ((self.ax_q, q_data), (self.ax_tau, [r.tau for r in results.values()])):
+            limits = _limits(ax.get_ylim(), data)
+            if limits is not None:
+                ax.set_ylim(*limits)
+                self._background = None
+        if title != self.title.get_text():
+            self.title.set_text(title)
+            self._background = None
+
+    def _dynamic(self) -> list[Line2D]:
+        """The tuned law's lines: redrawn on every change (everything else is in the background)."""
+        return [line for (law, _), line in (*self.q_lines.items(), *self.tau_lines.items()) if law is self.laws[0]]
+
+    def draw(self) -> None:
+        """Render the Agg canvas: the axes, ticks, legends, q_d and the comparison law's lines from a
+        cached background while they stay the same, then the tuned law's lines on top (blitting)."""
+        canvas = self.figure.canvas
+        lines = self._dynamic()
+        if self._background is None:
+            for line in lines:
+                line.set_animated(True)
+            canvas.draw()
+            self._background = canvas.copy_from_bbox(self.figure.bbox)
+            for line in lines:
+                line.set_animated(False)
+        canvas.restore_region(self._background)
+        for line in lines:
+            line.axes.draw_artist(line)
+
+    def png(self) -> bytes:
+        """:meth:`draw` and encode the canvas as PNG (what the browser receives)."""
+        from PIL import Image
+
+        self.draw()
+        canvas = self.figure.canvas
+        buf = io.BytesIO()
+        rgba = Image.frombuffer("RGBA", canvas.get_width_height(), canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
+        rgba.convert("RGB").save(buf, format="png", compress_level=PNG_COMPRESSION)
+        return buf.getvalue()
+
+
+def _limits(current: tuple[float, float], data: Sequence[np.ndarray]) -> tuple[float, float] | None:
+    """New y-limits (5 % margins) if the finite ``data`` leave ``current`` or fill less than MIN_FILL of it."""
+    finite = [d[np.isfinite(d)] for d in data]
+    finite = [d for d in finite if d.size]
+    if not finite:
+        return None
+    lo, hi = min(float(d.min()) for d in finite), max(float(d.max()) for d in finite)
+    span = max(hi - lo, 1e-3 * max(1.0, abs(hi), abs(lo)))
+    c_lo, c_hi = current
+    if lo >= c_lo and hi <= c_hi and span >= MIN_FILL * (c_hi - c_lo):
+        return None
+    return lo - 0.05 * span, hi + 0.05 * span
+
+
+def _num(v: float, fmt: str) -> str:
+    if math.isnan(v):
+        return "NaN"
+    return "never" if math.isinf(v) else format(v, fmt)
+
+
+def indexes_html(metrics: Mapping[LawName, RunMetrics]) -> str:
+    """The paper's indexes per joint and law, the effort and the saturation share, as an HTML table."""
+    head = ("<tr><th>law</th><th>joint</th><th>Amp [mrad]</th><th>e_ss [mrad]</th><th>t_s [s]</th>"
+            "<th>overshoot [%]</th><th>peak |tau| [Nm]</th><th>effort [Nm&sup2;s]</th><th>saturated [%]</th></tr>")
+    rows = []
+    for law, m in metrics.items():
+        for i, j in enumerate(m.joints):
+            extra = (f"<td rowspan='{len(m.joints)}'>{_num(m.effort, '.4g')}</td>"
+                     f"<td rowspan='{len(m.joints)}'>{_num(100 * m.saturated_fraction, '.2f')}</td>") if i == 0 else ""
+            name = f"<td rowspan='{len(m.joints)}'>{LAW_TITLES[law]}</td>" if i == 0 else ""
+            rows.append(f"<tr>{name}<td>{i + 1}</td><td>{_num(1e3 * j.amp, '.3f')}</td>"
+                        f"<td>{_num(1e3 * j.e_ss, '.3f')}</td><td>{_num(j.t_s, '.3f')}</td>"
+                        f"<td>{_num(j.overshoot_pct, '.2f')}</td><td>{_num(j.peak_torque, '.2f')}</td>{extra}</tr>")
+    return f"<table class='fjr-indexes'>{head}{''.join(rows)}</table>"
+
+
+def modes_html(modes: Mapping[LawName, Sequence[Mode] | None], count: int) -> str:
+    """The ``count`` slowest modes of each law's linearised loop as an HTML table (``None``: no equilibrium)."""
+    head = ("<tr><th>law</th><th>#</th><th>frequency [Hz]</th><th>damping [-]</th><th>decay rate [1/s]</th>"
+            "<th>lives in</th></tr>")
+    rows = []
+    for law, ms in modes.items():
+        if ms is None:
+            rows.append(f"<tr><td>{LAW_TITLES[law]}</td><td colspan='5'>no unsaturated equilibrium found: "
+                        "no linear modes</td></tr>")
+            continue
+        for k, md in enumerate(ms[:count], start=1):
+            name = f"<td rowspan='{min(count, len(ms))}'>{LAW_TITLES[law]}</td>" if k == 1 else ""
+            part = ", ".join(f"{g} {v:.2f}" for g, v in sorted(md.participation, key=lambda kv: -kv[1]) if v >= 0.05)
+            rows.append(f"<tr>{name}<td>{k}</td><td>{md.frequency:.3f}</td><td>{md.damping:.3f}</td>"
+                        f"<td>{md.decay_rate:.4g}</td><td>{part}</td></tr>")
+    return f"<table class='fjr-modes'>{head}{''.join(rows)}</table>"
+
+
+def finite_run(result: SimResult) -> bool:
+    """Whether the run stayed finite (a diverged loop has NaN indexes)."""
+    return bool(np.isfinite(result.q).all() and np.isfinite(result.tau).all())
