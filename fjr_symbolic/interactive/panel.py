@@ -88,7 +88,7 @@ class TuningPanel:
         What the load button loads (default: the shipped tuned gains when the robot is the
         built-in one; otherwise the file named in the panel's path box).
     qd : sequence of float, optional
-        Start set point [rad] (default: the paper's 0.6, 0.5 rad, 0.5 rad for further joints).
+        Start set point [rad] (default: ``fjr simulate``'s, the paper's 0.6, 0.5 rad, then steps of -0.1 rad).
     duration : float
         Simulated time of each run [s] (4 s, as ``fjr simulate``).
     backend : Backend
@@ -117,7 +117,7 @@ class TuningPanel:
         self.tuned = tuned
         self.duration, self.backend, self.mode_count = float(duration), Backend(backend), int(mode_count)
         n = robot.n
-        qd = tuple(qd) if qd is not None else (0.6, 0.5, *([0.5] * (n - 2)))[:n]
+        qd = tuple(qd) if qd is not None else tuple(round(0.6 - 0.1 * i, 10) for i in range(n))  # as fjr simulate
         self._base_scenario = Scenario(qd=qd, duration=self.duration)
         self._sims: dict[tuple[LawName, bool, Case], Simulator] = {}
         self._compare_cache: dict[tuple[object, ...], tuple[SimResult, RunMetrics, tuple[Mode, ...] | None]] = {}
@@ -316,6 +316,8 @@ class TuningPanel:
         diverged = [LAW_TITLES[law] for law, r in self.last_results.items() if not finite_run(r)]
         if diverged:
             self._say(f"the closed loop diverged ({', '.join(diverged)}): indexes are NaN", error=True)
+        elif "diverged" in self.status.value:
+            self._say("the closed loop is finite again")
         self.png = self.view.png()
         self.image.value = self.png
         self.last_seconds = time.perf_counter() - t0
