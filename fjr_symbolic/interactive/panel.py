@@ -159,6 +159,7 @@ class TuningPanel:
         self.metrics: dict[LawName, RunMetrics] = {}
         self.modes: dict[LawName, tuple[Mode, ...] | None] = {}
         self.last_seconds = math.nan
+        self.last_timings: dict[str, float] = {}
         self.png = b""
         self.update()
 
@@ -291,24 +292,30 @@ class TuningPanel:
         return modes(lin.A[0], sc.dt, lin.groups) if bool(lin.ok[0]) else None
 
     def update(self) -> None:
-        """Re-run, re-measure and redraw (the callback of every slider and switch)."""
+        """Re-run, re-measure and redraw (the callback of every slider and switch).
+
+        :attr:`last_seconds` is the time of the whole callback, :attr:`last_timings` its parts
+        (``simulate``, ``indexes`` (with the modes), ``draw`` (Agg render + PNG encode)) [s].
+        """
         t0 = time.perf_counter()
         sc = self.scenario()
         gains = self.gains()
         result = self._run(self.law, gains, sc)
-        self.last_results = {self.law: result}
-        self.metrics = {self.law: result.metrics()}
-        self.modes = {self.law: self._modes(self.law, gains, sc.qd)}
+        results = {self.law: result}
         if self.compare is not None and self.compare_gains is not None:
             key = (sc.qd, sc.case, sc.ideal_sensors, self.compare_gains)
             if key not in self._compare_cache:
                 res = self._run(self.compare, self.compare_gains, sc)
                 self._compare_cache.clear()
                 self._compare_cache[key] = (res, res.metrics(), self._modes(self.compare, self.compare_gains, sc.qd))
-            res, met, mds = self._compare_cache[key]
-            self.last_results[self.compare] = res
-            self.metrics[self.compare] = met
-            self.modes[self.compare] = mds
+            results[self.compare] = self._compare_cache[key][0]
+        t1 = time.perf_counter()
+        self.last_results = results
+        self.metrics = {self.law: result.metrics()}
+        self.modes = {self.law: self._modes(self.law, gains, sc.qd)}
+        if self.compare in results:
+            _, self.metrics[self.compare], self.modes[self.compare] = self._compare_cache[key]
+        t2 = time.perf_counter()
         sensors = "encoders" if not sc.ideal_sensors else "exact state"
         self.view.show(self.last_results, f"{self.robot.name}: {sc.case.value}, q_d = "
                                           f"{', '.join(f'{v:.3f}' for v in sc.qd)} rad, {sensors}")
@@ -320,7 +327,9 @@ class TuningPanel:
             self._say("the closed loop is finite again")
         self.png = self.view.png()
         self.image.value = self.png
-        self.last_seconds = time.perf_counter() - t0
+        t3 = time.perf_counter()
+        self.last_seconds = t3 - t0
+        self.last_timings = {"simulate": t1 - t0, "indexes": t2 - t1, "draw": t3 - t2}
         for callback in self._listeners:
             callback(self)
 

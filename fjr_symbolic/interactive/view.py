@@ -24,8 +24,11 @@ from fjr_symbolic.gains import LawName
 from fjr_symbolic.metrics import RunMetrics
 from fjr_symbolic.sim import Mode, SimResult
 
-MIN_FILL = 0.6
+MIN_FILL = 0.4
 """The y-limits of an axes are recomputed when its data fill less than this share of them [-]."""
+
+HEADROOM = 0.15
+"""New y-limits leave this share of the data's span free above and below [-] (fewer re-renders of the axes)."""
 
 PNG_COMPRESSION = 1
 """zlib level of the figure's PNG (1: fastest; the figure is mostly flat colour) [-]."""
@@ -65,10 +68,8 @@ class PanelFigure:
             style = {"ls": "-" if k == 0 else "--", "lw": 1.2 if k == 0 else 1.0, "alpha": 1.0 if k == 0 else 0.8}
             for i in range(n):
                 colour = f"C{i}"
-                self.q_lines[law, i], = self.ax_q.plot([], [], color=colour, label=f"q{i + 1} {LAW_TITLES[law]}",
-                                                       **style)
-                self.tau_lines[law, i], = self.ax_tau.plot([], [], color=colour, drawstyle="steps-post",
-                                                           label=f"tau_m{i + 1} {LAW_TITLES[law]}", **style)
+                self.q_lines[law, i], = self.ax_q.plot([], [], color=colour, **style)
+                self.tau_lines[law, i], = self.ax_tau.plot([], [], color=colour, drawstyle="steps-post", **style)
         for i in range(n):
             self.qd_lines[i] = self.ax_q.axhline(0.0, color=f"C{i}", ls=":", lw=0.8)
         self.ax_q.set_ylabel("link position q [rad]")
@@ -76,7 +77,12 @@ class PanelFigure:
         self.ax_tau.set_xlabel("t [s]")
         for ax in (self.ax_q, self.ax_tau):
             ax.grid(alpha=0.3)
-            ax.legend(loc="lower right", fontsize="small", ncols=len(self.laws))
+        # one legend, joints by colour and laws by line style (a legend per axes costs a render each)
+        handles = [Line2D([], [], color=f"C{i}", lw=1.2) for i in range(n)]
+        handles += [Line2D([], [], color="k", ls="-" if k == 0 else "--", lw=1.0) for k in range(len(self.laws))]
+        self.ax_q.legend(handles, [f"joint {i + 1}" for i in range(n)] + [LAW_TITLES[law] for law in self.laws],
+                         loc="lower right", fontsize="small", ncols=len(handles), handlelength=1.5,
+                         columnspacing=1.0)
         self.title = self.ax_q.set_title("")
         self._background: object = None
         self._shown: dict[LawName, SimResult] = {}
@@ -148,7 +154,7 @@ class PanelFigure:
 
 
 def _limits(current: tuple[float, float], data: Sequence[np.ndarray]) -> tuple[float, float] | None:
-    """New y-limits (5 % margins) if the finite ``data`` leave ``current`` or fill less than MIN_FILL of it."""
+    """New y-limits (:data:`HEADROOM` margins) if the finite ``data`` leave ``current`` or fill less than MIN_FILL of it."""
     finite = [d[np.isfinite(d)] for d in data]
     finite = [d for d in finite if d.size]
     if not finite:
@@ -158,7 +164,7 @@ def _limits(current: tuple[float, float], data: Sequence[np.ndarray]) -> tuple[f
     c_lo, c_hi = current
     if lo >= c_lo and hi <= c_hi and span >= MIN_FILL * (c_hi - c_lo):
         return None
-    return lo - 0.05 * span, hi + 0.05 * span
+    return lo - HEADROOM * span, hi + HEADROOM * span
 
 
 def _num(v: float, fmt: str) -> str:
