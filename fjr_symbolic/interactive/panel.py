@@ -15,6 +15,7 @@ The panel is an ordinary object, so the callback can be driven without a browser
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Callable
@@ -39,6 +40,9 @@ from fjr_symbolic.tune import Study, default_study_path, load_study, study_for_l
 SET_POINT_RANGE = (-1.5, 1.5)
 """Range of the set-point sliders [rad]."""
 
+ECHO_RTOL = 1e-12
+"""A slider value this close (relative) to the panel's is the browser's round-off echo, not a move [-]."""
+
 
 def shipped_tuned_gains_path() -> Path:
     """The tuned gains of the built-in robot (package data; the same file as ``tuning/paper_2dof_tuned_gains.toml``)."""
@@ -56,15 +60,21 @@ def _study_for(robot: RobotDescription, law: LawName) -> Study | None:
         return None
 
 
+SLIDER_STYLE = {"description_width": "72px"}
+SLIDER_WIDTH = "390px"
+"""Width of a slider row with its name and readout [CSS px]."""
+
+
 def _slider(spec: SliderSpec, value: float) -> widgets.Widget:
-    style = {"description_width": "64px"}
-    layout = widgets.Layout(width="330px")
+    """A log or linear slider without a step: the browser's slider would otherwise snap the value to
+    ``min + k step`` and send the snapped value back (55 -> 54.82 on a 0.01-decade grid from log10 5)."""
+    layout = widgets.Layout(width=SLIDER_WIDTH)
     if spec.log:
         return widgets.FloatLogSlider(value=value, base=10, min=math.log10(spec.lower), max=math.log10(spec.upper),
-                                      step=0.01, description=spec.key, readout_format=".4g", style=style,
+                                      step=None, description=spec.key, readout_format=".4g", style=SLIDER_STYLE,
                                       layout=layout)
-    return widgets.FloatSlider(value=value, min=spec.lower, max=spec.upper, step=(spec.upper - spec.lower) / 200,
-                               description=spec.key, readout_format=".4g", style=style, layout=layout)
+    return widgets.FloatSlider(value=value, min=spec.lower, max=spec.upper, step=None, description=spec.key,
+                               readout_format=".4g", style=SLIDER_STYLE, layout=layout)
 
 
 class TuningPanel:
@@ -129,31 +139,34 @@ class TuningPanel:
             key: _slider(spec, value_of(self.start, spec.gain, spec.joint)) for key, spec in self.specs.items()}
         for i in range(n):
             self.sliders[f"qd[{i + 1}]"] = widgets.FloatSlider(
-                value=qd[i], min=SET_POINT_RANGE[0], max=SET_POINT_RANGE[1], step=0.01, description=f"q_d{i + 1} [rad]",
-                readout_format=".3f", style={"description_width": "64px"}, layout=widgets.Layout(width="330px"))
+                value=qd[i], min=SET_POINT_RANGE[0], max=SET_POINT_RANGE[1], step=None, description=f"qd[{i + 1}]",
+                readout_format=".3f", style=SLIDER_STYLE, layout=widgets.Layout(width=SLIDER_WIDTH))
         self.disturbance = widgets.Checkbox(value=False, description="disturbance (case 2)", indent=False)
         self.encoders = widgets.Checkbox(value=robot.sensors is not None, description="encoder model", indent=False,
                                          disabled=robot.sensors is None)
-        self.reset_button = widgets.Button(description="reset: paper's gains")
-        self.load_button = widgets.Button(description="load tuned gains")
+        self.reset_button = widgets.Button(description="reset (paper)", tooltip="the paper's gains")
+        self.load_button = widgets.Button(description="load tuned", tooltip="the tuned gains file")
         self.save_button = widgets.Button(description="save gains file")
-        self.path = widgets.Text(value=path, description="gains file", style={"description_width": "64px"},
-                                 layout=widgets.Layout(width="330px"))
+        self.path = widgets.Text(value=path, description="gains file", style=SLIDER_STYLE,
+                                 layout=widgets.Layout(width=SLIDER_WIDTH))
         self.status = widgets.HTML()
         self.view = PanelFigure(n, (self.law, self.compare) if self.compare else (self.law,))
         self.image = widgets.Image(format="png", layout=widgets.Layout(width="640px"))
         self.tables = widgets.HTML()
-        for w in (*self.sliders.values(), self.disturbance, self.encoders):
+        self._values = {k: float(w.value) for k, w in self.sliders.items()}
+        for key, w in self.sliders.items():
+            w.observe(functools.partial(self._on_slider, key), names="value")
+        for w in (self.disturbance, self.encoders):
             w.observe(self._on_change, names="value")
         self.reset_button.on_click(lambda _: self.reset())
         self.load_button.on_click(lambda _: self.load_tuned())
         self.save_button.on_click(lambda _: self.save())
         controls = widgets.VBox([widgets.HTML(f"<b>{LAW_TITLES[self.law]} gains</b>"),
                                  *(self.sliders[k] for k in self.specs),
-                                 widgets.HTML("<b>run</b>"), *(self.sliders[f"qd[{i + 1}]"] for i in range(n)),
+                                 widgets.HTML("<b>run</b> (set point q_d [rad])"), *(self.sliders[f"qd[{i + 1}]"] for i in range(n)),
                                  self.disturbance, self.encoders,
                                  widgets.HBox([self.reset_button, self.load_button]), self.path, self.save_button,
-                                 self.status])
+                                 self.status], layout=widgets.Layout(min_width="400px", flex="0 0 auto"))
         self.widget = widgets.HBox([controls, widgets.VBox([self.image, self.tables])])
         self.last_results: dict[LawName, SimResult] = {}
         self.metrics: dict[LawName, RunMetrics] = {}
@@ -180,12 +193,12 @@ class TuningPanel:
         return self.metrics[self.law]
 
     def values(self) -> dict[str, float]:
-        """Slider key -> value (gains and set point)."""
-        return {k: float(w.value) for k, w in self.sliders.items()}
+        """Slider key -> value (gains and set point), as set by :meth:`set` or by a slider move."""
+        return dict(self._values)
 
     def gains(self) -> LawGains:
         """The tuned law's gains the sliders show."""
-        return gains_with(self.start, {k: float(self.sliders[k].value) for k in self.specs})
+        return gains_with(self.start, {k: self._values[k] for k in self.specs})
 
     def gain_set(self) -> GainSet:
         """The start gain set with the tuned law's (and the comparison law's) current gains."""
@@ -198,7 +211,7 @@ class TuningPanel:
         """The run the panel shows: set point, case, sensors (``fjr simulate``'s defaults otherwise)."""
         n = self.robot.n
         return self._base_scenario.with_(
-            qd=tuple(float(self.sliders[f"qd[{i + 1}]"].value) for i in range(n)),
+            qd=tuple(self._values[f"qd[{i + 1}]"] for i in range(n)),
             case=Case.DISTURBANCE if self.disturbance.value else Case.NOMINAL,
             ideal_sensors=not self.encoders.value)
 
@@ -267,7 +280,24 @@ class TuningPanel:
                 w.max, w.min = max(w.max, hi), min(w.min, lo)
         elif not w.min <= value <= w.max:
             raise FJRInputError(API, key, f"must be in [{w.min}, {w.max}] rad, got {value}")
-        w.value = value
+        self._values[key] = value
+        if w.value != value:
+            w.value = value  # fires _on_slider: the value is already ours, so it redraws
+        elif not self._hold:
+            self.update()
+
+    def _on_slider(self, key: str, change: dict) -> None:
+        """A slider's value changed: ours (from :meth:`_put`), a user's move, or the browser's echo.
+
+        The browser's log slider sends back ``10 ** log10(v)``, a round-off away from ``v``
+        (55 -> 54.99999999999998): such an echo is not a move and leaves the exact value.
+        """
+        new, old = float(change["new"]), self._values[key]
+        if new != old and abs(new - old) <= ECHO_RTOL * abs(old):
+            return
+        self._values[key] = new
+        if not self._hold:
+            self.update()
 
     def _on_change(self, _change: object) -> None:
         if not self._hold:

@@ -65,7 +65,7 @@ class PanelFigure:
         self.tau_lines: dict[tuple[LawName, int], Line2D] = {}
         self.qd_lines: dict[int, Line2D] = {}
         for k, law in enumerate(self.laws):
-            style = {"ls": "-" if k == 0 else "--", "lw": 1.2 if k == 0 else 1.0, "alpha": 1.0 if k == 0 else 0.8}
+            style = {"ls": "-" if k == 0 else "--", "lw": 1.2 if k == 0 else 0.9, "alpha": 1.0 if k == 0 else 0.6}
             for i in range(n):
                 colour = f"C{i}"
                 self.q_lines[law, i], = self.ax_q.plot([], [], color=colour, **style)
