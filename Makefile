@@ -26,6 +26,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_codegen.py
 	$(PY) benchmarks/bench_verify.py
 	$(PY) benchmarks/bench_tune.py
+	$(PY) benchmarks/bench_panel.py
 
 codegen: $(STAMP)
 	$(VENV)/bin/fjr codegen --out codegen/nankai_2dof

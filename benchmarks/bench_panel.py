@@ -116,8 +116,8 @@ def time_panel(panel: TuningPanel, plan: list[tuple[str, object]],
             continue
         wall.append(t1 - t0)
         cpu.append(c1 - c0)
-        for k in parts:
-            parts[k].append(panel.last_timings[k])
+        for k, values in parts.items():
+            values.append(panel.last_timings[k])
     return np.array(wall), np.array(cpu), {k: np.median(v) for k, v in parts.items()}
 
 

@@ -14,11 +14,11 @@ import pytest
 
 pytest.importorskip("ipywidgets")
 
-from fjr_symbolic.cli import main  # noqa: E402
-from fjr_symbolic.gains import LawName, load_gains, paper_gains, save_gains  # noqa: E402
-from fjr_symbolic.interactive import TuningPanel, gains_with, shipped_tuned_gains_path, slider_specs  # noqa: E402
-from fjr_symbolic.sim import law_modes  # noqa: E402
-from fjr_symbolic.tune import default_study_path, load_study  # noqa: E402
+from fjr_symbolic.cli import main
+from fjr_symbolic.gains import LawName, load_gains, paper_gains, save_gains
+from fjr_symbolic.interactive import TuningPanel, gains_with, shipped_tuned_gains_path, slider_specs
+from fjr_symbolic.sim import law_modes
+from fjr_symbolic.tune import default_study_path, load_study
 
 REPO = Path(__file__).resolve().parents[1]
 RTOL_CSV = 1e-9      # the CSV has 10 significant digits

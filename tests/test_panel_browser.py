@@ -241,5 +241,5 @@ def test_notebook_03_panel_renders_in_headless_chromium(jupyter, browser, tmp_pa
         box = browser.js("(() => { const r = document.querySelector('.jp-OutputArea-output').getBoundingClientRect();"
                          " return [r.x, r.y, r.width, r.height]; })()")
         from PIL import Image
-        x, y, w, h = (int(round(v)) for v in box)
+        x, y, w, h = (round(v) for v in box)
         Image.open(shot).crop((x, max(y, 0), x + w, y + h)).save(os.environ["FJR_PANEL_SCREENSHOT"])

@@ -33,8 +33,18 @@ from fjr_symbolic.interactive.controls import SliderSpec, gains_with, slider_spe
 from fjr_symbolic.interactive.view import LAW_TITLES, PanelFigure, finite_run, indexes_html, modes_html
 from fjr_symbolic.metrics import RunMetrics
 from fjr_symbolic.robot import RobotDescription
-from fjr_symbolic.sim import (Backend, Case, Mode, Scenario, SimResult, Simulator, gain_vector, linear_step, modes,
-                              plant_parameters)
+from fjr_symbolic.sim import (
+    Backend,
+    Case,
+    Mode,
+    Scenario,
+    SimResult,
+    Simulator,
+    gain_vector,
+    linear_step,
+    modes,
+    plant_parameters,
+)
 from fjr_symbolic.tune import Study, default_study_path, load_study, study_for_law
 
 SET_POINT_RANGE = (-1.5, 1.5)
@@ -178,7 +188,7 @@ class TuningPanel:
 
     # ------------------------------------------------------------------ state
     @property
-    def figure(self):  # noqa: ANN201 - matplotlib.figure.Figure
+    def figure(self):
         """The matplotlib Figure (Agg canvas) the image shows."""
         return self.view.figure
 
@@ -205,7 +215,7 @@ class TuningPanel:
         changes: dict[str, LawGains] = {self.law.value: self.gains()}
         if self.compare is not None and self.compare_gains is not None:
             changes[self.compare.value] = self.compare_gains
-        return replace(self.base, **changes)
+        return replace(self.base, **changes)  # type: ignore[arg-type]
 
     def scenario(self) -> Scenario:
         """The run the panel shows: set point, case, sensors (``fjr simulate``'s defaults otherwise)."""

@@ -59,7 +59,7 @@ class PanelFigure:
         self.laws = tuple(laws)
         self.figure = Figure(figsize=figsize, dpi=dpi)  # fixed margins: no layout engine to run on every draw
         self.figure.subplots_adjust(left=0.1, right=0.98, top=0.94, bottom=0.09, hspace=0.08)
-        FigureCanvasAgg(self.figure)
+        self.canvas = FigureCanvasAgg(self.figure)
         self.ax_q, self.ax_tau = self.figure.subplots(2, 1, sharex=True)
         self.q_lines: dict[tuple[LawName, int], Line2D] = {}
         self.tau_lines: dict[tuple[LawName, int], Line2D] = {}
@@ -86,6 +86,7 @@ class PanelFigure:
         self.title = self.ax_q.set_title("")
         self._background: object = None
         self._shown: dict[LawName, SimResult] = {}
+        self._qd: tuple[float, ...] = ()
 
     def show(self, results: Mapping[LawName, SimResult], title: str = "") -> None:
         """Put the runs' q and tau into the lines (the full record, every tick).
@@ -103,10 +104,12 @@ class PanelFigure:
                 self.q_lines[law, i].set_data(res.t, res.q[i])
                 self.tau_lines[law, i].set_data(res.t, res.tau[i])
         first = results[self.laws[0]]
-        for i in range(self.n):
-            if self.qd_lines[i].get_ydata()[0] != first.qd[i]:
-                self.qd_lines[i].set_ydata([first.qd[i], first.qd[i]])
-                self._background = None
+        qd = tuple(float(v) for v in first.qd)
+        if qd != self._qd:
+            self._qd = qd
+            for i in range(self.n):
+                self.qd_lines[i].set_ydata([qd[i], qd[i]])
+            self._background = None
         t_end = float(first.t[-1])
         if self.ax_q.get_xlim() != (0.0, t_end):
             self.ax_q.set_xlim(0.0, t_end)
@@ -128,7 +131,7 @@ class PanelFigure:
     def draw(self) -> None:
         """Render the Agg canvas: the axes, ticks, legends, q_d and the comparison law's lines from a
         cached background while they stay the same, then the tuned law's lines on top (blitting)."""
-        canvas = self.figure.canvas
+        canvas = self.canvas
         lines = self._dynamic()
         if self._background is None:
             for line in lines:
@@ -139,14 +142,14 @@ class PanelFigure:
                 line.set_animated(False)
         canvas.restore_region(self._background)
         for line in lines:
-            line.axes.draw_artist(line)
+            (self.ax_q if line in self.ax_q.lines else self.ax_tau).draw_artist(line)
 
     def png(self) -> bytes:
         """:meth:`draw` and encode the canvas as PNG (what the browser receives)."""
         from PIL import Image
 
         self.draw()
-        canvas = self.figure.canvas
+        canvas = self.canvas
         buf = io.BytesIO()
         rgba = Image.frombuffer("RGBA", canvas.get_width_height(), canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
         rgba.convert("RGB").save(buf, format="png", compress_level=PNG_COMPRESSION)
