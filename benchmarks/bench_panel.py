@@ -107,7 +107,7 @@ def time_panel(panel: TuningPanel, plan: list[tuple[str, object]],
     wall, cpu, parts = [], [], {"simulate": [], "indexes": [], "draw": []}
     for key, value in plan:
         if full_render:
-            panel.view._background = None
+            panel.view._axes_layer = None
         before = panel.last_seconds
         t0, c0 = time.perf_counter(), time.process_time()
         apply(panel, key, value)

@@ -14,17 +14,21 @@ from __future__ import annotations
 import io
 import math
 from collections.abc import Mapping, Sequence
+from typing import cast
 
 import numpy as np
+from matplotlib.artist import Artist
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.patches import Rectangle
 
 from fjr_symbolic.gains import LawName
 from fjr_symbolic.metrics import RunMetrics
 from fjr_symbolic.sim import Mode, SimResult
 
-MIN_FILL = 0.4
+MIN_FILL = 0.3
 """The y-limits of an axes are recomputed when its data fill less than this share of them [-]."""
 
 HEADROOM = 0.15
@@ -84,6 +88,8 @@ class PanelFigure:
                          loc="lower right", fontsize="small", ncols=len(handles), handlelength=1.5,
                          columnspacing=1.0)
         self.title = self.ax_q.set_title("")
+        self._axes_layer: object = None
+        self._stale: set[Axes] = set()
         self._background: object = None
         self._shown: dict[LawName, SimResult] = {}
         self._qd: tuple[float, ...] = ()
@@ -92,7 +98,7 @@ class PanelFigure:
         """Put the runs' q and tau into the lines (the full record, every tick).
 
         The y-limits change only when the data leave them or fill less than
-        :data:`MIN_FILL` of them (then the next :meth:`png` redraws the axes too).
+        :data:`MIN_FILL` of them (then the next :meth:`draw` renders the axes layer again).
         """
         for law, res in results.items():
             if law is not self.laws[0] and self._shown.get(law) is res:
@@ -113,13 +119,13 @@ class PanelFigure:
         t_end = float(first.t[-1])
         if self.ax_q.get_xlim() != (0.0, t_end):
             self.ax_q.set_xlim(0.0, t_end)
-            self._background = None
+            self._axes_layer = None
         q_data = [*(r.q for r in results.values()), first.qd[:, None]]
         for ax, data in ((self.ax_q, q_data), (self.ax_tau, [r.tau for r in results.values()])):
             limits = _limits(ax.get_ylim(), data)
             if limits is not None:
                 ax.set_ylim(*limits)
-                self._background = None
+                self._stale.add(ax)
         if title != self.title.get_text():
             self.title.set_text(title)
             self._background = None
@@ -128,21 +134,58 @@ class PanelFigure:
         """The tuned law's lines: redrawn on every change (everything else is in the background)."""
         return [line for (law, _), line in (*self.q_lines.items(), *self.tau_lines.items()) if law is self.laws[0]]
 
+    def _overlay(self) -> list[Artist]:
+        """The comparison law's lines, q_d and the title: drawn onto the axes layer when they change."""
+        others = [line for (law, _), line in (*self.q_lines.items(), *self.tau_lines.items())
+                  if law is not self.laws[0]]
+        return [*others, *self.qd_lines.values(), self.title]
+
+    def _axes_of(self, artist: Artist) -> Axes:
+        return cast(Axes, self.ax_q if artist.axes is self.ax_q else self.ax_tau)
+
     def draw(self) -> None:
-        """Render the Agg canvas: the axes, ticks, legends, q_d and the comparison law's lines from a
-        cached background while they stay the same, then the tuned law's lines on top (blitting)."""
+        """Render the Agg canvas in three layers (matplotlib's blitting), each cached until it changes:
+
+        1. the axes, ticks, labels and legend (a full ``canvas.draw()`` the first time; later only
+           the band of the figure holding an axes whose limits changed),
+        2. the comparison law's lines, q_d and the title (when the set point, a switch or the title change),
+        3. the tuned law's lines (every event).
+        """
         canvas = self.canvas
-        lines = self._dynamic()
+        lines, overlay = self._dynamic(), self._overlay()
+        if self._axes_layer is None or self._stale:
+            for artist in (*lines, *overlay):
+                artist.set_animated(True)
+            if self._axes_layer is None:
+                canvas.draw()
+            else:
+                canvas.restore_region(self._axes_layer)
+                renderer = canvas.get_renderer()
+                for ax in self._stale:
+                    self._band(ax).draw(renderer)
+                    ax.draw(renderer)
+            self._axes_layer = canvas.copy_from_bbox(self.figure.bbox)
+            for artist in (*lines, *overlay):
+                artist.set_animated(False)
+            self._stale.clear()
+            self._background = None
         if self._background is None:
-            for line in lines:
-                line.set_animated(True)
-            canvas.draw()
+            canvas.restore_region(self._axes_layer)
+            for artist in overlay:
+                self._axes_of(artist).draw_artist(artist)
             self._background = canvas.copy_from_bbox(self.figure.bbox)
-            for line in lines:
-                line.set_animated(False)
         canvas.restore_region(self._background)
         for line in lines:
-            (self.ax_q if line in self.ax_q.lines else self.ax_tau).draw_artist(line)
+            self._axes_of(line).draw_artist(line)
+
+    def _band(self, ax: Axes) -> Rectangle:
+        """A blank of the figure's width over ``ax`` with its tick labels (up to the middle of the gap)."""
+        gap = 0.5 * (self.ax_tau.get_position().y1 + self.ax_q.get_position().y0)
+        y0, y1 = (gap, 1.0) if ax is self.ax_q else (0.0, gap)
+        band = Rectangle((0.0, y0), 1.0, y1 - y0, transform=self.figure.transFigure,
+                         facecolor=self.figure.get_facecolor(), edgecolor="none")
+        band.set_figure(self.figure)
+        return band
 
     def png(self) -> bytes:
         """:meth:`draw` and encode the canvas as PNG (what the browser receives)."""
