@@ -209,3 +209,28 @@ def test_the_figure_is_a_png_of_the_current_run(panel):
     panel.set("Kd[1]", 2.0)
     assert panel.image.value == panel.png and panel.png[:8] == b"\x89PNG\r\n\x1a\n" and panel.png != first
     assert panel.last_seconds > 0
+
+
+def test_the_cached_layers_give_the_pixels_of_a_full_render(panel, rng):
+    """After any move the blitted canvas (axes layer, overlay, tuned lines) equals a fresh full render."""
+    panel.reset()
+    keys = [*panel.specs, "qd[1]", "qd[2]"]
+    partial = []
+    original = panel.view._band
+    panel.view._band = lambda ax: (partial.append(ax), original(ax))[1]
+    try:
+        for _ in range(12):
+            key = keys[rng.integers(len(keys))]
+            if key.startswith("qd"):
+                panel.set(key, float(rng.uniform(0.2, 0.9)))
+            else:
+                s = panel.specs[key]
+                panel.set(key, s.lower * (s.upper / s.lower) ** rng.uniform())
+            blitted = np.asarray(panel.view.canvas.buffer_rgba()).copy()
+            panel.view._axes_layer = None
+            panel.view.draw()
+            np.testing.assert_array_equal(blitted, np.asarray(panel.view.canvas.buffer_rgba()), err_msg=key)
+    finally:
+        panel.view._band = original
+    assert partial, "no move changed an axis' limits: the partial render was not exercised"
+    panel.reset()
