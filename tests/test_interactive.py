@@ -211,17 +211,19 @@ def test_the_figure_is_a_png_of_the_current_run(panel):
     assert panel.last_seconds > 0
 
 
-def test_the_cached_layers_give_the_pixels_of_a_full_render(panel, rng):
+def test_the_cached_layers_give_the_pixels_of_a_full_render(robot2, gains2, fresh_cache, rng):
     """After any move the blitted canvas (axes layer, overlay, tuned lines) equals a fresh full render."""
-    panel.reset()
+    panel = TuningPanel(robot2, gains2, compare=LawName.PBC)
     keys = [*panel.specs, "qd[1]", "qd[2]"]
     partial = []
     original = panel.view._band
     panel.view._band = lambda ax: (partial.append(ax), original(ax))[1]
     try:
-        for _ in range(12):
-            key = keys[rng.integers(len(keys))]
-            if key.startswith("qd"):
+        for step in range(12):
+            key = "qd[1]" if step == 0 else keys[rng.integers(len(keys))]
+            if step == 0:
+                panel.set(key, 1.4)  # past the q axis' limits: a partial render of that band
+            elif key.startswith("qd"):
                 panel.set(key, float(rng.uniform(0.2, 0.9)))
             else:
                 s = panel.specs[key]
@@ -233,4 +235,14 @@ def test_the_cached_layers_give_the_pixels_of_a_full_render(panel, rng):
     finally:
         panel.view._band = original
     assert partial, "no move changed an axis' limits: the partial render was not exercised"
-    panel.reset()
+
+
+def test_another_robot_gets_free_sliders_and_no_shipped_tuned_gains(robot3, fresh_cache, tmp_path):
+    panel = TuningPanel(robot3, paper_gains(3))
+    assert [k for k in panel.sliders if k.startswith("qd")] == ["qd[1]", "qd[2]", "qd[3]"]
+    assert panel.scenario().qd == (0.6, 0.5, 0.4)          # fjr simulate's default set point for 3 joints
+    assert not any(s.from_study for s in panel.specs.values()) and panel.tuned is None
+    assert panel.last_result.q.shape[0] == 3 and all(math.isfinite(j.e_ss) for j in panel.indexes.joints)
+    panel.path.value = str(tmp_path / "absent.toml")
+    panel.load_tuned()
+    assert "not loaded" in panel.status.value
