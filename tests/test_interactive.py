@@ -246,3 +246,10 @@ def test_another_robot_gets_free_sliders_and_no_shipped_tuned_gains(robot3, fres
     panel.path.value = str(tmp_path / "absent.toml")
     panel.load_tuned()
     assert "not loaded" in panel.status.value
+
+
+def test_the_shipped_tuned_gains_only_for_the_built_in_robot(robot2, gains2, fresh_cache):
+    assert TuningPanel(robot2, gains2).tuned == shipped_tuned_gains_path()
+    softer = dataclasses.replace(robot2, joints=(robot2.joints[0], dataclasses.replace(
+        robot2.joints[1], drive=dataclasses.replace(robot2.joints[1].drive, stiffness=0.9 * robot2.joints[1].drive.stiffness))))
+    assert softer.name == robot2.name and TuningPanel(softer, gains2).tuned is None

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import ipywidgets as widgets
 import numpy as np
+from matplotlib.figure import Figure
 
 from fjr_symbolic.checks import API
 from fjr_symbolic.errors import FJRInputError
@@ -32,7 +33,7 @@ from fjr_symbolic.gains import GainSet, LawGains, LawName, load_gains, paper_gai
 from fjr_symbolic.interactive.controls import SliderSpec, gains_with, slider_specs, value_of
 from fjr_symbolic.interactive.view import LAW_TITLES, PanelFigure, finite_run, indexes_html, modes_html
 from fjr_symbolic.metrics import RunMetrics
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot import RobotDescription, load_robot
 from fjr_symbolic.sim import (
     Backend,
     Case,
@@ -57,6 +58,14 @@ ECHO_RTOL = 1e-12
 def shipped_tuned_gains_path() -> Path:
     """The tuned gains of the built-in robot (package data; the same file as ``tuning/paper_2dof_tuned_gains.toml``)."""
     return Path(str(resources.files("fjr_symbolic") / "data" / "gains" / "paper_2dof_tuned.toml"))
+
+
+def _is_builtin(robot: RobotDescription) -> bool:
+    """Whether ``robot`` is the built-in platform (same plant parameters, limits and sensors), whose tuned gains ship."""
+    builtin = load_robot(None)
+    return (robot.n == builtin.n and robot.sensors == builtin.sensors
+            and np.array_equal(plant_parameters(robot), plant_parameters(builtin))
+            and np.array_equal(robot.vector("torque_limit"), builtin.vector("torque_limit")))
 
 
 def _study_for(robot: RobotDescription, law: LawName) -> Study | None:
@@ -132,7 +141,7 @@ class TuningPanel:
         self.start = gains.for_law(self.law, robot.n)
         self.compare_gains = gains.for_law(self.compare, robot.n) if self.compare else None
         self.study = study if study is not None else _study_for(robot, self.law)
-        if tuned is None and robot.name == "nankai-2dof" and robot.n == 2:
+        if tuned is None and _is_builtin(robot):
             tuned = shipped_tuned_gains_path()
         self.tuned = tuned
         self.duration, self.backend, self.mode_count = float(duration), Backend(backend), int(mode_count)
@@ -188,7 +197,7 @@ class TuningPanel:
 
     # ------------------------------------------------------------------ state
     @property
-    def figure(self):
+    def figure(self) -> Figure:
         """The matplotlib Figure (Agg canvas) the image shows."""
         return self.view.figure
 
