@@ -185,7 +185,7 @@ def main() -> None:
     print(stats("1. baseline: rebuild simulator + new pyplot figure", bw, bc))
     rows = {}
     for label, plan, full in (("2a. panel, drags", plan_drag, False), ("2b. panel, jumps", plan_jump, False),
-                              ("3. panel, jumps, full Agg render every event", plan_jump, True)):
+                              ("3. worst case: jumps, full Agg render forced", plan_jump, True)):
         panel.reset()
         rows[label] = time_panel(panel, plan, full)
         print(stats(label, *rows[label][:2]))

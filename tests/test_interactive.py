@@ -253,3 +253,13 @@ def test_the_shipped_tuned_gains_only_for_the_built_in_robot(robot2, gains2, fre
     softer = dataclasses.replace(robot2, joints=(robot2.joints[0], dataclasses.replace(
         robot2.joints[1], drive=dataclasses.replace(robot2.joints[1].drive, stiffness=0.9 * robot2.joints[1].drive.stiffness))))
     assert softer.name == robot2.name and TuningPanel(softer, gains2).tuned is None
+
+
+def test_the_png_decodes_to_the_canvas_pixels(panel):
+    import io
+
+    from PIL import Image
+    panel.set("Kd[2]", 0.7)
+    decoded = np.asarray(Image.open(io.BytesIO(panel.png)).convert("RGB"))
+    np.testing.assert_array_equal(decoded, np.asarray(panel.view.canvas.buffer_rgba())[..., :3])
+    assert decoded.shape[:2] == panel.view.canvas.get_width_height()[::-1]

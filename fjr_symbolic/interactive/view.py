@@ -11,8 +11,9 @@ Tables 1-3), the saturation share, and the slowest modes of each law's linearise
 
 from __future__ import annotations
 
-import io
 import math
+import struct
+import zlib
 from collections.abc import Mapping, Sequence
 from typing import cast
 
@@ -189,14 +190,27 @@ class PanelFigure:
 
     def png(self) -> bytes:
         """:meth:`draw` and encode the canvas as PNG (what the browser receives)."""
-        from PIL import Image
-
         self.draw()
-        canvas = self.canvas
-        buf = io.BytesIO()
-        rgba = Image.frombuffer("RGBA", canvas.get_width_height(), canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
-        rgba.convert("RGB").save(buf, format="png", compress_level=PNG_COMPRESSION)
-        return buf.getvalue()
+        return encode_png(np.asarray(self.canvas.buffer_rgba()))
+
+
+def encode_png(rgba: np.ndarray) -> bytes:
+    """A lossless RGB PNG of an (h, w, 4) uint8 image: no row filter, zlib level :data:`PNG_COMPRESSION`.
+
+    About half the time of Pillow's encoder at its fastest level on this figure (Pillow
+    tries a filter per row), and no larger: the figure is mostly flat colour.
+    """
+    h, w, _ = rgba.shape
+    rows = np.empty((h, 1 + 3 * w), dtype=np.uint8)
+    rows[:, 0] = 0  # filter type 0 (None) for every scanline
+    rows[:, 1:] = rgba[..., :3].reshape(h, 3 * w)
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+
+    header = struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0)  # 8-bit RGB, deflate, no filter, no interlace
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header)
+            + chunk(b"IDAT", zlib.compress(rows.tobytes(), PNG_COMPRESSION)) + chunk(b"IEND", b""))
 
 
 def _limits(current: tuple[float, float], data: Sequence[np.ndarray]) -> tuple[float, float] | None:
