@@ -33,6 +33,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_target.py
 	$(PY) benchmarks/bench_cluster.py
 	$(PY) benchmarks/bench_robustness.py
+	$(PY) benchmarks/bench_panel.py
 
 codegen: $(STAMP)
 	$(VENV)/bin/fjr codegen --out codegen/nankai_2dof
