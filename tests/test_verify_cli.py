@@ -29,7 +29,7 @@ def test_cli_table_and_json(tmp_path: Path, capsys: pytest.CaptureFixture) -> No
         assert f"\n{name} " in text
     assert "nankai-2dof: PASSED" in text
     doc = json.loads(out.read_text())
-    assert list(doc) == ["robot", "obligations", "passed", "findings"] and doc["passed"] is True
+    assert list(doc) == ["robot", "obligations", "passed", "findings", "by_construction"] and doc["passed"] is True
     assert [r["name"] for r in doc["obligations"]] == list(obligation_names())
     eq34 = next(r for r in doc["obligations"] if r["equation"] == "(34)")
     assert eq34["method"] == "exact" and eq34["passed"] is True and eq34["max_residual"] == 0.0

@@ -306,3 +306,14 @@ def test_exact_check_itself_catches_the_break(reports, case: str) -> None:
     rec = report[target]
     assert not rec.passed and rec.method.value == "exact"
     assert "nonzero after simplification" in rec.detail
+
+
+def test_by_construction_checks_are_shown_but_not_counted(robot2) -> None:
+    """A check that cannot fail for the library's models is listed apart and left out of the count; one
+    that compares against an independent form (the hand-derived planar g) is counted."""
+    from fjr_symbolic.verify import verify
+    report = verify(robot2, samples=300, only=("gravity_gradient", "spring_gradient", "spring_hessian"))
+    by_name = {o.name: o for o in report.obligations}
+    assert by_name["spring_gradient"].by_construction and by_name["spring_hessian"].by_construction
+    assert not by_name["gravity_gradient"].by_construction
+    assert "(1/1 obligations, 2 more hold by construction" in report.table()

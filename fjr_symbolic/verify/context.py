@@ -297,10 +297,12 @@ def timed(name: str, equation: str, statement: str, required: bool = True) -> Ca
     def wrap(f: Callable) -> Callable:
         def run(ctx: Context, done: Mapping[str, ObligationResult]) -> ObligationResult:
             t0 = time.perf_counter()
-            method, res, ok, detail = f(ctx, done)
+            out = f(ctx, done)
+            method, res, ok, detail = out[:4]
             return ObligationResult(name=name, equation=equation, statement=statement, method=Method(method),
                                     max_residual=float(res), passed=bool(ok),
-                                    seconds=time.perf_counter() - t0, detail=detail, required=required)
+                                    seconds=time.perf_counter() - t0, detail=detail, required=required,
+                                    by_construction=len(out) > 4 and bool(out[4]))
         run.obligation = name  # type: ignore[attr-defined]
         run.__doc__ = f.__doc__
         run.__name__ = f.__name__

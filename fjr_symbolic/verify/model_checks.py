@@ -27,9 +27,16 @@ def _reference(ctx: Context, m) -> tuple[ca.SX, ca.SX] | None:
     return planar_gravity(m, ctx.symbolic)
 
 
-def _by_construction(result: tuple[str, float, bool, str], what: str) -> tuple[str, float, bool, str]:
+def _noted(result: tuple[str, float, bool, str], what: str) -> tuple[str, float, bool, str]:
+    """The check's outcome with what it was compared against in front of the detail."""
     method, res, ok, detail = result
     return method, res, ok, f"{what}; {detail}"
+
+
+def _by_construction(result: tuple[str, float, bool, str], what: str) -> tuple[str, float, bool, str, bool]:
+    """The check's outcome marked "holds by construction": shown, not counted (see ObligationResult)."""
+    method, res, ok, detail = result
+    return method, res, ok, f"{what}; {detail}", True
 
 
 @timed("gravity_gradient", "(4)", "g(q) = dU_g/dq")
@@ -50,7 +57,7 @@ def gravity_gradient(ctx: Context, done: Done):
     out = check_identity(ctx, build, 1)
     if _reference(ctx, ctx.numeric) is None:
         return _by_construction(out, "holds by construction (g is the AD of the given U_g; no independent form)")
-    return _by_construction(out, "against g derived by hand from the link kinematics and the AD of U_g")
+    return _noted(out, "against g derived by hand from the link kinematics and the AD of U_g")
 
 
 @timed("spring_gradient", "(4)", "tau_c(phi) = dU_c/dphi")
@@ -80,7 +87,7 @@ def gravity_hessian(ctx: Context, done: Done):
     out = check_identity(ctx, build, 3)
     if _reference(ctx, ctx.numeric) is None:
         return _by_construction(out, "holds by construction (J_g is the AD of g; no independent form)")
-    return _by_construction(out, "against J_g derived by hand from the link kinematics and the AD of g")
+    return _noted(out, "against J_g derived by hand from the link kinematics and the AD of g")
 
 
 @timed("spring_hessian", "(5)", "J_c = dtau_c/dphi")
@@ -176,7 +183,7 @@ def total_hessian(ctx: Context, done: Done):
     out = check_identity(ctx, build, 8)
     if _reference(ctx, ctx.numeric) is None:
         return _by_construction(out, "holds by construction (J_t = J_g + J_c in FJRModel; no independent form)")
-    return _by_construction(out, "against J_g derived by hand plus diag(K)")
+    return _noted(out, "against J_g derived by hand plus diag(K)")
 
 
 def _param(m, name: str) -> tuple[list, list[float]]:
@@ -269,7 +276,7 @@ def static_gradient(ctx: Context, done: Done):
     out = check_identity(ctx, build, 10)
     if _reference(ctx, ctx.numeric) is None:
         return _by_construction(out, "holds by construction (g is the AD of U_g; no independent form)")
-    return _by_construction(out, "against g derived by hand minus K (theta - q)")
+    return _noted(out, "against g derived by hand minus K (theta - q)")
 
 
 NEWTON_CHECK_CAP = 30

@@ -48,6 +48,10 @@ class ObligationResult:
     required: bool = True
     """False for a reported assumption no other step needs (A3 (44)): when it does not hold it is a
     finding, listed in the report and the JSON ``findings``, and does not fail the verification."""
+    by_construction: bool = False
+    """True when the library builds the claimed identity into the model (e.g. J_c = diag(K) for the
+    linear spring) and no independent form exists to compare with: it is evaluated and shown, but
+    not counted as a check (a check that cannot fail is no evidence)."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.method, Method):
@@ -119,23 +123,28 @@ class VerificationReport:
         rows = [("obligation", "equation", "method", "max residual", "result", "seconds")]
         for o in self.obligations:
             rows.append((o.name, o.equation, o.method.value, f"{o.max_residual:.3g}",
-                         "pass" if o.passed else ("FAIL" if o.required else "not met"), f"{o.seconds:.2f}"))
+                         ("by constr." if o.by_construction else "pass") if o.passed else
+                         ("FAIL" if o.required else "not met"), f"{o.seconds:.2f}"))
         widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
         lines = ["  ".join(c.ljust(w) if i < 3 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths)))
                  for r in rows]
         lines.insert(1, "  ".join("-" * w for w in widths))
         total = sum(o.seconds for o in self.obligations)
-        required = [o for o in self.obligations if o.required]
+        required = [o for o in self.obligations if o.required and not o.by_construction]
+        built = sum(o.by_construction for o in self.obligations)
         found = f", {len(self.findings)} assumption(s) not met" if self.findings else ""
+        built_note = f", {built} more hold by construction (shown, not counted)" if built else ""
         lines.append(f"{self.robot}: {'PASSED' if self.passed else 'FAILED'} "
-                     f"({sum(o.passed for o in required)}/{len(required)} obligations{found}, "
+                     f"({sum(o.passed for o in required)}/{len(required)} obligations{built_note}{found}, "
                      f"{self.samples} samples per numeric check, seed {self.seed}, {total:.1f} s)")
         return "\n".join(lines)
 
     def to_dict(self) -> dict:
-        """The JSON document (README "Verifying the stability proof"), plus ``findings``: the assumptions not met."""
+        """The JSON document (README "Verifying the stability proof"), plus ``findings`` (the assumptions not
+        met) and ``by_construction`` (the obligations shown but not counted)."""
         return {"robot": self.robot, "obligations": [o.to_dict() for o in self.obligations],
-                "passed": self.passed, "findings": [o.name for o in self.findings]}
+                "passed": self.passed, "findings": [o.name for o in self.findings],
+                "by_construction": [o.name for o in self.obligations if o.by_construction]}
 
     def to_json(self) -> str:
         """:meth:`to_dict` as JSON text."""
