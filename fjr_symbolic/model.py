@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import casadi as ca
 import numpy as np
@@ -31,10 +31,13 @@ from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.robot import DriveSpec, RobotDescription, SensorSpec, validate_drive
 
+if TYPE_CHECKING:
+    from fjr_symbolic.robot_urdf import UrdfRobotDescription
+
 COULOMB_WIDTH = 0.01
 """Default velocity width w of the smooth Coulomb model ``F_c tanh(v / w)`` [rad/s]."""
 
-JgBoundMethod = Literal["vertex", "user", "sampled"]
+JgBoundMethod = Literal["vertex", "user", "sampled", "trig"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,7 +83,10 @@ class FJRModel:
     jg_bound: float
     """zeta_2 of (6): a bound on ||J_g(q)|| over all q [Nm/rad]."""
     jg_bound_method: JgBoundMethod
-    """How ``jg_bound`` was obtained: exact vertex certificate, user-given, or sampled."""
+    """How ``jg_bound`` was obtained: exact vertex certificate, user-given, sampled, or the
+    trigonometric-polynomial bound of a URDF chain (:mod:`fjr_symbolic.model_urdf`)."""
+    jg_sampled: float = float("nan")
+    """Largest ||J_g(q)|| at sampled q, a lower bound of zeta_2 [Nm/rad] (NaN: not sampled)."""
     coulomb_width: float = COULOMB_WIDTH
     """Velocity width of the smooth Coulomb model [rad/s]."""
     params: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
@@ -204,13 +210,15 @@ def _symbols(n: int) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
     return (ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("theta", n), ca.SX.sym("dtheta", n))
 
 
-def build_model(robot: RobotDescription, symbolic: bool = False,
+def build_model(robot: RobotDescription | UrdfRobotDescription, symbolic: bool = False,
                 coulomb_width: float = COULOMB_WIDTH) -> FJRModel:
     """Build the symbolic plant (1) of a planar chain of flexible joints.
 
+    A URDF-backed description goes to :func:`fjr_symbolic.model_urdf.build_urdf_model`.
+
     Parameters
     ----------
-    robot : RobotDescription
+    robot : RobotDescription or UrdfRobotDescription
         The validated description.
     symbolic : bool
         Keep every physical parameter as an SX symbol (``model.params``), for exact
@@ -222,6 +230,10 @@ def build_model(robot: RobotDescription, symbolic: bool = False,
     -------
     FJRModel
     """
+    if not isinstance(robot, RobotDescription):
+        from fjr_symbolic.model_urdf import build_urdf_model  # imports this module
+
+        return build_urdf_model(robot, symbolic, coulomb_width)
     n = robot.n
     q, dq, theta, dtheta = _symbols(n)
     names = ("link_mass", "link_length", "link_com", "link_inertia", "stiffness", "motor_inertia",

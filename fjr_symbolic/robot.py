@@ -23,12 +23,15 @@ import math
 from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from fjr_symbolic.checks import is_number, read_toml, take
 from fjr_symbolic.errors import FJRInputError
+
+if TYPE_CHECKING:
+    from fjr_symbolic.robot_urdf import UrdfRobotDescription
 
 _API = "<api>"
 
@@ -187,14 +190,7 @@ def _validate(robot: RobotDescription) -> None:
             raise FJRInputError(src, f"joint[{i}].link_com",
                                 f"must lie in [0, link_length = {joint.link_length}] m, got {joint.link_com}")
     if robot.sensors is not None:
-        for key in ("motor_counts_per_rev", "link_counts_per_rev"):
-            counts = getattr(robot.sensors, key)
-            if len(counts) != robot.n:
-                raise FJRInputError(src, f"sensors.{key}",
-                                    f"needs one entry per joint ({robot.n}), got {len(counts)}")
-            for c in counts:
-                if isinstance(c, bool) or not isinstance(c, int) or c <= 0:
-                    raise FJRInputError(src, f"sensors.{key}", f"entries must be positive integers, got {c!r}")
+        validate_sensors(robot.sensors, robot.n, src)
     if not np.all(np.isfinite(robot.gravity_coefficients())):
         raise FJRInputError(src, "joint[*].link_mass", "the gravity torques m g l overflow (values too large)")
     margin = robot.a1_margin()
@@ -205,6 +201,17 @@ def _validate(robot: RobotDescription) -> None:
             f"assumption A1 (7) fails: min K_i = {robot.vector('stiffness').min():.6g} Nm/rad is not above "
             f"max_q ||J_g(q)|| = {robot.gravity_hessian_bound():.6g} Nm/rad; stiffen the springs "
             f"or lighten the links")
+
+
+def validate_sensors(sensors: SensorSpec, n: int, src: str) -> None:
+    """Raise :class:`FJRInputError` unless both count lists have ``n`` positive integers."""
+    for key in ("motor_counts_per_rev", "link_counts_per_rev"):
+        counts = getattr(sensors, key)
+        if len(counts) != n:
+            raise FJRInputError(src, f"sensors.{key}", f"needs one entry per joint ({n}), got {len(counts)}")
+        for c in counts:
+            if isinstance(c, bool) or not isinstance(c, int) or c <= 0:
+                raise FJRInputError(src, f"sensors.{key}", f"entries must be positive integers, got {c!r}")
 
 
 def validate_drive(drive: DriveSpec, source: str, prefix: str) -> None:
@@ -254,22 +261,28 @@ def parse_robot(data: dict[str, Any], source: str = _API) -> RobotDescription:
                 raise FJRInputError(source, prefix + key, f"must be a number, got {type(value).__name__} {value!r}")
         drive = DriveSpec(**{k: float(raw[k]) for k in _DRIVE_FIELDS if k in raw})
         joints.append(JointSpec(**{k: float(raw[k]) for k in _JOINT_FIELDS}, drive=drive))
-    sensors = None
-    if "sensors" in top:
-        if not isinstance(top["sensors"], dict):
-            raise FJRInputError(source, "sensors", "must be a table")
-        keys = ("motor_counts_per_rev", "link_counts_per_rev")
-        raw = take(top["sensors"], keys, keys, source, "sensors.", word="field")
-        for key in keys:
-            if not isinstance(raw[key], list):
-                raise FJRInputError(source, f"sensors.{key}", "must be a list of integers")
-        sensors = SensorSpec(tuple(raw[keys[0]]), tuple(raw[keys[1]]))
+    sensors = parse_sensors(top["sensors"], source) if "sensors" in top else None
     return RobotDescription(name=top["name"], gravity=top["gravity"], joints=tuple(joints),
                             sensors=sensors, source=source)
 
 
-def load_robot(path: str | Path | None = None) -> RobotDescription:
+def parse_sensors(value: object, source: str) -> SensorSpec:
+    """The ``[sensors]`` table of a robot file (counts are checked by the description)."""
+    if not isinstance(value, dict):
+        raise FJRInputError(source, "sensors", "must be a table")
+    keys = ("motor_counts_per_rev", "link_counts_per_rev")
+    raw = take(value, keys, keys, source, "sensors.", word="field")
+    for key in keys:
+        if not isinstance(raw[key], list):
+            raise FJRInputError(source, f"sensors.{key}", "must be a list of integers")
+    return SensorSpec(tuple(raw[keys[0]]), tuple(raw[keys[1]]))
+
+
+def load_robot(path: str | Path | None = None) -> RobotDescription | UrdfRobotDescription:
     """Load and validate a robot TOML file; ``None`` loads the built-in paper platform.
+
+    A file with an ``urdf`` field is a URDF-backed chain
+    (:func:`fjr_symbolic.robot_urdf.parse_urdf_robot`); otherwise a planar chain.
 
     Raises
     ------
@@ -280,6 +293,10 @@ def load_robot(path: str | Path | None = None) -> RobotDescription:
         path = builtin_robot_path()
     path = Path(path)
     data = read_toml(path)
+    if "urdf" in data:
+        from fjr_symbolic.robot_urdf import parse_urdf_robot  # imports this module
+
+        return parse_urdf_robot(data, str(path), path.parent)
     return parse_robot(data, str(path))
 
 

@@ -8,7 +8,8 @@ import sys
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GainSet, load_gains, paper_gains
-from fjr_symbolic.robot import RobotDescription, load_robot
+from fjr_symbolic.robot import load_robot
+from fjr_symbolic.robot_urdf import Robot
 from fjr_symbolic.sim import Backend, backend_status
 
 
@@ -19,7 +20,7 @@ def add_robot_args(parser: argparse.ArgumentParser, gains: bool = True) -> None:
         parser.add_argument("--gains", metavar="FILE", help="gains file (TOML); default: the paper's gains")
 
 
-def load_inputs(args: argparse.Namespace) -> tuple[RobotDescription, GainSet]:
+def load_inputs(args: argparse.Namespace) -> tuple[Robot, GainSet]:
     """The robot and gains named by ``--robot`` / ``--gains`` (paper gains by default)."""
     robot = load_robot(args.robot)
     path = getattr(args, "gains", None)

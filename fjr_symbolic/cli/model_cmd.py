@@ -10,7 +10,7 @@ from fjr_symbolic.cli.common import add_robot_args, default_setpoint, parse_vect
 from fjr_symbolic.energy import energy_functions
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.model import build_model
-from fjr_symbolic.robot import load_robot
+from fjr_symbolic.robot import RobotDescription, load_robot
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -38,10 +38,18 @@ def run(args: argparse.Namespace) -> int:
     print(f"joints       n = {robot.n}, gravity {robot.gravity} m/s^2")
     print(f"stiffness    K = {_fmt(robot.vector('stiffness'))} Nm/rad")
     print(f"motor        J = {_fmt(robot.vector('motor_inertia'))} kg m^2")
-    print(f"gravity      U_g = -sum_k c_k cos(q_1+..+q_k), c = {_fmt(robot.gravity_coefficients())} Nm")
-    zeta = robot.gravity_hessian_bound()
-    print(f"A1 (7)       max_q ||J_g(q)|| = {zeta:.5g} Nm/rad (exact vertex certificate); "
-          f"min K_i - that = {robot.a1_margin():.5g} Nm/rad > 0: holds")
+    margin = float(robot.vector("stiffness").min() - model.jg_bound)
+    if isinstance(robot, RobotDescription):
+        print(f"gravity      U_g = -sum_k c_k cos(q_1+..+q_k), c = {_fmt(robot.gravity_coefficients())} Nm")
+        print(f"A1 (7)       max_q ||J_g(q)|| = {model.jg_bound:.5g} Nm/rad (exact vertex certificate); "
+              f"min K_i - that = {margin:.5g} Nm/rad > 0: holds")
+    else:
+        print(f"urdf         {robot.urdf}, chain {robot.base_link} .. {robot.tip_link}, joints "
+              f"{', '.join(robot.joint_names)}; locked at 0: {', '.join(robot.locked_joints) or 'none'}")
+        print(f"gravity      {_fmt(np.array(robot.gravity_vector))} m/s^2 in {robot.base_link}; M(q), U_g(q) from "
+              "adam (CasADi)")
+        print(f"A1 (7)       max_q ||J_g(q)|| <= {model.jg_bound:.5g} Nm/rad (rigorous trigonometric bound), "
+              f">= {model.jg_sampled:.5g} Nm/rad (sampled); min K_i - upper bound = {margin:.5g} Nm/rad > 0: holds")
     for label, q in (("q = 0", np.zeros(robot.n)), (f"q_d = {_fmt(qd)}", qd)):
         out = fn(q=q)
         print(f"at {label}:")

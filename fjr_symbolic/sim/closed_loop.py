@@ -45,7 +45,7 @@ from fjr_symbolic.functions import named_function
 from fjr_symbolic.gains import GAIN_CLASSES, LawName, law_gain_names
 from fjr_symbolic.laws import LAWS, build_law_function
 from fjr_symbolic.model import build_model, rk4_hold
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot_urdf import Robot, UrdfRobotDescription
 from fjr_symbolic.sim.plant import simulation_plant
 from fjr_symbolic.sim.scenario import Scenario
 from fjr_symbolic.sim.sensors import encoder, initial_memory
@@ -84,8 +84,17 @@ def plant_parameter_names(n: int) -> tuple[str, ...]:
     return ("gravity", *(f"{k}_{i + 1}" for k in PARAM_FIELDS for i in range(n)))
 
 
-def plant_parameters(robot: RobotDescription) -> np.ndarray:
-    """The ``plant`` input of a robot (same order as ``build_model(robot, symbolic=True).params``)."""
+def plant_parameters(robot: Robot) -> np.ndarray:
+    """The ``plant`` input of a robot (same order as ``build_model(robot, symbolic=True).params``).
+
+    For a URDF-backed robot: gravity and the drive fields
+    (:data:`fjr_symbolic.model_urdf.DRIVE_PARAM_FIELDS`); M(q) and the gravity direction
+    are fixed by the URDF.
+    """
+    if isinstance(robot, UrdfRobotDescription):
+        from fjr_symbolic.model_urdf import DRIVE_PARAM_FIELDS
+
+        return np.concatenate([[robot.gravity], *(robot.vector(k) for k in DRIVE_PARAM_FIELDS)])
     return np.concatenate([[robot.gravity], *(robot.vector(k) for k in PARAM_FIELDS)])
 
 
@@ -115,7 +124,7 @@ def gain_sizes(law: LawName | str, n: int) -> dict[str, int]:
     return {k: (n if k in cls.VECTOR else 1) for k in gain_names(law)}
 
 
-def resolution_vector(robot: RobotDescription) -> np.ndarray:
+def resolution_vector(robot: Robot) -> np.ndarray:
     """The ``resolution`` input: motor then link encoder steps [rad/count] (1 when no sensors)."""
     if robot.sensors is None:
         return np.ones(2 * robot.n)
@@ -123,12 +132,12 @@ def resolution_vector(robot: RobotDescription) -> np.ndarray:
     return np.concatenate([motor, link])
 
 
-def uses_ideal_sensors(robot: RobotDescription, scenario: Scenario) -> bool:
+def uses_ideal_sensors(robot: Robot, scenario: Scenario) -> bool:
     """Whether the controller sees the exact state (``--ideal`` or no ``[sensors]`` table)."""
     return scenario.ideal_sensors or robot.sensors is None
 
 
-def build_tick(robot: RobotDescription, law: LawName | str, scenario: Scenario,
+def build_tick(robot: Robot, law: LawName | str, scenario: Scenario,
                quantised: bool = True) -> ca.Function:
     """The one-tick closed-loop step as a named SX Function ``fjr_tick_<law>``.
 

@@ -16,7 +16,7 @@ from types import MappingProxyType
 
 from fjr_symbolic.gains import GainSet, LawName
 from fjr_symbolic.metrics import RunMetrics
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot_urdf import Robot
 from fjr_symbolic.sim.scenario import Case, Scenario
 from fjr_symbolic.sim.simulator import SimResult, Simulator
 
@@ -130,14 +130,14 @@ def write_plots(results: dict[Case, dict[LawName, SimResult]], directory: Path) 
     return written
 
 
-def run_comparison(robot: RobotDescription, gains: GainSet, scenario_for: Callable[[Case], Scenario],
+def run_comparison(robot: Robot, gains: GainSet, scenario_for: Callable[[Case], Scenario],
                    cases: Sequence[Case] = (Case.NOMINAL, Case.DISTURBANCE), backend: str = "auto",
                    ) -> tuple[dict[Case, dict[LawName, SimResult]], dict[Case, dict[LawName, RunMetrics]]]:
     """Simulate the four laws on each case; returns the runs and their indexes.
 
     Parameters
     ----------
-    robot : RobotDescription
+    robot : RobotDescription or UrdfRobotDescription
     gains : GainSet
         Must hold all four laws' gains for ``robot.n`` joints.
     scenario_for : callable

@@ -33,7 +33,7 @@ from fjr_symbolic.defaults import SIM_NEWTON_CAP
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.gains import LawName
 from fjr_symbolic.model import build_model
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot_urdf import Robot
 from fjr_symbolic.sim.closed_loop import StateLayout, active_blocks, build_tick
 from fjr_symbolic.sim.scenario import Scenario
 
@@ -67,14 +67,14 @@ class LinearStep:
 
     Parameters
     ----------
-    robot : RobotDescription
+    robot : RobotDescription or UrdfRobotDescription
         The controller's (nominal) robot; the plant's parameters are an input.
     law : LawName or str
     substeps, newton_cap : int
         As in :class:`~fjr_symbolic.sim.scenario.Scenario` (``substeps=None``: the simulator's default for the law).
     """
 
-    def __init__(self, robot: RobotDescription, law: LawName | str, substeps: int | None = None,
+    def __init__(self, robot: Robot, law: LawName | str, substeps: int | None = None,
                  newton_cap: int = SIM_NEWTON_CAP) -> None:
         self.law = LawName(law)
         n = self.n = robot.n
@@ -178,6 +178,6 @@ def _newton_steps(D: np.ndarray, r: np.ndarray) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=8)
-def linear_step(robot: RobotDescription, law: LawName, substeps: int, newton_cap: int) -> LinearStep:
+def linear_step(robot: Robot, law: LawName, substeps: int, newton_cap: int) -> LinearStep:
     """The linearisable one-tick map of a law on a robot, built once per process."""
     return LinearStep(robot, law, substeps=substeps, newton_cap=newton_cap)

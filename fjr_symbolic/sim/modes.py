@@ -25,7 +25,7 @@ from fjr_symbolic.checks import API
 from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import LawGains, LawName
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot_urdf import Robot
 from fjr_symbolic.sim.closed_loop import gain_vector, plant_parameters
 from fjr_symbolic.sim.linear import linear_step
 from fjr_symbolic.sim.scenario import Scenario
@@ -132,13 +132,13 @@ def modes_table(modes_by_name: dict[str, Sequence[Mode]], count: int = 6) -> str
     return "\n".join(lines)
 
 
-def law_modes(robot: RobotDescription, law: LawName | str, gains: LawGains, qd: Sequence[float],
+def law_modes(robot: Robot, law: LawName | str, gains: LawGains, qd: Sequence[float],
               dt: float = CONTROL_PERIOD) -> tuple[Mode, ...]:
     """Modes of one law's sampled closed loop on the nominal robot, linearised at its equilibrium.
 
     Parameters
     ----------
-    robot : RobotDescription
+    robot : RobotDescription or UrdfRobotDescription
     law : LawName or str
     gains : the law's gains dataclass
     qd : set point [rad]

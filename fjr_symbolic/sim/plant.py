@@ -28,7 +28,7 @@ import numpy as np
 
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.model import FJRModel, build_model, coriolis_matrix
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot_urdf import Robot, UrdfRobotDescription
 
 
 def tanh_exp(x: ca.SX) -> ca.SX:
@@ -86,13 +86,14 @@ def relative_angle_inertia(model: FJRModel) -> ca.SX:
     return M
 
 
-def simulation_plant(robot: RobotDescription) -> FJRModel:
+def simulation_plant(robot: Robot) -> FJRModel:
     """The symbolic-parameter plant of ``robot`` with the fast, identical M, C and friction.
 
     Returns
     -------
     FJRModel
-        ``build_model(robot, symbolic=True)`` with ``M``, ``C``, ``tau_fl``, ``tau_fm`` replaced.
+        ``build_model(robot, symbolic=True)`` with ``M``, ``C``, ``tau_fl``, ``tau_fm`` replaced
+        (for a URDF-backed robot only the friction: M and g are adam's).
     """
     base = build_model(robot, symbolic=True)
     n, w = base.n, base.coulomb_width
@@ -100,6 +101,10 @@ def simulation_plant(robot: RobotDescription) -> FJRModel:
     def vec(key: str) -> ca.SX:
         return ca.vertcat(*(_param(base, f"{key}_{i + 1}") for i in range(n)))
 
+    if isinstance(robot, UrdfRobotDescription):
+        return dataclasses.replace(
+            base, tau_fl=vec("link_viscous") * base.dq + vec("link_coulomb") * tanh_exp(base.dq / w),
+            tau_fm=vec("motor_viscous") * base.dtheta + vec("motor_coulomb") * tanh_exp(base.dtheta / w))
     M = relative_angle_inertia(base)
     g = gravity_torque(base)
     return dataclasses.replace(

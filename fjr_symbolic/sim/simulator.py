@@ -26,6 +26,7 @@ from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GAIN_CLASSES, GainSet, LawName
 from fjr_symbolic.metrics import MetricConfig, RunMetrics, index_arrays, run_metrics
 from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot_urdf import Robot, UrdfRobotDescription
 from fjr_symbolic.sim.batch import DEFAULT_THREADS, BufferedCall, mapped
 from fjr_symbolic.sim.closed_loop import (
     HORIZON_INPUTS,
@@ -149,7 +150,7 @@ class Simulator:
     Simulator per thread; they share the compiled library through the disk cache).
     """
 
-    def __init__(self, robot: RobotDescription, law: LawName | str, scenario: Scenario,
+    def __init__(self, robot: Robot, law: LawName | str, scenario: Scenario,
                  backend: Backend | str = Backend.AUTO, threads: int = DEFAULT_THREADS) -> None:
         self.robot = robot
         self.law = LawName(law)
@@ -168,6 +169,9 @@ class Simulator:
             "law": self.law.value, "scheme": scenario.scheme.value, "ticks": scenario.ticks,
             "substeps": scenario.substeps_for(self.law), "ideal": self.ideal, "newton_cap": scenario.newton_cap,
             "egc_exact_state": scenario.egc_exact_state}
+        if isinstance(robot, UrdfRobotDescription):
+            description["urdf"] = {"digest": robot.digest, "joints": list(robot.joint_names),
+                                   "gravity": list(robot.gravity_vector)}
         self.horizon, self.load_info = obtain("fjr_horizon", description, self._build_horizon, Backend(backend))
         self._single = BufferedCall(self.horizon)
 
@@ -183,7 +187,7 @@ class Simulator:
             self._tick = build_tick(self.robot, self.law, self.scenario)
         return self._tick
 
-    def tick_inputs(self, gains: GainsLike, plant: RobotDescription | np.ndarray | None = None,
+    def tick_inputs(self, gains: GainsLike, plant: Robot | np.ndarray | None = None,
                     t: float = 0.0) -> dict[str, np.ndarray]:
         """Numeric inputs of :meth:`tick_function` except ``xc`` (from the scenario and the robot)."""
         inputs = {**self.default_inputs(), "gains": self.gains_vector(gains), "plant": self.plant_vector(plant)}
@@ -211,11 +215,13 @@ class Simulator:
                                 f"({', '.join(self.gain_names)}), got {vec.size}")
         return vec
 
-    def plant_vector(self, plant: RobotDescription | np.ndarray | None) -> np.ndarray:
+    def plant_vector(self, plant: Robot | np.ndarray | None) -> np.ndarray:
         """The ``plant`` input: the robot's parameters, another robot's, or a raw vector."""
         if plant is None:
             return plant_parameters(self.robot)
-        if isinstance(plant, RobotDescription):
+        if isinstance(plant, (RobotDescription, UrdfRobotDescription)):
+            if type(plant) is not type(self.robot):
+                raise FJRInputError(plant.source, "urdf", "plant and controller must both be planar or both URDF")
             if plant.n != self.robot.n:
                 raise FJRInputError(plant.source, "joint", f"plant has {plant.n} joints, the controller {self.robot.n}")
             return plant_parameters(plant)
@@ -245,7 +251,7 @@ class Simulator:
             raise FJRInputError("<api>", "dt", f"the simulator was built for dt = {self.scenario.dt} s; "
                                 "use a Simulator with scenario.with_(dt=...) for another period")
 
-    def run(self, gains: GainsLike, plant: RobotDescription | np.ndarray | None = None,
+    def run(self, gains: GainsLike, plant: Robot | np.ndarray | None = None,
             **overrides: np.ndarray) -> SimResult:
         """One run.  ``overrides`` replace horizon inputs by name (e.g. ``tau_limit=...``, ``x0=...``)."""
         self._check_overrides(overrides)
@@ -259,7 +265,7 @@ class Simulator:
         return self._result(traj, inputs["qd"], inputs["x0"][: self.robot.n])
 
     def run_batch(self, gains: Sequence[GainsLike] | GainsLike,
-                  plants: Sequence[RobotDescription | np.ndarray | None] | None = None,
+                  plants: Sequence[Robot | np.ndarray | None] | None = None,
                   **overrides: np.ndarray) -> BatchResult:
         """B runs in one call of the mapped horizon (threads inside CasADi).
 
@@ -303,7 +309,7 @@ class Simulator:
                          np.asarray(qd, dtype=float).copy(), np.asarray(q0, dtype=float).copy())
 
 
-def simulate(robot: RobotDescription, law: LawName | str, gains: GainsLike, scenario: Scenario,
+def simulate(robot: Robot, law: LawName | str, gains: GainsLike, scenario: Scenario,
              backend: Backend | str = Backend.AUTO) -> SimResult:
     """Convenience: build (or load) the simulator and run once."""
     return Simulator(robot, law, scenario, backend).run(gains)
