@@ -8,7 +8,6 @@ import re
 from fjr_symbolic.cli.common import add_robot_args, default_setpoint, load_inputs, parse_vector
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files
 from fjr_symbolic.defaults import CONTROL_PERIOD, NEWTON_CAP
-from fjr_symbolic.errors import FJRInputError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -41,8 +40,6 @@ def run(args: argparse.Namespace) -> int:
     """Generate and write the files; returns the exit status."""
     robot, gains = load_inputs(args)
     qd = parse_vector(args.qd, robot.n, "--qd", default_setpoint(robot.n))
-    if not 1 <= robot.n <= 4:
-        raise FJRInputError(robot.source, "joint", f"fjr codegen supports 1 to 4 joints, the robot has {robot.n}")
     options = CodegenOptions(precision=args.precision, law=args.law, newton_cap=args.newton_cap, dt=args.dt,
                              qd=qd, source="<command line>")
     generated = generate(robot, gains, options)

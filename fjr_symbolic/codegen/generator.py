@@ -27,7 +27,7 @@ from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write
 from fjr_symbolic.gains import GainSet, PBCGains, PBCLSEGains
 from fjr_symbolic.model import FJRModel, build_model
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot_urdf import Robot
 
 FILES = ("fjr_controller.h", "fjr_controller.c", "Makefile", "README.md")
 """The files ``fjr codegen`` writes into its output directory."""
@@ -61,7 +61,7 @@ def _readme(info: HeaderInfo) -> str:
                                    "NEWTON_CAP": str(info.newton_cap), "PRECISION_NOTE": _PRECISION_NOTES[info.c_type]})
 
 
-def _default_values(layout: ParamLayout, robot: RobotDescription, g: PBCLSEGains | PBCGains,
+def _default_values(layout: ParamLayout, robot: Robot, g: PBCLSEGains | PBCGains,
                     options: CodegenOptions) -> dict[str, tuple[float, ...]]:
     """Each ``fjr_params`` field's generation-time default, from the source its layout names
     (scalars as 1-tuples; ``int`` fields as ints)."""
@@ -81,7 +81,7 @@ def _default_values(layout: ParamLayout, robot: RobotDescription, g: PBCLSEGains
     return out
 
 
-def build_info(robot: RobotDescription, gains: GainSet, options: CodegenOptions) -> HeaderInfo:
+def build_info(robot: Robot, gains: GainSet, options: CodegenOptions) -> HeaderInfo:
     """The non-kernel content of the files: defaults, versions, names.
 
     Raises
@@ -109,13 +109,13 @@ def build_info(robot: RobotDescription, gains: GainSet, options: CodegenOptions)
         versions=f"fjr-workbench {__version__}, CasADi {ca.__version__}", defaults=defaults)
 
 
-def generate(robot: RobotDescription, gains: GainSet, options: CodegenOptions | None = None,
+def generate(robot: Robot, gains: GainSet, options: CodegenOptions | None = None,
              model: FJRModel | None = None) -> GeneratedController:
     """Generate the C controller for ``robot`` with ``gains`` as the run-time defaults.
 
     Parameters
     ----------
-    robot : RobotDescription
+    robot : RobotDescription or UrdfRobotDescription
         The robot (its model is baked into the code).
     gains : GainSet
         Gains file; the table of ``options.law`` gives the defaults of ``fjr_params``.

@@ -20,7 +20,7 @@ from fjr_symbolic.codegen.harness import M4_FLAGS, ControllerLib, compile_shared
 from fjr_symbolic.codegen.render import render
 from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.model import FJRModel, build_model
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot_urdf import Robot
 
 HARNESS = "bench_harness.in.c"
 """The timing driver's template (``c_templates/``): ``@DECLS@``, ``@INIT@``, ``@STEP@`` are the
@@ -72,7 +72,7 @@ def closed_loop(lib: ControllerLib, model: FJRModel, x0: np.ndarray, ticks: int,
     return xs, taus, iters
 
 
-def record_trajectory(out: Path, robot: RobotDescription, ticks: int = 3000,
+def record_trajectory(out: Path, robot: Robot, ticks: int = 3000,
                       law: str = "pbc_lse") -> tuple[np.ndarray, np.ndarray]:
     """Closed loop from rest at 0 with the controller in ``out``; the sensor signals and Newton iterations."""
     so = compile_shared(out, out / "libfjr.so")
@@ -117,7 +117,7 @@ def time_step(exe: Path, traj: Path, reps: int) -> tuple[float, float]:
     return float(np.median(times)), float(np.min(times))
 
 
-def measure_controller(src_dir: Path, robot: RobotDescription, work: Path, reps: int = 21,
+def measure_controller(src_dir: Path, robot: Robot, work: Path, reps: int = 21,
                        law: str = "pbc_lse", ticks: int = 3000) -> dict[str, float | None]:
     """ns/call (median, min) and callgrind instructions/call of ``fjr_step`` on a recorded step response."""
     xs, iters = record_trajectory(src_dir, robot, ticks, law)

@@ -14,6 +14,7 @@ from typing import Literal
 
 from fjr_symbolic.defaults import CONTROL_PERIOD, NEWTON_CAP
 from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.robot import MAX_JOINTS
 
 _API = "<api>"
 
@@ -87,9 +88,10 @@ class CodegenOptions:
                     raise FJRInputError(src, "qd", f"entries must be finite numbers, got {x!r}")
 
     def check_joints(self, n: int) -> None:
-        """Raise :class:`FJRInputError` unless ``qd`` (if given) has ``n`` entries and 1 <= n <= 4."""
-        if not 1 <= n <= 4:
-            raise FJRInputError(self.source, "robot", f"fjr codegen supports 1 to 4 joints, the robot has {n}")
+        """Raise :class:`FJRInputError` unless ``qd`` (if given) has ``n`` entries and 1 <= n <= MAX_JOINTS."""
+        if not 1 <= n <= MAX_JOINTS:
+            raise FJRInputError(self.source, "robot", f"fjr codegen supports 1 to {MAX_JOINTS} joints, the robot "
+                                f"has {n}")
         if self.qd is not None and len(self.qd) != n:
             raise FJRInputError(self.source, "qd", f"has {len(self.qd)} entries but the robot has {n} joints")
 

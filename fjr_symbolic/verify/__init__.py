@@ -26,6 +26,7 @@ from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GainSet, PBCLSEGains, paper_gains
 from fjr_symbolic.model import FJRModel, build_model
 from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot_urdf import Robot, UrdfRobotDescription
 from fjr_symbolic.verify.context import DEFAULT_SAMPLES, Context, VerifyOptions, load_gainset
 from fjr_symbolic.verify.law_checks import LAW_CHECKS
 from fjr_symbolic.verify.model_checks import MODEL_CHECKS
@@ -43,7 +44,7 @@ def obligation_names() -> tuple[str, ...]:
     return tuple(f.obligation for f in OBLIGATIONS)
 
 
-def verify(robot_or_model: RobotDescription | FJRModel, gains: GainSet | PBCLSEGains | None = None,
+def verify(robot_or_model: Robot | FJRModel, gains: GainSet | PBCLSEGains | None = None,
            options: VerifyOptions | None = None, only: tuple[str, ...] | None = None,
            **overrides: object) -> VerificationReport:
     """Check every proof obligation of section 5 for one robot and one set of PBC-LSE gains.
@@ -79,7 +80,12 @@ def verify(robot_or_model: RobotDescription | FJRModel, gains: GainSet | PBCLSEG
             options = replace(options, **overrides)
         except TypeError as exc:
             raise FJRInputError("<api>", "options", str(exc)) from None
-    if isinstance(robot_or_model, RobotDescription):
+    if isinstance(robot_or_model, UrdfRobotDescription):
+        # M(q) of a spatial chain (adam's CRBA) has hundreds of float-coefficient trig terms:
+        # SymPy's exact simplification does not finish in minutes for n >= 5, so the
+        # identities are checked numerically at the seeded samples (method "numeric").
+        options = replace(options, exact=False)
+    if isinstance(robot_or_model, (RobotDescription, UrdfRobotDescription)):
         numeric, symbolic = build_model(robot_or_model), build_model(robot_or_model, symbolic=True)
         name, source = robot_or_model.name, robot_or_model.source
     elif isinstance(robot_or_model, FJRModel):
@@ -106,7 +112,7 @@ def verify(robot_or_model: RobotDescription | FJRModel, gains: GainSet | PBCLSEG
                               seed=options.seed, source=source)
 
 
-def assert_verified(robot_or_model: RobotDescription | FJRModel, gains: GainSet | PBCLSEGains | None = None,
+def assert_verified(robot_or_model: Robot | FJRModel, gains: GainSet | PBCLSEGains | None = None,
                     options: VerifyOptions | None = None, **overrides: object) -> VerificationReport:
     """Raise ``AssertionError`` naming every failed obligation; return the report otherwise.
 

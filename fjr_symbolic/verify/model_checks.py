@@ -69,8 +69,9 @@ def _inertia_certificate(m) -> bool | None:
     J_k is the Jacobian of link k's centre of mass, L the lower-triangular matrix of ones
     (absolute angle rates); the first sum is positive semidefinite and the second positive
     definite (I_k > 0, L invertible), so M > 0 for every q: a certificate for P1.
+    ``None`` without planar link parameters (a numeric or a URDF-backed model).
     """
-    if not m.param_names:
+    if "link_mass_1" not in m.param_names:
         return None
     mass, _ = _param(m, "link_mass")
     com, _ = _param(m, "link_com")
@@ -141,7 +142,7 @@ def _param(m, name: str) -> list:
 
 def _planar_form(m) -> tuple[bool | None, np.ndarray | None]:
     """Whether U_g = -sum_k c_k cos(q_1 + .. + q_k) exactly (symbolic planar model), and c."""
-    if not m.param_names:
+    if "link_mass_1" not in m.param_names:
         return None, None
     (grav,), (grav_v,) = _param(m, "gravity")
     mass, mass_v = _param(m, "link_mass")
@@ -164,7 +165,7 @@ def total_hessian_positive(ctx: Context, done: Done):
     zeta = float(m.jg_bound)
     margin = float(K.min() - zeta)
     notes = [f"min K_i - zeta_2 = {K.min():.6g} - {zeta:.6g} = {margin:.6g} Nm/rad"]
-    certified = m.jg_bound_method in ("vertex", "user")
+    certified = m.jg_bound_method in ("vertex", "user", "trig")
     if m.jg_bound_method == "vertex" and ctx.options.exact:
         form_ok, c = _planar_form(ctx.symbolic)
         if form_ok:
@@ -184,6 +185,9 @@ def total_hessian_positive(ctx: Context, done: Done):
         notes.append("zeta_2 from the robot's vertex certificate (planar form not re-checked: exact=False)")
     elif m.jg_bound_method == "user":
         notes.append("zeta_2 is a user-given bound")
+    elif m.jg_bound_method == "trig":
+        notes.append(f"zeta_2 is the rigorous trigonometric-polynomial bound of the URDF chain "
+                     f"(fjr_symbolic.model_urdf; sampled lower bound {m.jg_sampled:.6g})")
     else:
         notes.append(f"zeta_2 was {m.jg_bound_method} (not a certificate)")
     # samples: ||J_g|| <= zeta_2 and lambda_min(J_t) > 0
