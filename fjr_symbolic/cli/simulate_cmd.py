@@ -16,7 +16,7 @@ from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import LawName
 from fjr_symbolic.laws.common import ProxyScheme
 from fjr_symbolic.metrics import RunMetrics
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot_urdf import Robot
 from fjr_symbolic.sim import Backend, Case, Scenario, SimResult, Simulator
 
 CLI = "<command line>"
@@ -41,7 +41,7 @@ def add_scenario_args(p: argparse.ArgumentParser, case_choices: tuple[str, ...])
                    help="compiled C (cached) or CasADi's interpreter; auto = compiled if a C compiler exists")
 
 
-def scenario_from_args(args: argparse.Namespace, robot: RobotDescription, case: str) -> Scenario:
+def scenario_from_args(args: argparse.Namespace, robot: Robot, case: str) -> Scenario:
     """The :class:`Scenario` the options describe (errors name the option)."""
     n = robot.n
     qd = parse_vector(args.qd, n, "--qd", default_setpoint(n))

@@ -18,7 +18,7 @@ from fjr_symbolic.gains import GainSet
 from fjr_symbolic.report.document import Report, Section, table, write_report
 from fjr_symbolic.report.stages import codegen_section, compare_section, robot_section, verify_section
 from fjr_symbolic.report.tuning import tuning_section
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot_urdf import Robot
 from fjr_symbolic.tune import Study
 
 
@@ -26,7 +26,7 @@ from fjr_symbolic.tune import Study
 class ReportInputs:
     """What the report is made of."""
 
-    robot: RobotDescription
+    robot: Robot
     """The robot."""
     gains: GainSet
     """Gains of all four laws (the comparison and the tuning's start point)."""

@@ -24,9 +24,9 @@ from fjr_symbolic.codegen import (
 from fjr_symbolic.energy import energy_functions
 from fjr_symbolic.gains import GainSet
 from fjr_symbolic.metrics import RunMetrics
-from fjr_symbolic.model import build_model
+from fjr_symbolic.model import FJRModel, build_model
 from fjr_symbolic.report.document import Block, Code, Image, Paragraph, Section, table
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot_urdf import Robot, UrdfRobotDescription
 from fjr_symbolic.sim import LAW_ORDER, PAPER_TABLES, TABLES, Case, Scenario, run_comparison, write_plots
 from fjr_symbolic.verify import verify
 
@@ -41,9 +41,11 @@ def fmt(value: float | None, pattern: str) -> str:
     return pattern.format(value) if math.isfinite(value) else "never"
 
 
-def robot_section(robot: RobotDescription, qd: tuple[float, ...]) -> Section:
+def robot_section(robot: Robot, qd: tuple[float, ...]) -> Section:
     """The robot, its parameters, A1 (7) and the equilibrium (51)."""
     model = build_model(robot)
+    if isinstance(robot, UrdfRobotDescription):
+        return _urdf_robot_section(robot, model, qd)
     keys = ("link_mass", "link_length", "link_com", "link_inertia", "stiffness", "motor_inertia", "motor_viscous",
             "motor_coulomb", "link_viscous", "link_coulomb", "torque_limit")
     units = ("kg", "m", "m", "kg m^2", "Nm/rad", "kg m^2", "Nm s/rad", "Nm", "Nm s/rad", "Nm", "Nm")
@@ -72,7 +74,28 @@ def robot_section(robot: RobotDescription, qd: tuple[float, ...]) -> Section:
     return Section("The robot and its assumptions", tuple(blocks))
 
 
-def verify_section(robot: RobotDescription, gains: GainSet) -> Section:
+def _urdf_robot_section(robot: UrdfRobotDescription, model: FJRModel, qd: tuple[float, ...]) -> Section:
+    keys = ("stiffness", "motor_inertia", "motor_viscous", "motor_coulomb", "link_viscous", "link_coulomb",
+            "torque_limit")
+    units = ("Nm/rad", "kg m^2", "Nm s/rad", "Nm", "Nm s/rad", "Nm", "Nm")
+    rows = [[f"{k} [{u}]", *(f"{v:g}" for v in robot.vector(k))] for k, u in zip(keys, units)]
+    theta_d = np.array(energy_functions(model)["theta_d"](qd=qd)["theta_d"]).ravel()
+    margin = float(robot.vector("stiffness").min() - model.jg_bound)
+    blocks: list[Block] = [
+        Paragraph(f"`{robot.name}` from `{robot.source}`: the chain {robot.base_link} .. {robot.tip_link} of "
+                  f"`{robot.urdf.name}` ({robot.n} flexible joints: {', '.join(robot.joint_names)}; locked at 0: "
+                  f"{', '.join(robot.locked_joints) or 'none'}), gravity {list(robot.gravity_vector)} m/s^2 in "
+                  f"the base frame. M(q) and U_g(q) from adam (CasADi)."),
+        table(["field", *(f"joint {i + 1}" for i in range(robot.n))], rows),
+        Paragraph(f"Assumption A1 (7): max_q ||J_g(q)|| <= {model.jg_bound:.4f} Nm/rad (rigorous trigonometric "
+                  f"bound; sampled {model.jg_sampled:.4f} Nm/rad) < min K_i = {robot.vector('stiffness').min():g} "
+                  f"Nm/rad; margin {margin:.3f} Nm/rad. Equilibrium (51) for q_d = {list(qd)} rad: "
+                  f"theta_d = {np.round(theta_d, 5).tolist()} rad."),
+    ]
+    return Section("The robot and its assumptions", tuple(blocks))
+
+
+def verify_section(robot: Robot, gains: GainSet) -> Section:
     """The proof obligations of section 5 (``fjr verify``)."""
     report = verify(robot, gains)
     rows = [[o.name, o.equation, o.method.value, f"{o.max_residual:.3g}", "pass" if o.passed else "FAIL",
@@ -108,7 +131,7 @@ def _comparison_tables(metrics: dict[Case, dict]) -> list[Block]:
     return blocks
 
 
-def compare_section(robot: RobotDescription, gains: GainSet, qd: tuple[float, ...]) -> Section:
+def compare_section(robot: Robot, gains: GainSet, qd: tuple[float, ...]) -> Section:
     """The four laws on both cases beside the paper's Tables 1-3, and the Figs. 2-9 counterparts."""
     results, metrics = run_comparison(robot, gains, lambda case: Scenario(qd=qd, case=case))
     s = Scenario(qd=qd, case=Case.DISTURBANCE)
@@ -135,7 +158,7 @@ def compare_section(robot: RobotDescription, gains: GainSet, qd: tuple[float, ..
     return Section("The paper's comparison in simulation (fjr compare)", tuple(blocks))
 
 
-def codegen_section(robot: RobotDescription, gains: GainSet, qd: tuple[float, ...]) -> Section:
+def codegen_section(robot: Robot, gains: GainSet, qd: tuple[float, ...]) -> Section:
     """The generated C: files, sizes, Cortex-M4F code size, ns and instructions per fjr_step."""
     blocks: list[Block] = []
     with tempfile.TemporaryDirectory() as tmp:

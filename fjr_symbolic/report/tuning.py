@@ -9,7 +9,7 @@ import numpy as np
 
 from fjr_symbolic.gains import GainSet, LawName, save_gains
 from fjr_symbolic.report.document import Block, Image, Paragraph, Section, markdown_blocks, table
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot_urdf import Robot
 from fjr_symbolic.tune import Study, TuneOutcome, TuneProblem, outcome_report, plot_steps, study_for_law, tune
 
 LAWS = (LawName.PBC_LSE, LawName.PBC)
@@ -23,7 +23,7 @@ def _joint1(o: TuneOutcome, key: str, index: str) -> tuple[float, float]:
     return float(np.nanmax(v[0])), float(np.nanmax(v))
 
 
-def tuning_section(robot: RobotDescription, gains: GainSet, study: Study, out_dir: Path,
+def tuning_section(robot: Robot, gains: GainSet, study: Study, out_dir: Path,
                    workers: int = 2) -> tuple[Section, GainSet]:
     """Tune PBC-LSE and PBC with ``study``; returns the section and the gains with both tuned.
 

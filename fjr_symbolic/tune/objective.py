@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fjr_symbolic.gains import LawGains, LawName
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot_urdf import Robot
 from fjr_symbolic.sim import (
     BatchResult,
     Scenario,
@@ -61,7 +61,7 @@ def sim_scenario(study: Study) -> Scenario:
 
 
 @functools.lru_cache(maxsize=4)
-def _simulator(robot: RobotDescription, law: LawName, scenario: Scenario, threads: int) -> Simulator:
+def _simulator(robot: Robot, law: LawName, scenario: Scenario, threads: int) -> Simulator:
     """One simulator per process (compiled horizon from the disk cache after the first build)."""
     return Simulator(robot, law, scenario, threads=threads)
 
@@ -91,13 +91,13 @@ class TuneProblem:
     Calling it with physical candidates ``X`` of shape (C, d) returns their objective (C,).
     """
 
-    robot: RobotDescription
+    robot: Robot
     """The nominal robot (the controller's model, the simulator's compiled structure)."""
     study: Study
     """The study."""
     base: LawGains
     """Start gains of ``study.law`` (gains neither tuned nor fixed come from here)."""
-    robots: tuple[RobotDescription, ...]
+    robots: tuple[Robot, ...]
     """The plants every candidate runs on (the tuning set, or the held-out set for reports)."""
     threads: int = 2
     """Threads of each batched simulator call (1 inside a process pool of 2 on 2 cores)."""

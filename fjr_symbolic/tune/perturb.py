@@ -11,6 +11,11 @@ and a spread so wide that A1 keeps failing is refused naming the field.
 
 The first robot of the tuning set is the unperturbed robot; the held-out set is drawn from
 an independent stream, so growing one set never changes the other.
+
+A URDF-backed robot (:class:`~fjr_symbolic.robot_urdf.UrdfRobotDescription`) has its links
+in the URDF: only its drives (stiffness, motor inertia, friction) and encoders are
+perturbed, a non-zero ``link_mass`` or ``link_inertia`` spread is refused, and A1 is
+checked against the nominal chain's trigonometric bound (the geometry is not perturbed).
 """
 
 from __future__ import annotations
@@ -21,7 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.robot import RobotDescription, SensorSpec
+from fjr_symbolic.model import build_model
+from fjr_symbolic.robot import SensorSpec
+from fjr_symbolic.robot_urdf import Robot, UrdfJoint, UrdfRobotDescription
 from fjr_symbolic.tune.study import Study, Uncertainty
 
 PARAM_FIELDS: tuple[str, ...] = ("link_mass", "link_length", "link_com", "link_inertia", "stiffness",
@@ -36,33 +43,38 @@ _MAX_DRAWS = 200
 class RobotSets:
     """The robots of a study: the tuning set (nominal first) and the held-out set."""
 
-    tuning: tuple[RobotDescription, ...]
+    tuning: tuple[Robot, ...]
     """Robots the optimiser sees; ``tuning[0]`` is the unperturbed robot."""
-    held_out: tuple[RobotDescription, ...]
+    held_out: tuple[Robot, ...]
     """Robots used only to report the result (overfitting check)."""
 
 
-def param_vector(robot: RobotDescription) -> np.ndarray:
+def param_vector(robot: Robot) -> np.ndarray:
     """The robot's physical parameters in the layout of ``build_model(robot, symbolic=True).param_values``.
 
     ``[gravity, link_mass_1..n, link_length_1..n, ..., link_coulomb_1..n]``, shape
-    ``(1 + 10 n,)``; this is how the simulator takes a perturbed plant.
+    ``(1 + 10 n,)``; this is how the simulator takes a perturbed plant.  For a URDF-backed
+    robot ``[gravity, stiffness_1..n, ..., link_coulomb_1..n]`` (``DRIVE_PARAM_FIELDS``).
     """
+    if isinstance(robot, UrdfRobotDescription):
+        from fjr_symbolic.model_urdf import DRIVE_PARAM_FIELDS
+
+        return np.concatenate([[robot.gravity], *(robot.vector(k) for k in DRIVE_PARAM_FIELDS)])
     return np.concatenate([[robot.gravity], *(robot.vector(k) for k in PARAM_FIELDS)])
 
 
-def param_matrix(robots: tuple[RobotDescription, ...] | list[RobotDescription]) -> np.ndarray:
+def param_matrix(robots: tuple[Robot, ...] | list[Robot]) -> np.ndarray:
     """:func:`param_vector` of each robot as rows, shape ``(len(robots), 1 + 10 n)``."""
     return np.stack([param_vector(r) for r in robots])
 
 
-def perturb_robot(robot: RobotDescription, unc: Uncertainty, rng: np.random.Generator,
-                  label: str = "perturbed", max_draws: int = _MAX_DRAWS) -> RobotDescription:
+def perturb_robot(robot: Robot, unc: Uncertainty, rng: np.random.Generator,
+                  label: str = "perturbed", max_draws: int = _MAX_DRAWS, jg_bound: float | None = None) -> Robot:
     """One perturbed copy of ``robot``; redrawn until it passes validation (A1 included).
 
     Parameters
     ----------
-    robot : RobotDescription
+    robot : RobotDescription or UrdfRobotDescription
         The nominal robot.
     unc : Uncertainty
         Relative spreads.
@@ -72,12 +84,16 @@ def perturb_robot(robot: RobotDescription, unc: Uncertainty, rng: np.random.Gene
         Appended to the robot's name.
     max_draws : int
         Draws tried before giving up.
+    jg_bound : float, optional
+        zeta_2 of the nominal URDF chain [Nm/rad] (A1 of a perturbed URDF robot); default: built.
 
     Raises
     ------
     FJRInputError
         If no draw among many passes validation (the spreads are too wide for A1).
     """
+    if isinstance(robot, UrdfRobotDescription):
+        return _perturb_urdf(robot, unc, rng, label, max_draws, jg_bound)
     last: FJRInputError | None = None
     for _ in range(max_draws):
         joints = []
@@ -90,12 +106,7 @@ def perturb_robot(robot: RobotDescription, unc: Uncertainty, rng: np.random.Gene
                 **{k: getattr(joint.drive, k) * f["friction"] for k in _FRICTION})
             joints.append(dataclasses.replace(joint, link_mass=joint.link_mass * f["link_mass"],
                                               link_inertia=joint.link_inertia * f["link_inertia"], drive=drive))
-        sensors = robot.sensors
-        if sensors is not None:
-            def scale(counts: tuple[int, ...]) -> tuple[int, ...]:
-                return tuple(max(1, int(round(c / (1.0 + unc.sensor_resolution * rng.uniform(-1.0, 1.0)))))
-                             for c in counts)
-            sensors = SensorSpec(scale(sensors.motor_counts_per_rev), scale(sensors.link_counts_per_rev))
+        sensors = _perturb_sensors(robot.sensors, unc, rng)
         try:
             return dataclasses.replace(robot, name=f"{robot.name} ({label})", joints=tuple(joints), sensors=sensors)
         except FJRInputError as exc:
@@ -104,7 +115,39 @@ def perturb_robot(robot: RobotDescription, unc: Uncertainty, rng: np.random.Gene
                                                   f"validation; narrow the spreads (last error: {last})")
 
 
-def robot_sets(robot: RobotDescription, study: Study) -> RobotSets:
+def _perturb_sensors(sensors: SensorSpec | None, unc: Uncertainty, rng: np.random.Generator) -> SensorSpec | None:
+    if sensors is None:
+        return None
+
+    def scale(counts: tuple[int, ...]) -> tuple[int, ...]:
+        return tuple(max(1, int(round(c / (1.0 + unc.sensor_resolution * rng.uniform(-1.0, 1.0))))) for c in counts)
+    return SensorSpec(scale(sensors.motor_counts_per_rev), scale(sensors.link_counts_per_rev))
+
+
+def _perturb_urdf(robot: UrdfRobotDescription, unc: Uncertainty, rng: np.random.Generator, label: str,
+                  max_draws: int, jg_bound: float | None) -> UrdfRobotDescription:
+    for key in ("link_mass", "link_inertia"):
+        if getattr(unc, key) != 0:
+            raise FJRInputError(unc.source, f"uncertainty.{key}", "must be 0 for a URDF-backed robot (its links "
+                                "come from the URDF; perturbing them is not supported)")
+    zeta = build_model(robot).jg_bound if jg_bound is None else jg_bound
+    for _ in range(max_draws):
+        joints = []
+        for joint in robot.joints:
+            f = {k: 1.0 + getattr(unc, k) * rng.uniform(-1.0, 1.0) for k in ("motor_inertia", "stiffness", "friction")}
+            drive = dataclasses.replace(
+                joint.drive, stiffness=joint.drive.stiffness * f["stiffness"],
+                motor_inertia=joint.drive.motor_inertia * f["motor_inertia"],
+                **{k: getattr(joint.drive, k) * f["friction"] for k in _FRICTION})
+            joints.append(UrdfJoint(joint.name, drive))
+        sensors = _perturb_sensors(robot.sensors, unc, rng)
+        if min(j.drive.stiffness for j in joints) > zeta:
+            return dataclasses.replace(robot, name=f"{robot.name} ({label})", joints=tuple(joints), sensors=sensors)
+    raise FJRInputError("<study>", "uncertainty", f"no perturbed robot out of {max_draws} draws passed A1 "
+                        f"(min K_i > {zeta:.6g} Nm/rad); narrow the stiffness spread")
+
+
+def robot_sets(robot: Robot, study: Study) -> RobotSets:
     """The study's tuning set (nominal robot first) and held-out set, seeded by ``study.seed``.
 
     Raises
@@ -116,6 +159,9 @@ def robot_sets(robot: RobotDescription, study: Study) -> RobotSets:
         raise FJRInputError(study.source, "n", f"the study is for {study.n} joints, the robot has {robot.n}")
     unc = study.uncertainty
     tune_rng, held_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(study.seed).spawn(2))
-    tuning = [robot] + [perturb_robot(robot, unc, tune_rng, f"tuning {i}") for i in range(1, unc.tuning_robots)]
-    held = [perturb_robot(robot, unc, held_rng, f"held-out {i}") for i in range(1, unc.held_out_robots + 1)]
+    zeta = build_model(robot).jg_bound if isinstance(robot, UrdfRobotDescription) else None
+    tuning = [robot] + [perturb_robot(robot, unc, tune_rng, f"tuning {i}", jg_bound=zeta)
+                        for i in range(1, unc.tuning_robots)]
+    held = [perturb_robot(robot, unc, held_rng, f"held-out {i}", jg_bound=zeta)
+            for i in range(1, unc.held_out_robots + 1)]
     return RobotSets(tuple(tuning), tuple(held))

@@ -28,7 +28,7 @@ import numpy as np
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GAIN_CLASSES, LawGains, LawName
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot_urdf import Robot, UrdfRobotDescription
 from fjr_symbolic.sim import modes_table
 from fjr_symbolic.tune.objective import Evaluation, TuneProblem
 from fjr_symbolic.tune.optimise import OptimResult, SearchSpace, optimise
@@ -104,14 +104,14 @@ def search_space(study: Study) -> SearchSpace:
     return SearchSpace(tuple(lo.tolist()), tuple(hi.tolist()), tuple(bool(v) for v in log))
 
 
-def tune(robot: RobotDescription, study: Study, start: LawGains, checkpoint: str | Path | None = None,
+def tune(robot: Robot, study: Study, start: LawGains, checkpoint: str | Path | None = None,
          resume: bool = False, workers: int = 1, executor: Executor | None = None,
          progress: bool = True) -> TuneOutcome:
     """Tune ``study.law`` on ``robot``: search, certify, and evaluate before/after.
 
     Parameters
     ----------
-    robot : RobotDescription
+    robot : RobotDescription or UrdfRobotDescription
         The nominal robot (controller model).
     study : Study
     start : LawGains
@@ -156,9 +156,12 @@ def tune(robot: RobotDescription, study: Study, start: LawGains, checkpoint: str
                        time.perf_counter() - t0)
 
 
-def hash_robot(robot: RobotDescription) -> str:
+def hash_robot(robot: Robot) -> str:
     """A short content hash of a robot description (for the checkpoint's run identity)."""
-    return hashlib.sha256(repr((robot.gravity, robot.joints, robot.sensors)).encode()).hexdigest()[:12]
+    content: tuple = (robot.gravity, robot.joints, robot.sensors)
+    if isinstance(robot, UrdfRobotDescription):
+        content += (robot.digest, robot.gravity_vector)
+    return hashlib.sha256(repr(content).encode()).hexdigest()[:12]
 
 
 def outcome_summary(o: TuneOutcome) -> list[str]:
