@@ -1,4 +1,8 @@
-"""A real spatial arm (SO-100 of example-robot-data, 5 joints) through the fjr commands (issue 12)."""
+"""A real spatial arm (SO-100 of example-robot-data, 5 joints) through the fjr commands (issue 12).
+
+The slow test runs model, verify, simulate and codegen on the 5-joint SO-100 and tune (tiny
+budget) on its first 3 joints; it takes about a minute with the C compiles.
+"""
 
 from __future__ import annotations
 
@@ -50,10 +54,13 @@ def test_so100_through_model_verify_simulate_tune_codegen(tmp_path, capsys, fres
                  "--json", str(sim_json)]) == 0
     doc = json.loads(sim_json.read_text())
     assert max(j["e_ss"] for j in doc["joints"]) < 0.1  # it moves towards q_d
+    # tune on the first 3 joints (the common-Lyapunov LMI of the 5-joint loop costs minutes)
     tuned = tmp_path / "tuned.toml"
-    assert main(["tune", "--robot", robot, "--gains", gains, "--study", str(DATA / "so100_study.toml"),
-                 "--out", str(tuned), "--no-plot", "--quiet", "--workers", "1"]) == 0
-    assert tuned.is_file()
+    robot3 = str(write_so100_robot(tmp_path, joints=3))
+    assert main(["tune", "--robot", robot3, "--gains", str(DATA / "so100_3_gains.toml"), "--study",
+                 str(DATA / "so100_study.toml"), "--out", str(tuned), "--no-plot", "--quiet", "--workers", "1"]) == 0
+    assert "certified decay rate" in capsys.readouterr().out
+    assert load_gains(tuned).pbc_lse.Kp != load_gains(DATA / "so100_3_gains.toml").pbc_lse.Kp
     out = tmp_path / "c"
     assert main(["codegen", "--robot", robot, "--gains", gains, "--qd", SO100_QD, "--out", str(out)]) == 0
     lib = ControllerLib(compile_shared(out, out / "libfjr.so"), 5, "pbc_lse")

@@ -95,14 +95,16 @@ def write_panda_robot(folder: Path, stiffness: tuple[float, ...] = (3000.0,) * 4
 SO100_JOINTS = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll")
 
 
-def write_so100_robot(folder: Path, stiffness: float = 20.0, motor_inertia: float = 0.01) -> Path:
-    """A series-elastic SO-100 (5 revolute joints base .. gripper, the jaw locked) from example-robot-data."""
-    lines = ['name = "so100-sea"', f'urdf = "{package_urdf(SO100_URDF)}"', 'base_link = "base"',
-             'tip_link = "gripper"', ""]
-    for name in SO100_JOINTS:
+def write_so100_robot(folder: Path, stiffness: float = 20.0, motor_inertia: float = 0.01, joints: int = 5) -> Path:
+    """A series-elastic SO-100 from example-robot-data: 5 revolute joints base .. gripper (the jaw
+    locked), or the first ``joints`` of them (the links beyond locked at 0)."""
+    tip = ("shoulder", "upper_arm", "lower_arm", "wrist", "gripper")[joints - 1]
+    lines = [f'name = "so100-sea-{joints}"', f'urdf = "{package_urdf(SO100_URDF)}"', 'base_link = "base"',
+             f'tip_link = "{tip}"', ""]
+    for name in SO100_JOINTS[:joints]:
         lines += ["[[joint]]", f'name = "{name}"', f"stiffness = {stiffness!r}", f"motor_inertia = {motor_inertia!r}",
                   "motor_viscous = 0.02", "motor_coulomb = 0.01", "link_viscous = 0.002", "link_coulomb = 0.002",
                   "torque_limit = 3.0", ""]
-    path = folder / "so100_sea.toml"
+    path = folder / f"so100_sea_{joints}.toml"
     path.write_text("\n".join(lines) + "\n")
     return path
