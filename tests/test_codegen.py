@@ -343,6 +343,8 @@ def test_every_loop_is_bounded_by_a_generation_time_constant(gen2):
 
 
 def test_joint_count_limits():
-    CodegenOptions().check_joints(4)
-    with pytest.raises(FJRInputError, match="1 to 4 joints"):
-        CodegenOptions().check_joints(5)
+    CodegenOptions().check_joints(12)  # the same C API for any n up to the robot file's limit (issue 12)
+    with pytest.raises(FJRInputError, match="1 to 12 joints"):
+        CodegenOptions().check_joints(13)
+    with pytest.raises(FJRInputError, match="1 to 12 joints"):
+        CodegenOptions().check_joints(0)
