@@ -243,3 +243,16 @@ def test_planar_urdf_text_is_independent_of_the_model():
     """The helper writes the URDF from the planar schema alone (no fjr_symbolic.model import)."""
     text = planar_urdf(load_robot(builtin_robot_path("nankai_2dof")))
     assert text.count('type="revolute"') == 2 and 'axis xyz="0 1 0"' in text
+
+
+def test_planar_comparison_detects_a_wrong_urdf(tmp_path):
+    """Negative test of the equivalence: 1 % more mass on link 2 of the URDF shows in M and g."""
+    planar = load_robot(builtin_robot_path("nankai_2dof"))
+    toml = write_planar_urdf_robot(planar, tmp_path)
+    urdf = tmp_path / "planar.urdf"
+    urdf.write_text(urdf.read_text().replace('<mass value="0.36"/>', '<mass value="0.3636"/>'))
+    a, b = build_model(planar), build_model(load_robot(toml))
+    q = np.array([0.4, -0.7])
+    fa, fb = ca.Function("a", [a.q], [a.M, a.g]), ca.Function("b", [b.q], [b.M, b.g])
+    for x, y in zip(fa(q), fb(q)):
+        assert np.abs(np.array(x) - np.array(y)).max() > 1e-4
