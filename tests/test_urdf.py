@@ -256,3 +256,22 @@ def test_planar_comparison_detects_a_wrong_urdf(tmp_path):
     fa, fb = ca.Function("a", [a.q], [a.M, a.g]), ca.Function("b", [b.q], [b.M, b.g])
     for x, y in zip(fa(q), fb(q)):
         assert np.abs(np.array(x) - np.array(y)).max() > 1e-4
+
+
+def test_perturbed_urdf_robot_changes_drives_only(planar_pair):
+    from fjr_symbolic.tune.perturb import param_vector, perturb_robot
+    from fjr_symbolic.tune.study import Uncertainty
+
+    _, urdf = planar_pair
+    rng = np.random.default_rng(6)
+    with pytest.raises(FJRInputError, match="uncertainty.link_mass: must be 0 for a URDF-backed robot"):
+        perturb_robot(urdf, Uncertainty(link_mass=0.1), rng)
+    other = perturb_robot(urdf, Uncertainty(stiffness=0.05, motor_inertia=0.1, friction=0.3), rng)
+    assert isinstance(other, UrdfRobotDescription) and other.digest == urdf.digest
+    assert param_vector(other).shape == param_vector(urdf).shape == (1 + 6 * urdf.n,)
+    assert np.all(other.vector("stiffness") != urdf.vector("stiffness"))
+    zeta = build_model(urdf).jg_bound
+    soft = dataclasses.replace(urdf, joints=tuple(dataclasses.replace(j, drive=dataclasses.replace(
+        j.drive, stiffness=0.995 * zeta)) for j in urdf.joints))
+    with pytest.raises(FJRInputError, match="passed A1"):  # every draw is below the chain's bound
+        perturb_robot(soft, Uncertainty(stiffness=0.001), rng, max_draws=5, jg_bound=zeta)
