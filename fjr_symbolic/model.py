@@ -16,6 +16,10 @@ Two builders return a model:
   ``symbolic=True`` keeps every physical parameter as an SX symbol (for exact proofs);
 * :func:`build_model_from_expressions` for an arm that is not a planar chain: the user
   gives U_g(q) and M(q) as CasADi expressions.
+
+A URDF-backed description (:class:`~fjr_symbolic.robot_urdf.UrdfRobotDescription`) given to
+:func:`build_model` is built by :func:`fjr_symbolic.model_urdf.build_urdf_model` (M and U_g
+from adam, A1 by the trigonometric bound).
 """
 
 from __future__ import annotations

@@ -5,7 +5,8 @@ plane; joint angles are relative to the previous link, ``q = 0`` hangs straight 
 The schema (see the README) is a contract: unknown keys are refused.
 
 The description is only data.  :mod:`fjr_symbolic.model` turns it into the symbolic
-plant (1); nothing here imports CasADi.
+plant (1); nothing here imports CasADi.  A robot file with an ``urdf`` field describes a
+chain of a URDF instead (:mod:`fjr_symbolic.robot_urdf`); :func:`load_robot` reads both.
 
 Assumption A1 (7) is checked when a description is built, with an exact certificate:
 for a planar chain ``U_g(q) = -sum_k c_k cos(s_k)`` with ``s_k = q_1 + ... + q_k``, so
