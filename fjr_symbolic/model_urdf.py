@@ -64,6 +64,19 @@ def adam_expressions(robot: UrdfRobotDescription, q: ca.SX) -> tuple[ca.SX, ca.S
     return M, -mass * ca.dot(ca.SX(direction), com)
 
 
+def coriolis_vector(robot: UrdfRobotDescription, q: ca.SX, dq: ca.SX) -> ca.SX:
+    """``C(q, dq) dq`` [Nm] by adam's recursive Newton-Euler bias force (base fixed, no gravity).
+
+    O(n) where the Christoffel product of :func:`fjr_symbolic.model.coriolis_matrix` costs
+    n^3 derivatives of M (about 1,700 against 11,000 CasADi instructions for the Panda).
+    """
+    from adam.casadi import KinDynComputations
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        kin = KinDynComputations(robot.chain_urdf, list(robot.joint_names), gravity=np.zeros(6))
+    return ca.SX(kin.bias_force(ca.SX.eye(4), q, ca.SX.zeros(6), dq))[6:]
+
+
 def trig_bound(u_fn: ca.Function, n: int, source: str, seed: int = 0) -> float:
     """Rigorous upper bound of ``max_q ||d^2 u / dq^2||_2`` for a degree-one-per-joint trig polynomial u.
 

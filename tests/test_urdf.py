@@ -275,3 +275,15 @@ def test_perturbed_urdf_robot_changes_drives_only(planar_pair):
         j.drive, stiffness=0.995 * zeta)) for j in urdf.joints))
     with pytest.raises(FJRInputError, match="passed A1"):  # every draw is below the chain's bound
         perturb_robot(soft, Uncertainty(stiffness=0.001), rng, max_draws=5, jg_bound=zeta)
+
+
+@pytest.mark.parametrize("which", ["panda", "so100"])
+def test_simulation_plant_bias_force_equals_christoffel(which, tmp_path):
+    """The simulator's O(n) Coriolis vector (adam's RNEA) gives the same right-hand side as C dq."""
+    from fjr_symbolic.sim.plant import plant_identity_residual, simulation_plant
+
+    robot = load_robot(write_panda_robot(tmp_path) if which == "panda" else write_so100_robot(tmp_path))
+    ref, fast = build_model(robot, symbolic=True), simulation_plant(robot)
+    assert plant_identity_residual(ref, fast, samples=20) < 1e-11
+    wrong = dataclasses.replace(fast, coriolis=1.01 * fast.coriolis)  # a wrong plant is detected
+    assert plant_identity_residual(ref, wrong, samples=20) > 1e-4

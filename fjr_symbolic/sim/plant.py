@@ -102,15 +102,39 @@ def simulation_plant(robot: Robot) -> FJRModel:
         return ca.vertcat(*(_param(base, f"{key}_{i + 1}") for i in range(n)))
 
     if isinstance(robot, UrdfRobotDescription):
-        return dataclasses.replace(
-            base, tau_fl=vec("link_viscous") * base.dq + vec("link_coulomb") * tanh_exp(base.dq / w),
-            tau_fm=vec("motor_viscous") * base.dtheta + vec("motor_coulomb") * tanh_exp(base.dtheta / w))
+        from fjr_symbolic.model_urdf import coriolis_vector
+
+        fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
+        fields.update(tau_fl=vec("link_viscous") * base.dq + vec("link_coulomb") * tanh_exp(base.dq / w),
+                      tau_fm=vec("motor_viscous") * base.dtheta + vec("motor_coulomb") * tanh_exp(base.dtheta / w))
+        return BiasPlant(**fields, coriolis=coriolis_vector(robot, base.q, base.dq))
     M = relative_angle_inertia(base)
     g = gravity_torque(base)
     return dataclasses.replace(
         base, M=M, C=coriolis_matrix(M, base.q, base.dq), g=g, J_g=ca.jacobian(g, base.q),
         tau_fl=vec("link_viscous") * base.dq + vec("link_coulomb") * tanh_exp(base.dq / w),
         tau_fm=vec("motor_viscous") * base.dtheta + vec("motor_coulomb") * tanh_exp(base.dtheta / w))
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class BiasPlant(FJRModel):
+    """A plant whose link acceleration uses a given Coriolis vector ``C(q, dq) dq`` (URDF arms).
+
+    ``C`` stays the Christoffel matrix (P2 holds for it); only :meth:`link_acceleration`
+    (hence :meth:`rhs`) uses :attr:`coriolis`, an O(n) recursive Newton-Euler expression
+    equal to ``C dq`` (:func:`plant_identity_residual` compares the two right-hand sides).
+    """
+
+    coriolis: ca.SX = dataclasses.field(default_factory=lambda: ca.SX(0, 1))
+    """``C(q, dq) dq`` [Nm] (from adam's bias force)."""
+
+    def link_acceleration(self, tau_ext: ca.SX | None = None, friction: bool = True) -> ca.SX:  # noqa: D102
+        rhs = self.tau_c(self.phi) - self.coriolis - self.g
+        if friction:
+            rhs = rhs - self.tau_fl
+        if tau_ext is not None:
+            rhs = rhs + tau_ext
+        return ca.solve(self.M, rhs)
 
 
 def plant_identity_residual(reference: FJRModel, fast: FJRModel, samples: int = 50, seed: int = 0,
