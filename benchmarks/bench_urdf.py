@@ -34,6 +34,7 @@ from urdf_helpers import PANDA_URDF, package_urdf, write_panda_robot  # noqa: E4
 
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files  # noqa: E402
 from fjr_symbolic.codegen.measure import m4_size, measure_controller  # noqa: E402
+from fjr_symbolic.functions import named_function  # noqa: E402
 from fjr_symbolic.gains import LawName, load_gains, paper_gains  # noqa: E402
 from fjr_symbolic.model import build_model  # noqa: E402
 from fjr_symbolic.robot import load_robot  # noqa: E402
@@ -57,7 +58,7 @@ def timed(fn, repeat: int = 3) -> float:
 def eval_times(robot, reps: int = 2000) -> tuple[float, float | None]:
     """Mean us per M(q) + g(q) evaluation: compiled CasADi Function of our model, Pinocchio numeric."""
     m = build_model(robot)
-    f = ca.Function("mg", [m.q], [m.M, m.g])
+    f = named_function("mg", {"q": m.q}, {"M": m.M, "g": m.g})
     with tempfile.TemporaryDirectory() as tmp:
         cwd = os.getcwd()
         os.chdir(tmp)
