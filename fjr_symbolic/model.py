@@ -16,6 +16,10 @@ Two builders return a model:
   ``symbolic=True`` keeps every physical parameter as an SX symbol (for exact proofs);
 * :func:`build_model_from_expressions` for an arm that is not a planar chain: the user
   gives U_g(q) and M(q) as CasADi expressions.
+
+A URDF-backed description (:class:`~fjr_symbolic.robot_urdf.UrdfRobotDescription`) given to
+:func:`build_model` is built by :func:`fjr_symbolic.model_urdf.build_urdf_model` (M and U_g
+from adam, A1 by the trigonometric bound).
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import casadi as ca
 import numpy as np
@@ -40,7 +44,10 @@ from fjr_symbolic.robot import (
     validate_drive,
 )
 
-JgBoundMethod = Literal["vertex", "user", "sampled"]
+if TYPE_CHECKING:
+    from fjr_symbolic.robot_urdf import UrdfRobotDescription
+
+JgBoundMethod = Literal["vertex", "user", "sampled", "trig"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -86,7 +93,10 @@ class FJRModel:
     jg_bound: float
     """zeta_2 of (6): a bound on ||J_g(q)|| over all q [Nm/rad]."""
     jg_bound_method: JgBoundMethod
-    """How ``jg_bound`` was obtained: exact vertex certificate, user-given, or sampled."""
+    """How ``jg_bound`` was obtained: exact vertex certificate, user-given, sampled, or the
+    trigonometric-polynomial bound of a URDF chain (:mod:`fjr_symbolic.model_urdf`)."""
+    jg_sampled: float = float("nan")
+    """Largest ||J_g(q)|| at sampled q, a lower bound of zeta_2 [Nm/rad] (NaN: not sampled)."""
     coulomb_width: float = COULOMB_WIDTH
     """Velocity width of the smooth Coulomb model [rad/s] (``friction.coulomb_width``)."""
     friction: FrictionSpec = FrictionSpec()
@@ -221,13 +231,15 @@ def _symbols(n: int) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
     return (ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("theta", n), ca.SX.sym("dtheta", n))
 
 
-def build_model(robot: RobotDescription, symbolic: bool = False,
+def build_model(robot: RobotDescription | UrdfRobotDescription, symbolic: bool = False,
                 coulomb_width: float | None = None) -> FJRModel:
     """Build the symbolic plant (1) of a planar chain of flexible joints.
 
+    A URDF-backed description goes to :func:`fjr_symbolic.model_urdf.build_urdf_model`.
+
     Parameters
     ----------
-    robot : RobotDescription
+    robot : RobotDescription or UrdfRobotDescription
         The validated description.
     symbolic : bool
         Keep every physical parameter as an SX symbol (``model.params``), for exact
@@ -240,6 +252,10 @@ def build_model(robot: RobotDescription, symbolic: bool = False,
     -------
     FJRModel
     """
+    if not isinstance(robot, RobotDescription):
+        from fjr_symbolic.model_urdf import build_urdf_model  # imports this module
+
+        return build_urdf_model(robot, symbolic, coulomb_width)
     spec = robot.friction if coulomb_width is None else dataclasses.replace(robot.friction, coulomb_width=coulomb_width)
     n = robot.n
     q, dq, theta, dtheta = _symbols(n)

@@ -45,7 +45,7 @@ from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.gains import GainSet, LawName
 from fjr_symbolic.model import rk4_hold
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot_urdf import Robot
 from fjr_symbolic.sim import (
     Scenario,
     SimResult,
@@ -102,7 +102,7 @@ class PILResult:
                 "mean_newton_iterations": float(self.newton_iterations.mean())}
 
 
-def _plant_step(robot: RobotDescription, scenario: Scenario, law: LawName) -> ca.Function:
+def _plant_step(robot: Robot, scenario: Scenario, law: LawName) -> ca.Function:
     """x(t_k + dt) from x(t_k), the held torque and t_k: the simulator's plant, RK4 and disturbance."""
     plant = simulation_plant(robot)
     n = robot.n
@@ -120,7 +120,7 @@ def _plant_step(robot: RobotDescription, scenario: Scenario, law: LawName) -> ca
     return named_function("fjr_pil_plant", {"x": x, "tau": tau, "t": t}, {"x_next": x_next})
 
 
-def _sensor(robot: RobotDescription, scenario: Scenario) -> ca.Function:
+def _sensor(robot: Robot, scenario: Scenario) -> ca.Function:
     """The simulator's encoder model: (x, memory) -> (measured q, theta, dq, dtheta; memory)."""
     n = robot.n
     x, mem = ca.SX.sym("x", 4 * n), ca.SX.sym("mem", 4 * n)
@@ -133,7 +133,7 @@ def _sensor(robot: RobotDescription, scenario: Scenario) -> ca.Function:
     return named_function("fjr_pil_sensor", {"x": x, "mem": mem}, {"meas": meas, "mem_next": mem_next})
 
 
-def run_pil(robot: RobotDescription, gains: GainSet, law: LawName | str, scenario: Scenario,
+def run_pil(robot: Robot, gains: GainSet, law: LawName | str, scenario: Scenario,
             board: Board | str = Board.CORTEX_M4, precision: Precision | str = Precision.SINGLE,
             target_gains: GainSet | None = None, work: str | Path | None = None,
             tolerance_policy: str = "refuse", transport: Transport | str = Transport.SEMIHOSTING) -> PILResult:
@@ -191,7 +191,7 @@ def run_pil(robot: RobotDescription, gains: GainSet, law: LawName | str, scenari
     return PILResult(board, precision, result, host, codes, iters)
 
 
-def _closed_loop(robot: RobotDescription, law: LawName, scenario: Scenario, target: TargetSession
+def _closed_loop(robot: Robot, law: LawName, scenario: Scenario, target: TargetSession
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     n, T = robot.n, scenario.ticks
     plant, sensor = _plant_step(robot, scenario, law), _sensor(robot, scenario)

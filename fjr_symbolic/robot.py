@@ -5,7 +5,8 @@ plane; joint angles are relative to the previous link, ``q = 0`` hangs straight 
 The schema (see the README) is a contract: unknown keys are refused.
 
 The description is only data.  :mod:`fjr_symbolic.model` turns it into the symbolic
-plant (1); nothing here imports CasADi.
+plant (1); nothing here imports CasADi.  A robot file with an ``urdf`` field describes a
+chain of a URDF instead (:mod:`fjr_symbolic.robot_urdf`); :func:`load_robot` reads both.
 
 Assumption A1 (7) is checked when a description is built, with an exact certificate:
 for a planar chain ``U_g(q) = -sum_k c_k cos(s_k)`` with ``s_k = q_1 + ... + q_k``, so
@@ -24,12 +25,15 @@ from dataclasses import dataclass, field, fields
 from enum import Enum
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from fjr_symbolic.checks import enum_value, is_number, number, read_toml, take
 from fjr_symbolic.errors import FJRInputError
+
+if TYPE_CHECKING:
+    from fjr_symbolic.robot_urdf import UrdfRobotDescription
 
 _API = "<api>"
 
@@ -238,14 +242,7 @@ def _validate(robot: RobotDescription) -> None:
             raise FJRInputError(src, f"joint[{i}].link_com",
                                 f"must lie in [0, link_length = {joint.link_length}] m, got {joint.link_com}")
     if robot.sensors is not None:
-        for key in ("motor_counts_per_rev", "link_counts_per_rev"):
-            counts = getattr(robot.sensors, key)
-            if len(counts) != robot.n:
-                raise FJRInputError(src, f"sensors.{key}",
-                                    f"needs one entry per joint ({robot.n}), got {len(counts)}")
-            for c in counts:
-                if isinstance(c, bool) or not isinstance(c, int) or c <= 0:
-                    raise FJRInputError(src, f"sensors.{key}", f"entries must be positive integers, got {c!r}")
+        validate_sensors(robot.sensors, robot.n, src)
     if not np.all(np.isfinite(robot.gravity_coefficients())):
         raise FJRInputError(src, "joint[*].link_mass", "the gravity torques m g l overflow (values too large)")
     margin = robot.a1_margin()
@@ -256,6 +253,17 @@ def _validate(robot: RobotDescription) -> None:
             f"assumption A1 (7) fails: min K_i = {robot.vector('stiffness').min():.6g} Nm/rad is not above "
             f"max_q ||J_g(q)|| = {robot.gravity_hessian_bound():.6g} Nm/rad; stiffen the springs "
             f"or lighten the links")
+
+
+def validate_sensors(sensors: SensorSpec, n: int, src: str) -> None:
+    """Raise :class:`FJRInputError` unless both count lists have ``n`` positive integers."""
+    for key in ("motor_counts_per_rev", "link_counts_per_rev"):
+        counts = getattr(sensors, key)
+        if len(counts) != n:
+            raise FJRInputError(src, f"sensors.{key}", f"needs one entry per joint ({n}), got {len(counts)}")
+        for c in counts:
+            if isinstance(c, bool) or not isinstance(c, int) or c <= 0:
+                raise FJRInputError(src, f"sensors.{key}", f"entries must be positive integers, got {c!r}")
 
 
 def validate_drive(drive: DriveSpec, source: str, prefix: str) -> None:
@@ -306,25 +314,31 @@ def parse_robot(data: dict[str, Any], source: str = _API) -> RobotDescription:
                 raise FJRInputError(source, prefix + key, f"must be a number, got {type(value).__name__} {value!r}")
         drive = DriveSpec(**{k: float(raw[k]) for k in _DRIVE_FIELDS if k in raw})
         joints.append(JointSpec(**{k: float(raw[k]) for k in _JOINT_FIELDS}, drive=drive))
-    sensors = None
-    if "sensors" in top:
-        if not isinstance(top["sensors"], dict):
-            raise FJRInputError(source, "sensors", "must be a table")
-        keys = ("motor_counts_per_rev", "link_counts_per_rev")
-        raw = take(top["sensors"], (*keys, "velocity_filter"), keys, source, "sensors.", word="field")
-        for key in keys:
-            if not isinstance(raw[key], list):
-                raise FJRInputError(source, f"sensors.{key}", "must be a list of integers")
-        tf = number(raw.get("velocity_filter", 0.0), source, "sensors.velocity_filter", 0.0, hi=1.0, unit="s")
-        sensors = SensorSpec(tuple(raw[keys[0]]), tuple(raw[keys[1]]), tf)
+    sensors = parse_sensors(top["sensors"], source) if "sensors" in top else None
     friction = FrictionSpec(**{("model" if k == "friction_model" else k): top[k]
                                for k in _FRICTION_KEYS if k in top}, source=source)
     return RobotDescription(name=top["name"], gravity=top["gravity"], joints=tuple(joints),
                             sensors=sensors, friction=friction, source=source)
 
 
-def load_robot(path: str | Path | None = None) -> RobotDescription:
+def parse_sensors(value: object, source: str) -> SensorSpec:
+    """The ``[sensors]`` table of a robot file (counts are checked by the description)."""
+    if not isinstance(value, dict):
+        raise FJRInputError(source, "sensors", "must be a table")
+    keys = ("motor_counts_per_rev", "link_counts_per_rev")
+    raw = take(value, (*keys, "velocity_filter"), keys, source, "sensors.", word="field")
+    for key in keys:
+        if not isinstance(raw[key], list):
+            raise FJRInputError(source, f"sensors.{key}", "must be a list of integers")
+    tf = number(raw.get("velocity_filter", 0.0), source, "sensors.velocity_filter", 0.0, hi=1.0, unit="s")
+    return SensorSpec(tuple(raw[keys[0]]), tuple(raw[keys[1]]), tf)
+
+
+def load_robot(path: str | Path | None = None) -> RobotDescription | UrdfRobotDescription:
     """Load and validate a robot TOML file; ``None`` loads the built-in paper platform.
+
+    A file with an ``urdf`` field is a URDF-backed chain
+    (:func:`fjr_symbolic.robot_urdf.parse_urdf_robot`); otherwise a planar chain.
 
     Raises
     ------
@@ -335,6 +349,10 @@ def load_robot(path: str | Path | None = None) -> RobotDescription:
         path = builtin_robot_path()
     path = Path(path)
     data = read_toml(path)
+    if "urdf" in data:
+        from fjr_symbolic.robot_urdf import parse_urdf_robot  # imports this module
+
+        return parse_urdf_robot(data, str(path), path.parent)
     return parse_robot(data, str(path))
 
 

@@ -21,7 +21,6 @@ from fjr_symbolic.codegen import (
     write_files,
 )
 from fjr_symbolic.defaults import CONTROL_PERIOD, NEWTON_CAP
-from fjr_symbolic.errors import FJRInputError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -61,8 +60,6 @@ def run(args: argparse.Namespace) -> int:
     """Generate and write the files; returns the exit status."""
     robot, gains = load_inputs(args)
     qd = parse_vector(args.qd, robot.n, "--qd", default_setpoint(robot.n))
-    if not 1 <= robot.n <= 4:
-        raise FJRInputError(robot.source, "joint", f"fjr codegen supports 1 to 4 joints, the robot has {robot.n}")
     options = CodegenOptions(precision=args.precision, law=args.law, newton_cap=args.newton_cap, dt=args.dt,
                              qd=qd, tolerance_policy="clamp" if args.clamp_tolerance else "refuse",
                              source="<command line>")

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from fjr_symbolic.codegen import TARGETS, Board, Transport, check_newton_tol, require_tools
 from fjr_symbolic.gains import GainSet, LawName
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot_urdf import Robot
 from fjr_symbolic.sim import Scenario
 
 
@@ -35,7 +35,7 @@ def add_pil_args(p: argparse.ArgumentParser) -> None:
                         "warning) instead of refusing it")
 
 
-def run_pil_cli(args: argparse.Namespace, robot: RobotDescription, gains: GainSet, law: LawName,
+def run_pil_cli(args: argparse.Namespace, robot: Robot, gains: GainSet, law: LawName,
                 scenario: Scenario) -> int:
     """Run, print the indexes and the comparison, write CSV/JSON/plot; 0 if it matches, else 1."""
     from fjr_symbolic.cli.simulate_cmd import format_metrics, metrics_json, write_csv, write_plot
@@ -78,7 +78,7 @@ def run_pil_cli(args: argparse.Namespace, robot: RobotDescription, gains: GainSe
     return 0
 
 
-def compare_pil(args: argparse.Namespace, robot: RobotDescription, gains: GainSet, scenarios: dict) -> dict:
+def compare_pil(args: argparse.Namespace, robot: Robot, gains: GainSet, scenarios: dict) -> dict:
     """``fjr compare --pil``: the PIL run of each generated law (PBC-LSE, PBC) per case, printed.
 
     Returns ``{case: {law: PILResult.to_dict()}}``.

@@ -24,7 +24,7 @@ import numpy as np
 
 from fjr_symbolic.codegen.options import Precision
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot_urdf import Robot
 
 SAFETY = 4.0
 """Units of rounding (ulps of the largest angle) the Newton step may keep at the solution [-]."""
@@ -42,12 +42,12 @@ class TolerancePolicy(str, Enum):
     """Use the reachable value instead, with a warning."""
 
 
-def angle_range(robot: RobotDescription) -> float:
+def angle_range(robot: Robot) -> float:
     """The largest absolute link angle considered, ``n pi`` [rad] (joint angles in [-pi, pi])."""
     return robot.n * math.pi
 
 
-def reachable_newton_tol(robot: RobotDescription, precision: Precision | str) -> float:
+def reachable_newton_tol(robot: Robot, precision: Precision | str) -> float:
     """``SAFETY * eps * angle_range * sqrt(n)`` rounded up to two significant digits [rad]."""
     eps = EPSILON[Precision(precision)]
     raw = SAFETY * eps * angle_range(robot) * math.sqrt(robot.n)
@@ -55,7 +55,7 @@ def reachable_newton_tol(robot: RobotDescription, precision: Precision | str) ->
     return float(f"{math.ceil(raw / 10.0 ** exponent)}e{exponent}")
 
 
-def check_newton_tol(robot: RobotDescription, newton_tol: float, precision: Precision | str,
+def check_newton_tol(robot: Robot, newton_tol: float, precision: Precision | str,
                      policy: TolerancePolicy | str = TolerancePolicy.REFUSE, source: str = "<api>") -> float:
     """The Newton tolerance a build of ``precision`` will use: ``newton_tol`` if reachable.
 

@@ -29,7 +29,7 @@ from typing import cast
 
 from fjr_symbolic.gains import GainSet, LawGains, LawName, PBCGains, PBCLSEGains
 from fjr_symbolic.metrics import RunMetrics
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot_urdf import Robot
 from fjr_symbolic.sim.modes import Mode, law_modes
 from fjr_symbolic.sim.scenario import Case, Scenario
 from fjr_symbolic.sim.simulator import Simulator
@@ -79,7 +79,7 @@ def ablation_variants(gains: GainSet, n: int) -> tuple[Variant, ...]:
             Variant("pid @ own gains", LawName.PID, own[LawName.PID]))
 
 
-def run_ablation(robot: RobotDescription, gains: GainSet, scenario_for: Callable[[Case], Scenario],
+def run_ablation(robot: Robot, gains: GainSet, scenario_for: Callable[[Case], Scenario],
                  cases: Sequence[Case] = (Case.NOMINAL, Case.DISTURBANCE), backend: str = "auto",
                  ) -> list[AblationRow]:
     """Simulate and linearise every variant of :func:`ablation_variants` on each case."""

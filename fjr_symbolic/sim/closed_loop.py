@@ -41,13 +41,14 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.gains import GAIN_CLASSES, LawGains, LawName, law_gain_names
 from fjr_symbolic.laws import LAWS, build_law_function
-from fjr_symbolic.model import build_model, rk4_hold
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.model import FJRModel, build_model, rk4_hold
+from fjr_symbolic.robot_urdf import Robot, UrdfRobotDescription
 from fjr_symbolic.sim.plant import push_torque, simulation_plant
-from fjr_symbolic.sim.scenario import Scenario
+from fjr_symbolic.sim.scenario import Case, Disturbance, Scenario
 from fjr_symbolic.sim.sensors import encoder, initial_memory
 
 STATE_BLOCKS = ("q", "theta", "dq", "dtheta", "z", "qbar", "q_meas", "theta_meas", "dq_meas", "dtheta_meas")
@@ -84,8 +85,17 @@ def plant_parameter_names(n: int) -> tuple[str, ...]:
     return ("gravity", *(f"{k}_{i + 1}" for k in PARAM_FIELDS for i in range(n)))
 
 
-def plant_parameters(robot: RobotDescription) -> np.ndarray:
-    """The ``plant`` input of a robot (same order as ``build_model(robot, symbolic=True).params``)."""
+def plant_parameters(robot: Robot) -> np.ndarray:
+    """The ``plant`` input of a robot (same order as ``build_model(robot, symbolic=True).params``).
+
+    For a URDF-backed robot: gravity and the drive fields
+    (:data:`fjr_symbolic.model_urdf.DRIVE_PARAM_FIELDS`); M(q) and the gravity direction
+    are fixed by the URDF.
+    """
+    if isinstance(robot, UrdfRobotDescription):
+        from fjr_symbolic.model_urdf import DRIVE_PARAM_FIELDS
+
+        return np.concatenate([[robot.gravity], *(robot.vector(k) for k in DRIVE_PARAM_FIELDS)])
     return np.concatenate([[robot.gravity], *(robot.vector(k) for k in PARAM_FIELDS)])
 
 
@@ -115,7 +125,7 @@ def gain_sizes(law: LawName | str, n: int) -> dict[str, int]:
     return {k: (n if k in cls.VECTOR else 1) for k in gain_names(law)}
 
 
-def resolution_vector(robot: RobotDescription) -> np.ndarray:
+def resolution_vector(robot: Robot) -> np.ndarray:
     """The ``resolution`` input: motor then link encoder steps [rad/count] (1 when no sensors)."""
     if robot.sensors is None:
         return np.ones(2 * robot.n)
@@ -123,12 +133,19 @@ def resolution_vector(robot: RobotDescription) -> np.ndarray:
     return np.concatenate([motor, link])
 
 
-def uses_ideal_sensors(robot: RobotDescription, scenario: Scenario) -> bool:
+def uses_ideal_sensors(robot: Robot, scenario: Scenario) -> bool:
     """Whether the controller sees the exact state (``--ideal`` or no ``[sensors]`` table)."""
     return scenario.ideal_sensors or robot.sensors is None
 
 
-def build_tick(robot: RobotDescription, law: LawName | str, scenario: Scenario,
+def _push(robot: Robot, plant: FJRModel, force: ca.SX, point: ca.SX) -> ca.SX:
+    """The joint torques of a push on the last link; zero for a URDF arm (a push is planar-only)."""
+    if isinstance(robot, UrdfRobotDescription):
+        return ca.SX.zeros(plant.n)
+    return push_torque(plant, force, point)
+
+
+def build_tick(robot: Robot, law: LawName | str, scenario: Scenario,
                quantised: bool = True) -> ca.Function:
     """The one-tick closed-loop step as a named SX Function ``fjr_tick_<law>``.
 
@@ -151,6 +168,10 @@ def build_tick(robot: RobotDescription, law: LawName | str, scenario: Scenario,
     n = robot.n
     if scenario.n != n:
         raise ValueError(f"scenario has {scenario.n} joints, robot {n}")
+    if isinstance(robot, UrdfRobotDescription) and scenario.case is Case.DISTURBANCE \
+            and scenario.disturbance is Disturbance.FORCE:
+        raise FJRInputError(scenario.source, "disturbance", "a push on the last link (force) needs a planar chain; "
+                                                            "use the joint disturbance for a URDF arm")
     ideal = uses_ideal_sensors(robot, scenario)
     layout = StateLayout(n)
     controller = build_model(robot)
@@ -200,7 +221,7 @@ def build_tick(robot: RobotDescription, law: LawName | str, scenario: Scenario,
     force, point = ca.SX.sym("force", 2), ca.SX.sym("point")
     rhs = named_function("fjr_plant_rhs", {"x": plant.state, "tau_m": tau_m, "tau_ext": tau_e, "force": force,
                                            "point": point, "plant": plant.params},
-                         {"xdot": plant.rhs(tau_m, tau_e + push_torque(plant, force, point))})
+                         {"xdot": plant.rhs(tau_m, tau_e + _push(robot, plant, force, point))})
     # ticks with start <= t_k < start + duration (t_k = k dt), compared with a margin of 1e-9 of a
     # period against round-off in k dt, so that the first tick on is the first at or after start
     eps = 1e-9 * dt

@@ -28,7 +28,7 @@ import numpy as np
 
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.model import FJRModel, build_model, coriolis_matrix, friction_torque
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot_urdf import Robot, UrdfRobotDescription
 
 
 def tanh_exp(x: ca.SX) -> ca.SX:
@@ -103,13 +103,14 @@ def push_torque(model: FJRModel, force: ca.SX, point: ca.SX) -> ca.SX:
     return ca.mtimes(ca.jacobian(ca.vertcat(px, py), model.q).T, force)
 
 
-def simulation_plant(robot: RobotDescription) -> FJRModel:
+def simulation_plant(robot: Robot) -> FJRModel:
     """The symbolic-parameter plant of ``robot`` with the fast, identical M, C and friction.
 
     Returns
     -------
     FJRModel
-        ``build_model(robot, symbolic=True)`` with ``M``, ``C``, ``tau_fl``, ``tau_fm`` replaced.
+        ``build_model(robot, symbolic=True)`` with ``M``, ``C``, ``tau_fl``, ``tau_fm`` replaced
+        (for a URDF-backed robot only the friction: M and g are adam's).
     """
     base = build_model(robot, symbolic=True)
     n, spec = base.n, base.friction
@@ -117,12 +118,40 @@ def simulation_plant(robot: RobotDescription) -> FJRModel:
     def vec(key: str) -> ca.SX:
         return ca.vertcat(*(_param(base, f"{key}_{i + 1}") for i in range(n)))
 
+    if isinstance(robot, UrdfRobotDescription):
+        from fjr_symbolic.model_urdf import coriolis_vector
+
+        fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
+        fields.update(tau_fl=friction_torque(base.dq, vec("link_viscous"), vec("link_coulomb"), spec, tanh_exp),
+                      tau_fm=friction_torque(base.dtheta, vec("motor_viscous"), vec("motor_coulomb"), spec, tanh_exp))
+        return BiasPlant(**fields, coriolis=coriolis_vector(robot, base.q, base.dq))
     M = relative_angle_inertia(base)
     g = gravity_torque(base)
     return dataclasses.replace(
         base, M=M, C=coriolis_matrix(M, base.q, base.dq), g=g, J_g=ca.jacobian(g, base.q),
         tau_fl=friction_torque(base.dq, vec("link_viscous"), vec("link_coulomb"), spec, tanh_exp),
         tau_fm=friction_torque(base.dtheta, vec("motor_viscous"), vec("motor_coulomb"), spec, tanh_exp))
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class BiasPlant(FJRModel):
+    """A plant whose link acceleration uses a given Coriolis vector ``C(q, dq) dq`` (URDF arms).
+
+    ``C`` stays the Christoffel matrix (P2 holds for it); only :meth:`link_acceleration`
+    (hence :meth:`rhs`) uses :attr:`coriolis`, an O(n) recursive Newton-Euler expression
+    equal to ``C dq`` (:func:`plant_identity_residual` compares the two right-hand sides).
+    """
+
+    coriolis: ca.SX = dataclasses.field(default_factory=lambda: ca.SX(0, 1))
+    """``C(q, dq) dq`` [Nm] (from adam's bias force)."""
+
+    def link_acceleration(self, tau_ext: ca.SX | None = None, friction: bool = True) -> ca.SX:  # noqa: D102
+        rhs = self.tau_c(self.phi) - self.coriolis - self.g
+        if friction:
+            rhs = rhs - self.tau_fl
+        if tau_ext is not None:
+            rhs = rhs + tau_ext
+        return ca.solve(self.M, rhs)
 
 
 def plant_identity_residual(reference: FJRModel, fast: FJRModel, samples: int = 50, seed: int = 0,

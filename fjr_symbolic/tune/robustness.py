@@ -43,7 +43,7 @@ import numpy as np
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write
 from fjr_symbolic.gains import GAIN_CLASSES, LawGains
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot_urdf import Robot
 from fjr_symbolic.sim import gain_vector
 from fjr_symbolic.tune.cluster import Engine, EngineKind, chunk_count
 from fjr_symbolic.tune.objective import PER_JOINT, Evaluation, TuneProblem, score
@@ -108,7 +108,7 @@ def parse_limit(text: str, n: int) -> tuple[str, tuple[float, ...]]:
     return name.strip(), values
 
 
-def draw_population(robot: RobotDescription, study: Study, count: int) -> tuple[RobotDescription, ...]:
+def draw_population(robot: Robot, study: Study, count: int) -> tuple[Robot, ...]:
     """``count`` robots drawn from the study's uncertainty box (the held-out stream of its seed).
 
     Raises
@@ -255,20 +255,20 @@ def failures(study: Study, ev: Evaluation, limits: Limits) -> tuple[tuple[int, s
     return tuple(out)
 
 
-def evaluate_robustness(robot: RobotDescription, study: Study, gains: LawGains, robots: Sequence[RobotDescription],
+def evaluate_robustness(robot: Robot, study: Study, gains: LawGains, robots: Sequence[Robot],
              engine: Engine | None = None, limits: Limits | None = None, label: str = "gains",
              chunks: int | None = None) -> Robustness:
     """The gains on every robot x scenario, through ``engine`` (this process if ``None``).
 
     Parameters
     ----------
-    robot : RobotDescription
+    robot : Robot
         The controller's (nominal) robot.
     study : Study
         Scenarios, law and limits.
     gains : LawGains
         Gains of ``study.law``.
-    robots : sequence of RobotDescription
+    robots : sequence of Robot
         The population (plants).
     engine : Engine, optional
         Where the chunks run.

@@ -29,7 +29,7 @@ import numpy as np
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GAIN_CLASSES, LawGains, LawName
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot_urdf import Robot, UrdfRobotDescription
 from fjr_symbolic.sim import modes_table
 from fjr_symbolic.tune.certificate import CERTIFICATE_SCOPE
 from fjr_symbolic.tune.cluster import Engine, SchedulerSpec, chunk_count, external_engine, open_engine
@@ -115,7 +115,7 @@ def search_space(study: Study) -> SearchSpace:
     return SearchSpace(tuple(lo.tolist()), tuple(hi.tolist()), tuple(bool(v) for v in log))
 
 
-def tune(robot: RobotDescription, study: Study, start: LawGains, checkpoint: str | Path | None = None,
+def tune(robot: Robot, study: Study, start: LawGains, checkpoint: str | Path | None = None,
          resume: bool = False, workers: int = 1, executor: Executor | None = None,
          progress: bool = True, scheduler: SchedulerSpec | str | None = None, chunks: int | None = None,
          engine: Engine | None = None) -> TuneOutcome:
@@ -123,7 +123,7 @@ def tune(robot: RobotDescription, study: Study, start: LawGains, checkpoint: str
 
     Parameters
     ----------
-    robot : RobotDescription
+    robot : Robot or UrdfRobotDescription
         The nominal robot (controller model).
     study : Study
     start : LawGains
@@ -179,7 +179,7 @@ def tune(robot: RobotDescription, study: Study, start: LawGains, checkpoint: str
                        time.perf_counter() - t0, robust)
 
 
-def _search(robot: RobotDescription, study: Study, start: LawGains, sets: RobotSets, engine: Engine,
+def _search(robot: Robot, study: Study, start: LawGains, sets: RobotSets, engine: Engine,
             checkpoint: str | Path | None, resume: bool, progress: bool,
             chunks: int | None) -> tuple[OptimResult, TuneProblem]:
     """The global search (and polish) on the tuning set through ``engine``."""
@@ -197,9 +197,12 @@ def _search(robot: RobotDescription, study: Study, start: LawGains, sets: RobotS
     return res, problem
 
 
-def hash_robot(robot: RobotDescription) -> str:
+def hash_robot(robot: Robot) -> str:
     """A short content hash of a robot description (for the checkpoint's run identity)."""
-    return hashlib.sha256(repr((robot.gravity, robot.joints, robot.sensors)).encode()).hexdigest()[:12]
+    content: tuple = (robot.gravity, robot.joints, robot.sensors)
+    if isinstance(robot, UrdfRobotDescription):
+        content += (robot.digest, robot.gravity_vector)
+    return hashlib.sha256(repr(content).encode()).hexdigest()[:12]
 
 
 def outcome_summary(o: TuneOutcome) -> list[str]:
