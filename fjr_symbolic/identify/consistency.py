@@ -1,0 +1,173 @@
+"""Physical consistency as convex constraints, and the constrained weighted least squares (cvxpy).
+
+For a link moving in the plane with its centre of mass on the link axis, the inertial
+parameters (m, h = m lc, Izz = I_c + m lc^2) are those of a real body iff ``m > 0`` and
+``I_c = Izz - h^2 / m >= 0``; with the robot file's strict inequalities (``I_c >= delta``)
+this is the linear matrix inequality
+
+.. math::
+
+    \\begin{pmatrix} Izz - \\delta_I & h \\\\ h & m \\end{pmatrix} \\succeq 0,
+
+the planar reduction of the pseudo-inertia LMI of Wensing, Kim and Slotine (2017) (the 4 x 4
+pseudo-inertia of a body in the plane, with the out-of-plane second moments free, is PSD iff
+this 2 x 2 block is).  The other constraints are linear: ``m >= delta_m``, the centre of mass
+on the link segment ``0 <= h <= m l``, ``K >= delta_K``, ``J >= delta_J``, frictions ``>= 0``,
+and optional user bounds ``lo <= pi_j <= hi``.  Assumption A1 (7) is convex too: ``zeta_2``
+is the largest of the spectral norms of ``sum_k s_k c_k u_k u_k^T`` over the ``2^n`` sign
+vertices (:mod:`fjr_symbolic.robot`), each affine in (m, h), so ``min_i K_i > zeta_2`` is
+``-(t - delta_A1) I <= A_s <= (t - delta_A1) I`` for every vertex with ``t <= K_i``.
+
+The solver is Clarabel (an interior-point conic solver shipped with cvxpy; SCS as a
+fallback if Clarabel fails).
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+
+from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.identify.regressor import KINDS
+from fjr_symbolic.robot import RobotDescription
+
+SOLVERS = ("CLARABEL", "SCS")
+"""cvxpy solvers tried in order."""
+
+MARGIN = 1e-6
+"""Strictness margins delta, relative to the scale of each parameter [-]."""
+
+
+@dataclass(frozen=True)
+class Bound:
+    """A user bound ``lower <= pi[name] <= upper`` on one lumped parameter."""
+
+    name: str
+    """Lumped parameter name, e.g. ``link_mass_2``."""
+    lower: float = -np.inf
+    """Lower bound [unit of the parameter]."""
+    upper: float = np.inf
+    """Upper bound [unit of the parameter]."""
+
+    def __str__(self) -> str:
+        return f"{self.name} in [{self.lower:g}, {self.upper:g}]"
+
+
+def _constraints(pi: cp.Expression, prior: RobotDescription, scale: np.ndarray, margin: float,
+                 bounds: tuple[Bound, ...], names: tuple[str, ...]) -> list[tuple[str, list]]:
+    """The constraint groups (label, constraints) on the lumped vector ``pi``."""
+    n = prior.n
+    idx = {k: [KINDS.index(k) * n + i for i in range(n)] for k in KINDS}
+    groups: list[tuple[str, list]] = []
+    for i in range(n):
+        m, h, izz = pi[idx["link_mass"][i]], pi[idx["link_first_moment"][i]], pi[idx["link_joint_inertia"][i]]
+        dm, di = margin * scale[idx["link_mass"][i]], margin * scale[idx["link_joint_inertia"][i]]
+        ll = prior.joints[i].link_length
+        groups.append((f"link_mass_{i + 1} > 0", [m >= dm]))
+        groups.append((f"link {i + 1}: inertia about the centre of mass > 0 (LMI)",
+                       [cp.bmat([[izz - di, h], [h, m]]) >> 0]))
+        groups.append((f"link {i + 1}: centre of mass on the link segment [0, {ll:g} m]", [h >= 0, h <= m * ll]))
+        for kind in ("stiffness", "motor_inertia"):
+            j = idx[kind][i]
+            groups.append((f"{names[j]} > 0", [pi[j] >= margin * scale[j]]))
+        for kind in ("motor_viscous", "motor_coulomb", "link_viscous", "link_coulomb"):
+            j = idx[kind][i]
+            groups.append((f"{names[j]} >= 0", [pi[j] >= 0]))
+    # A1 (7): zeta_2 < min K
+    t = cp.Variable()
+    mass = [pi[j] for j in idx["link_mass"]]
+    c = [prior.gravity * (pi[idx["link_first_moment"][k]] + prior.joints[k].link_length * sum(mass[k + 1:]))
+         for k in range(n)]
+    uu = [np.outer(u, u) for u in (np.r_[np.ones(k + 1), np.zeros(n - k - 1)] for k in range(n))]
+    kscale = float(np.max(scale[idx["stiffness"]]))
+    a1 = [t <= pi[j] for j in idx["stiffness"]]
+    for signs in itertools.product((-1.0, 1.0), repeat=n):
+        A = sum(s * ck * u for s, ck, u in zip(signs, c, uu))
+        band = (t - margin * kscale) * np.eye(n)
+        a1 += [band - A >> 0, band + A >> 0]
+    groups.append(("assumption A1 (7): min K_i > max_q ||J_g(q)||", a1))
+    for b in bounds:
+        j = names.index(b.name)
+        cons = []
+        if np.isfinite(b.lower):
+            cons.append(pi[j] >= b.lower)
+        if np.isfinite(b.upper):
+            cons.append(pi[j] <= b.upper)
+        groups.append((f"user bound {b}", cons))
+    return groups
+
+
+def _solve(problem: cp.Problem) -> str:
+    status = "solver_error"
+    for solver in SOLVERS:
+        try:
+            problem.solve(solver=solver)
+        except cp.error.SolverError:
+            continue
+        status = problem.status
+        if status in (cp.OPTIMAL, cp.INFEASIBLE, cp.OPTIMAL_INACCURATE):
+            return status
+    return status
+
+
+def constrained_fit(R: np.ndarray, c: np.ndarray, E: np.ndarray, prior: RobotDescription, scale: np.ndarray,
+                    names: tuple[str, ...], bounds: tuple[Bound, ...] = (), source: str = "<api>") -> np.ndarray:
+    """Lumped pi minimising ``||R E pi - c||^2`` under the consistency constraints (module docstring).
+
+    ``R`` (r x r) and ``c`` come from the QR factorisation of the weighted base regressor, so
+    the objective is the weighted least-squares cost up to a constant.
+
+    Raises
+    ------
+    FJRInputError
+        If the constraint set is infeasible, naming the bound whose removal makes it feasible.
+    """
+    x = cp.Variable(len(names))
+    pi = cp.multiply(scale, x)
+    groups = _constraints(pi, prior, scale, MARGIN, bounds, names)
+    objective = cp.Minimize(cp.sum_squares((R @ E) @ pi - c) / float(np.sum(c ** 2) + 1.0))
+    problem = cp.Problem(objective, [con for _, group in groups for con in group])
+    status = _solve(problem)
+    if status == cp.INFEASIBLE:
+        raise FJRInputError(source, _infeasible_bound(prior, scale, names, bounds), "the physical-consistency "
+                            "constraints are infeasible; relax or remove this bound")
+    if x.value is None:
+        raise FJRInputError(source, "<solver>", f"cvxpy ({'/'.join(SOLVERS)}) failed: status {status}")
+    return scale * np.asarray(x.value).ravel()
+
+
+def _infeasible_bound(prior: RobotDescription, scale: np.ndarray, names: tuple[str, ...],
+                      bounds: tuple[Bound, ...]) -> str:
+    """The first user bound whose removal restores feasibility (or every constraint's label)."""
+    for k, b in enumerate(bounds):
+        x = cp.Variable(len(names))
+        rest = bounds[:k] + bounds[k + 1:]
+        groups = _constraints(cp.multiply(scale, x), prior, scale, MARGIN, rest, names)
+        prob = cp.Problem(cp.Minimize(0), [con for _, g in groups for con in g])
+        if _solve(prob) in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+            return f"bound {b}"
+    return "bounds " + "; ".join(str(b) for b in bounds) if bounds else "<constraints>"
+
+
+def nearest_in_null_space(pi_fit: np.ndarray, null: np.ndarray, target: np.ndarray, prior: RobotDescription,
+                          scale: np.ndarray, names: tuple[str, ...], bounds: tuple[Bound, ...] = ()) -> np.ndarray:
+    """``pi_fit + N z`` closest (scaled) to ``target`` under the constraints.
+
+    Moving along the null space N of the base map leaves the base parameters exactly as they
+    are; this picks the values of what the data cannot separate (e.g. the mass of link 1)
+    nearest the prior's.  Margins are halved so that ``z = 0`` stays strictly feasible.
+    """
+    if null.shape[1] == 0:
+        return pi_fit.copy()
+    z = cp.Variable(null.shape[1])
+    pi = pi_fit + null @ z
+    groups = _constraints(pi, prior, scale, MARGIN / 2, bounds, names)
+    problem = cp.Problem(cp.Minimize(cp.sum_squares(cp.multiply(1 / scale, pi - target))),
+                         [con for _, g in groups for con in g])
+    _solve(problem)
+    if z.value is None:
+        return pi_fit.copy()
+    return pi_fit + null @ np.asarray(z.value).ravel()

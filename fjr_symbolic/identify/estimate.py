@@ -1,0 +1,261 @@
+"""Identification: logs -> base parameters (weighted LS) -> physically consistent robot description.
+
+::
+
+    logs --read_log--> ExperimentLog --estimate_derivatives--> Derivatives (zero-phase filter)
+                                                               |
+    prior --build_regressor--> Regressor (CasADi, model (1))   |
+              |                                                v
+              +--base_parameters--> BaseParameters ----> stacked Y_b beta = (0 | tau)
+                                                               |
+                     checks (samples, excitation) <------------+
+                     OLS -> per-equation noise -> weighted LS (beta_hat, standard errors)
+                     constrained weighted LS (cvxpy, consistency.py) -> pi -> RobotDescription
+
+Weights.  The 2 n equations have different noise (the link rows carry the errors of the
+estimated accelerations, the motor rows the torque noise): an ordinary LS fit gives each
+equation's residual RMS sigma_e, and every row of equation e is divided by sigma_e.
+
+Standard errors.  ``cov(beta_hat) = s^2 (A^T A)^{-1}`` of the weighted problem ``A beta = c``,
+inflated by ``fs_kept / (2 f_c)``: the residuals are band-limited to the filter's cut-off
+f_c, so of the kept samples (``fs_kept`` per second) only ``2 f_c`` per second are independent.
+They are the errors of the unconstrained estimate; where no consistency constraint is
+active the constrained estimate equals it.
+
+Excitation check.  The columns of the stacked base regressor are normalised to unit norm; its
+condition number must stay below ``max_condition`` (default 1e4).  Otherwise the right singular
+vectors of the small singular values name the base parameters the logs do not excite.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.identify.base import BaseParameters, base_parameters
+from fjr_symbolic.identify.consistency import Bound, constrained_fit, nearest_in_null_space
+from fjr_symbolic.identify.log import Derivatives, ExperimentLog, estimate_derivatives
+from fjr_symbolic.identify.regressor import Regressor, build_regressor, lumped_parameters, robot_from_lumped
+from fjr_symbolic.robot import RobotDescription
+
+
+@dataclass(frozen=True)
+class IdentifyOptions:
+    """Settings of :func:`identify`."""
+
+    cutoff: float | None = None
+    """Low-pass cut-off of the derivative filter [Hz]; ``None`` chooses it from each log."""
+    snr_db: float = 60.0
+    """Margin over the noise floor that defines the chosen cut-off [dB]."""
+    max_condition: float = 1e4
+    """Largest condition number of the column-normalised base regressor accepted [-]."""
+    bounds: tuple[Bound, ...] = ()
+    """Extra bounds on lumped parameters."""
+    name: str | None = None
+    """Name of the identified robot (default: the prior's name + ``-identified``)."""
+
+    def __post_init__(self) -> None:
+        if self.cutoff is not None and not (math.isfinite(self.cutoff) and self.cutoff > 0):
+            raise FJRInputError("<api>", "cutoff", f"must be a finite number > 0 Hz, got {self.cutoff!r}")
+        if not (math.isfinite(self.snr_db) and self.snr_db > 0):
+            raise FJRInputError("<api>", "snr_db", f"must be > 0 dB, got {self.snr_db!r}")
+        if not (math.isfinite(self.max_condition) and self.max_condition > 1):
+            raise FJRInputError("<api>", "max_condition", f"must be > 1, got {self.max_condition!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class Stacked:
+    """The stacked regression of several logs: ``Y pi = b`` row by row."""
+
+    Y: np.ndarray
+    """(N, 2 n, p) regressor."""
+    b: np.ndarray
+    """(N, 2 n) right-hand sides (0 for link rows, the filtered tau for motor rows) [Nm]."""
+    tau_measured: np.ndarray
+    """(N, n) the logged motor torques at the same samples [Nm]."""
+    spans: tuple[tuple[str, int, int], ...]
+    """(source, first row, end row) of each log."""
+    bandwidth_ratio: float
+    """Kept samples per second over ``2 f_c`` (the standard-error inflation) [-]."""
+
+
+def condition_number(Y: np.ndarray) -> float:
+    """Condition number of ``Y`` (rows x columns) with its columns scaled to unit norm (inf if a column is 0)."""
+    Y = np.asarray(Y, dtype=float).reshape(-1, np.asarray(Y).shape[-1])
+    norms = np.linalg.norm(Y, axis=0)
+    if np.any(norms <= 1e-12 * max(norms.max(), 1e-300)):
+        return math.inf
+    s = np.linalg.svd(Y / norms, compute_uv=False)
+    return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
+
+
+def stack(reg: Regressor, derivatives: Sequence[Derivatives]) -> Stacked:
+    """Evaluate the regressor on each log's filtered signals and stack them."""
+    Ys, bs, taus, spans = [], [], [], []
+    row, ratios = 0, []
+    for d in derivatives:
+        Y = reg.evaluate(*d.states())
+        b = np.concatenate([np.zeros_like(d.tau), d.tau]).T
+        Ys.append(Y)
+        bs.append(b)
+        taus.append(d.tau_measured.T)
+        spans.append((d.source, row, row + Y.shape[0]))
+        row += Y.shape[0]
+        ratios.append((1.0 / float(d.t[1] - d.t[0])) / (2 * d.cutoff))
+    return Stacked(Y=np.concatenate(Ys), b=np.concatenate(bs), tau_measured=np.concatenate(taus), spans=tuple(spans),
+                   bandwidth_ratio=float(max(1.0, max(ratios))))
+
+
+def check_excitation(Yb: np.ndarray, base: BaseParameters, max_condition: float, source: str) -> float:
+    """The condition number of the column-normalised base regressor, or an error naming what is not excited.
+
+    Raises
+    ------
+    FJRInputError
+        If the condition number exceeds ``max_condition`` (or a column is zero).
+    """
+    names = [base.names[j] for j in base.independent]
+    norms = np.linalg.norm(Yb, axis=0)
+    zero = [names[j] for j in np.flatnonzero(norms <= 1e-9 * norms.max())]
+    if zero:
+        raise FJRInputError(source, ", ".join(zero), "cannot be identified: the logs do not excite them "
+                            "(their regressor columns are zero)")
+    _, s, Vt = np.linalg.svd(Yb / norms, full_matrices=False)
+    cond = float(s[0] / s[-1]) if s[-1] > 0 else math.inf
+    if cond > max_condition:
+        weak = set()
+        for k in np.flatnonzero(s < s[0] / max_condition):
+            weak |= {names[j] for j in np.flatnonzero(np.abs(Vt[k]) > 0.2)}
+        listed = ", ".join(n for n in names if n in weak)
+        raise FJRInputError(source, listed, f"cannot be identified: the regressor is badly conditioned "
+                            f"(condition number {cond:.3g} > {max_condition:g}); excite these parameters more "
+                            "(larger or faster motion of their joints)")
+    return cond
+
+
+@dataclass(frozen=True, eq=False)
+class Identification:
+    """The result of :func:`identify`."""
+
+    prior: RobotDescription
+    """The prior (measured fields)."""
+    robot: RobotDescription
+    """The identified, validated robot description."""
+    base: BaseParameters
+    """The structural base parameters."""
+    pi: np.ndarray
+    """Lumped parameters of ``robot`` (order ``base.names``)."""
+    beta: np.ndarray
+    """Identified base parameters (constrained fit) = ``base.beta(pi)``."""
+    beta_wls: np.ndarray
+    """Unconstrained weighted least-squares estimate of beta."""
+    beta_se: np.ndarray
+    """Standard errors of ``beta_wls`` (module docstring)."""
+    condition: float
+    """Condition number of the column-normalised base regressor of the fitting logs [-]."""
+    sigma: np.ndarray
+    """Residual RMS of each of the 2 n equations of the ordinary fit (weights 1/sigma) [Nm]."""
+    cutoffs: tuple[tuple[str, float, bool], ...]
+    """(log, cut-off [Hz], chosen from the log) per fitting log."""
+    samples: int
+    """Rows per equation used in the fit."""
+    fit_nrmse: dict[str, np.ndarray] = field(default_factory=dict)
+    """Per fitting log: per-joint torque NRMSE ``rms(tau - tau_hat) / rms(tau)`` [-]."""
+
+    def separately_identified(self) -> dict[str, tuple[float, float]]:
+        """Lumped parameters that are base parameters on their own: name -> (value, standard error)."""
+        out = {}
+        for k, row in enumerate(self.base.E):
+            nz = np.flatnonzero(row)
+            if nz.size == 1:
+                out[self.base.names[nz[0]]] = (float(self.pi[nz[0]]), float(self.beta_se[k]))
+        return out
+
+
+def torque_prediction(reg: Regressor, pi: np.ndarray, d: Derivatives) -> np.ndarray:
+    """Motor torque the model with ``pi`` predicts on a log's filtered motion, (n, N) [Nm]."""
+    Y = reg.evaluate(*d.states())
+    return (Y[:, reg.n:] @ pi).T
+
+
+def nrmse(measured: np.ndarray, predicted: np.ndarray) -> np.ndarray:
+    """Per-joint ``rms(measured - predicted) / rms(measured)`` over samples (rows (n, N))."""
+    return np.sqrt(np.mean((measured - predicted) ** 2, axis=1) / np.mean(measured ** 2, axis=1))
+
+
+def identify(prior: RobotDescription, logs: Sequence[ExperimentLog], options: IdentifyOptions = IdentifyOptions(),
+             regressor: Regressor | None = None) -> Identification:
+    """Identify the robot of ``prior`` from logged experiments (module docstring).
+
+    Raises
+    ------
+    FJRInputError
+        A log whose joint count disagrees, fewer samples than parameters, too little
+        excitation (naming the parameters), an infeasible bound (naming it).
+    """
+    if not logs:
+        raise FJRInputError("<api>", "logs", "at least one log is needed")
+    sources = ", ".join(log.source for log in logs)
+    for log in logs:
+        if log.n != prior.n:
+            raise FJRInputError(log.source, f"q_{log.n}", f"the log has {log.n} joints, the prior robot {prior.n}")
+    reg = regressor or build_regressor(prior)
+    base = base_parameters(reg)
+    for bnd in options.bounds:
+        if bnd.name not in reg.names:
+            raise FJRInputError("<api>", "bounds", f"unknown parameter {bnd.name!r} (one of {', '.join(reg.names)})")
+    for log in logs:
+        if len(log) < base.r:
+            raise FJRInputError(log.source, "t", f"{len(log)} samples are fewer than the {base.r} parameters to identify")
+    derivs = [estimate_derivatives(log, options.cutoff, options.snr_db) for log in logs]
+    data = stack(reg, derivs)
+    N, rows, _ = data.Y.shape
+    if N < base.r:
+        raise FJRInputError(sources, "t", f"{N} usable samples are fewer than the {base.r} parameters")
+    ind = list(base.independent)
+    Yb = data.Y[:, :, ind]
+    cond = check_excitation(Yb.reshape(-1, base.r), base, options.max_condition, sources)
+    # ordinary LS -> per-equation noise -> weighted LS
+    A0, b0 = Yb.reshape(-1, base.r), data.b.reshape(-1)
+    beta0, *_ = np.linalg.lstsq(A0, b0, rcond=None)
+    resid = (A0 @ beta0 - b0).reshape(N, rows)
+    sigma = np.sqrt(np.mean(resid ** 2, axis=0))
+    sigma = np.where(sigma > 0, sigma, max(float(sigma.max()), 1e-12))
+    A = (Yb / sigma[None, :, None]).reshape(-1, base.r)
+    c = (data.b / sigma[None, :]).reshape(-1)
+    Q, R = np.linalg.qr(A)
+    qc = Q.T @ c
+    beta_wls = np.linalg.solve(R, qc)
+    dof = max(A.shape[0] - base.r, 1)
+    s2 = float(np.sum((A @ beta_wls - c) ** 2)) / dof
+    Rinv = np.linalg.inv(R)
+    beta_se = np.sqrt(s2 * data.bandwidth_ratio * np.sum(Rinv ** 2, axis=1))
+    # constrained fit over the lumped parameters, then the unidentifiable directions nearest the prior
+    pi_prior = lumped_parameters(prior)
+    scale = np.maximum(np.abs(pi_prior), 1e-3 * np.max(np.abs(pi_prior)))
+    pi_fit = constrained_fit(R, qc, base.E, prior, scale, reg.names, options.bounds, sources)
+    pi = nearest_in_null_space(pi_fit, base.null_space(), pi_prior, prior, scale, reg.names, options.bounds)
+    robot = robot_from_lumped(prior, pi, options.name or f"{prior.name}-identified", source="<identified>")
+    pi_written = lumped_parameters(robot)
+    fit_nrmse = {d.source: nrmse(d.tau_measured, torque_prediction(reg, pi_written, d)) for d in derivs}
+    return Identification(prior=prior, robot=robot, base=base, pi=pi_written, beta=base.beta(pi_written),
+                          beta_wls=beta_wls, beta_se=beta_se, condition=cond, sigma=sigma,
+                          cutoffs=tuple((d.source, d.cutoff, d.chosen_from_log) for d in derivs),
+                          samples=N, fit_nrmse=fit_nrmse)
+
+
+def validate(result: Identification, logs: Sequence[ExperimentLog], options: IdentifyOptions = IdentifyOptions(),
+             regressor: Regressor | None = None) -> dict[str, np.ndarray]:
+    """Per-joint torque NRMSE of the identified robot on other logs: source -> (n,) [-]."""
+    reg = regressor or build_regressor(result.prior)
+    out = {}
+    for log in logs:
+        if log.n != result.prior.n:
+            raise FJRInputError(log.source, f"q_{log.n}", f"the log has {log.n} joints, the prior robot {result.prior.n}")
+        d = estimate_derivatives(log, options.cutoff, options.snr_db)
+        out[log.source] = nrmse(d.tau_measured, torque_prediction(reg, result.pi, d))
+    return out

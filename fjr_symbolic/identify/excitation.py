@@ -1,0 +1,224 @@
+"""Excitation design: a finite Fourier series per joint optimised for the regressor's condition.
+
+Swevers et al. (1997): each link angle follows
+
+.. math::
+
+    q_i(t) = q_{0,i} + \\sum_{l=1}^{H} \\frac{a_{il}}{\\omega_f l}\\sin(\\omega_f l t)
+             - \\frac{b_{il}}{\\omega_f l}\\cos(\\omega_f l t),
+
+periodic with period ``2 pi / omega_f``.  The offsets and the first harmonic are eliminated so
+that every period starts and ends at rest in the hanging position (``q = dq = ddq = 0``):
+``a_i1 = -sum_{l>1} a_il``, ``b_i1 = -sum_{l>1} l^2 b_il``, ``q_0i = sum_l b_il / (omega_f l)``.
+
+The design predicts the experiment with the prior robot: the link follows ``q(t)``, the spring
+carries ``tau_c = M q'' + C q' + g + tau_fl`` (inverse dynamics, the regressor times the prior's
+parameters), so ``theta = q + tau_c / K`` and ``tau_m = J theta'' + tau_fm + tau_c``.  The free
+coefficients minimise ``log cond`` of the column-normalised base regressor
+(:func:`fjr_symbolic.identify.estimate.condition_number`) over one period, subject to
+``|q| <= q_max``, ``|dq| <= dq_max`` and ``|tau_m| <= torque_fraction * torque_limit``
+(scipy SLSQP, seeded random start).  The reference written for the position loop is
+``theta_ref = theta``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.optimize
+
+from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.identify.base import BaseParameters
+from fjr_symbolic.identify.regressor import Regressor, lumped_parameters
+from fjr_symbolic.robot import RobotDescription
+
+
+@dataclass(frozen=True)
+class ExcitationLimits:
+    """Bounds the designed motion must respect (the prior's torque limits come from the robot)."""
+
+    q_max: float = 1.2
+    """Largest |q_i| [rad] (about the hanging position)."""
+    dq_max: float = 2.0
+    """Largest |dq_i| [rad/s]."""
+    torque_fraction: float = 0.7
+    """Largest predicted |tau_m,i| as a fraction of the torque limit [-] (margin for the PD's error)."""
+
+    def __post_init__(self) -> None:
+        for name in ("q_max", "dq_max", "torque_fraction"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise FJRInputError("<api>", name, f"must be a finite number > 0, got {v!r}")
+        if self.torque_fraction > 1:
+            raise FJRInputError("<api>", "torque_fraction", f"must be <= 1, got {self.torque_fraction}")
+
+
+@dataclass(frozen=True, eq=False)
+class FourierExcitation:
+    """The Fourier series of the module docstring (all harmonics, constraints applied)."""
+
+    base_frequency: float
+    """omega_f / (2 pi) [Hz]."""
+    a: np.ndarray
+    """Sine coefficients (n, H) [rad/s]."""
+    b: np.ndarray
+    """Cosine coefficients (n, H) [rad/s]."""
+
+    @property
+    def period(self) -> float:
+        """Period [s]."""
+        return 1.0 / self.base_frequency
+
+    @staticmethod
+    def from_free(base_frequency: float, free: np.ndarray, n: int, harmonics: int) -> FourierExcitation:
+        """The series from the free coefficients (a_il, b_il for l >= 2), shape (n, 2 (H - 1))."""
+        f = np.asarray(free, dtype=float).reshape(n, 2, harmonics - 1)
+        ls = np.arange(2, harmonics + 1)
+        a = np.column_stack([-f[:, 0].sum(axis=1), f[:, 0]])
+        b = np.column_stack([-(f[:, 1] * ls ** 2).sum(axis=1), f[:, 1]])
+        return FourierExcitation(base_frequency, a, b)
+
+    def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q, dq, ddq at times ``t``, each (n, T) [rad], [rad/s], [rad/s^2]."""
+        t = np.asarray(t, dtype=float)
+        w = 2 * np.pi * self.base_frequency
+        H = self.a.shape[1]
+        wl = w * np.arange(1, H + 1)
+        s, c = np.sin(np.outer(wl, t)), np.cos(np.outer(wl, t))
+        q0 = (self.b / wl).sum(axis=1, keepdims=True)
+        q = q0 + (self.a / wl) @ s - (self.b / wl) @ c
+        dq = self.a @ c + self.b @ s
+        ddq = -(self.a * wl) @ s + (self.b * wl) @ c
+        return q, dq, ddq
+
+
+@dataclass(frozen=True, eq=False)
+class ExcitationDesign:
+    """An optimised excitation and its prediction on the prior."""
+
+    series: FourierExcitation
+    """The link-angle Fourier series."""
+    condition: float
+    """Predicted condition number of the column-normalised base regressor [-]."""
+    initial_condition: float
+    """Condition number at the optimiser's (random) start [-]."""
+    max_q: np.ndarray
+    """Predicted max |q_i| [rad]."""
+    max_dq: np.ndarray
+    """Predicted max |dq_i| [rad/s]."""
+    max_tau: np.ndarray
+    """Predicted max |tau_m,i| [Nm]."""
+
+
+def predict(series: FourierExcitation, reg: Regressor, prior: RobotDescription, t: np.ndarray
+            ) -> tuple[np.ndarray, ...]:
+    """Predicted q, dq, ddq, theta, dtheta, ddtheta, tau_m (each (n, T)) and Y on the prior (module docstring).
+
+    ``theta''`` is the second central difference of theta on the grid ``t`` (evenly spaced).
+    """
+    n = prior.n
+    pi = lumped_parameters(prior)
+    q, dq, ddq = series.evaluate(t)
+    zero = np.zeros_like(q)
+    Y = reg.evaluate(q, dq, ddq, q, zero, zero)  # theta = q: the spring term vanishes
+    tau_c = Y[:, :n] @ pi  # link residual with theta = q is M q'' + C q' + g + tau_fl
+    theta = q + tau_c.T / prior.vector("stiffness")[:, None]
+    h = float(t[1] - t[0])
+    dtheta = np.gradient(theta, h, axis=1)
+    ddtheta = np.gradient(dtheta, h, axis=1)
+    Ym = reg.evaluate(q, dq, ddq, theta, dtheta, ddtheta)
+    tau = Ym[:, n:] @ pi
+    return q, dq, ddq, theta, dtheta, ddtheta, tau.T, Ym
+
+
+def reference(series: FourierExcitation, reg: Regressor, prior: RobotDescription, duration: float,
+              dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The motor-position reference ``(t, theta_ref)`` on the control grid, shape (T,), (n, T)."""
+    ticks = round(duration / dt) + 1
+    t = np.arange(ticks) * dt
+    theta = predict(series, reg, prior, t)[3]
+    return t, theta
+
+
+def design_excitation(prior: RobotDescription, reg: Regressor, base: BaseParameters, *,
+                      base_frequency: float = 0.1, harmonics: int = 5,
+                      limits: ExcitationLimits = ExcitationLimits(), samples_per_period: int = 200,
+                      max_iter: int = 60, seed: int = 0) -> ExcitationDesign:
+    """Optimise the free Fourier coefficients for the base regressor's condition (module docstring).
+
+    Parameters
+    ----------
+    prior : RobotDescription
+        The prior (torque limits; its other values predict theta and tau_m).
+    reg, base
+        The regressor and its structural base parameters.
+    base_frequency : float
+        omega_f / (2 pi) [Hz]; the experiment repeats the period.
+    harmonics : int
+        H >= 2.
+    samples_per_period : int
+        Grid of one period on which the condition and the limits are evaluated.
+    max_iter : int
+        SLSQP iterations.
+    seed : int
+        Seed of the random start.
+    """
+    from fjr_symbolic.identify.estimate import condition_number
+
+    if harmonics < 2:
+        raise FJRInputError("<api>", "harmonics", f"must be >= 2, got {harmonics}")
+    if not (math.isfinite(base_frequency) and base_frequency > 0):
+        raise FJRInputError("<api>", "base_frequency", f"must be > 0 Hz, got {base_frequency!r}")
+    n = prior.n
+    t = np.arange(samples_per_period) / (samples_per_period * base_frequency)
+    tau_max = limits.torque_fraction * prior.vector("torque_limit")
+    cols = list(base.independent)
+
+    def parts(x: np.ndarray) -> tuple[np.ndarray, ...]:
+        return predict(FourierExcitation.from_free(base_frequency, x, n, harmonics), reg, prior, t)
+
+    cache: dict[bytes, tuple[float, np.ndarray]] = {}
+    best: dict[str, object] = {"f": math.inf, "x": None}
+
+    def evaluate(x: np.ndarray) -> tuple[float, np.ndarray]:
+        key = x.tobytes()
+        if key not in cache:
+            q, dq, _, _, _, _, tau, Y = parts(x)
+            cond = condition_number(Y.reshape(-1, reg.p)[:, cols])
+            finite_tau = np.where(np.isfinite(tau_max[:, None]), tau_max[:, None], np.inf)
+            slack = np.concatenate([
+                1 - np.max(np.abs(q), axis=1) / limits.q_max,
+                1 - np.max(np.abs(dq), axis=1) / limits.dq_max,
+                np.where(np.isfinite(tau_max), 1 - np.max(np.abs(tau) / finite_tau, axis=1), 1.0)])
+            f = math.log(cond) if np.isfinite(cond) else 50.0
+            cache[key] = (f, slack)
+            if np.all(slack >= 0) and f < best["f"]:  # the best feasible point seen (SLSQP may stop infeasible)
+                best["f"], best["x"] = f, x.copy()
+        return cache[key]
+
+    rng = np.random.default_rng(seed)
+    x0 = rng.uniform(-1, 1, n * 2 * (harmonics - 1))
+    # scale the start into the limits (the motion is linear in the coefficients)
+    for _ in range(60):
+        if np.all(evaluate(x0)[1] > 0.05):
+            break
+        x0 = 0.7 * x0
+    start = evaluate(x0)[0]
+    if max_iter > 0:
+        res = scipy.optimize.minimize(lambda x: evaluate(x)[0], x0, method="SLSQP",
+                                      constraints=[{"type": "ineq", "fun": lambda x: evaluate(x)[1]}],
+                                      options={"maxiter": max_iter, "ftol": 1e-4})
+        # SLSQP may stop outside the limits: shrink its point (the motion is linear in x) until inside
+        x = res.x
+        for _ in range(40):
+            if np.all(evaluate(x)[1] >= 0):
+                break
+            x = 0.97 * x
+    x = best["x"] if best["x"] is not None else x0
+    series = FourierExcitation.from_free(base_frequency, x, n, harmonics)
+    q, dq, _, _, _, _, tau, _ = parts(x)
+    return ExcitationDesign(series=series, condition=math.exp(evaluate(x)[0]), initial_condition=math.exp(start),
+                            max_q=np.max(np.abs(q), axis=1), max_dq=np.max(np.abs(dq), axis=1),
+                            max_tau=np.max(np.abs(tau), axis=1))

@@ -1,0 +1,274 @@
+"""Experiment logs: reading and checking the CSV, and estimating derivatives from encoder positions.
+
+Layout (the one of ``fjr simulate --csv``): a header line, then one row per control tick::
+
+    t, q_1..q_n, theta_1..theta_n, [dq_1..dq_n, dtheta_1..dtheta_n,] tau_1..tau_n
+
+``t`` [s] evenly spaced and increasing, positions [rad] (link side, as the encoders read
+them), velocities [rad/s] optional (all n of a kind or none), ``tau`` the motor torque
+[Nm]; joints count from 1, columns may come in any order, other columns are refused.
+
+Derivatives (:func:`estimate_derivatives`).  Every position channel (and the torque, so that
+both sides of (1) see the same filter) is low-passed by a zero-phase filter: a 4th-order
+Butterworth run forward and backward (``scipy.signal.filtfilt``, no phase lag), then
+differentiated by central differences (velocities, when logged, are filtered and
+differentiated once).  The logged torque of tick k is the one held over ``[t_k, t_k + dt)``
+(zero-order hold, as the firmware and the simulator apply it), so the torque acting around
+``t_k`` is ``(tau_{k-1} + tau_k) / 2``: that half-sample shift is applied before filtering.  The cut-off is chosen from the log unless given: for each position
+channel the Welch periodogram of the detrended signal is compared with its own noise floor
+(the median over the upper half of the band, where quantisation noise is white); the
+channel's cut-off is the highest frequency at which the periodogram is still
+``snr_db`` (default 60 dB) above that floor, and the filter uses the largest channel
+cut-off, clipped to [0.5 Hz, fs / 10].  The first and last ``2 fs / f_c`` samples (the filter's
+edge transients) are dropped, and the rest is decimated to about 20 samples per cut-off
+period (the signals carry nothing above f_c).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import scipy.signal
+
+from fjr_symbolic.errors import FJRInputError
+
+_COLUMN = re.compile(r"^(q|theta|dq|dtheta|tau)_([1-9][0-9]*)$")
+_REQUIRED = ("q", "theta", "tau")
+_OPTIONAL = ("dq", "dtheta")
+
+
+@dataclass(frozen=True, eq=False)
+class ExperimentLog:
+    """One logged experiment, checked: evenly spaced time, finite values, one column per joint."""
+
+    source: str
+    """File the log came from (for messages)."""
+    t: np.ndarray
+    """Sample times (N,) [s]."""
+    q: np.ndarray
+    """Link positions (n, N) [rad]."""
+    theta: np.ndarray
+    """Motor positions, link side (n, N) [rad]."""
+    tau: np.ndarray
+    """Motor torques (n, N) [Nm]."""
+    dq: np.ndarray | None = None
+    """Logged link velocities (n, N) [rad/s], if any."""
+    dtheta: np.ndarray | None = None
+    """Logged motor velocities (n, N) [rad/s], if any."""
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self.q.shape[0]
+
+    @property
+    def dt(self) -> float:
+        """Sample period [s]."""
+        return float(self.t[1] - self.t[0])
+
+    def __len__(self) -> int:
+        return self.t.size
+
+
+def read_log(path: str | Path, n: int | None = None) -> ExperimentLog:
+    """Read and check a log file (module docstring); ``n`` the prior's joint count.
+
+    Raises
+    ------
+    FJRInputError
+        Naming the file and the column (or row) for an unreadable file, a missing or
+        misnamed column, a joint count other than ``n``, a non-number or NaN, non-increasing
+        or unevenly spaced time.
+    """
+    src = str(path)
+    try:
+        with open(path, encoding="utf-8") as fh:
+            header = fh.readline()
+            body = fh.read()
+    except OSError as exc:
+        raise FJRInputError(src, "<file>", f"cannot be read: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise FJRInputError(src, "<file>", "is not UTF-8 text") from None
+    names = [c.strip() for c in header.strip().split(",")]
+    if not names or names == [""]:
+        raise FJRInputError(src, "<header>", "the file is empty (expected a header t, q_i, theta_i, tau_i)")
+    return parse_log(names, body, src, n)
+
+
+def parse_log(names: list[str], body: str, src: str, n: int | None = None) -> ExperimentLog:
+    """Check a header and parse the CSV body (see :func:`read_log`)."""
+    if len(set(names)) != len(names):
+        dup = next(c for c in names if names.count(c) > 1)
+        raise FJRInputError(src, dup, "column appears twice")
+    index: dict[str, dict[int, int]] = {k: {} for k in _REQUIRED + _OPTIONAL}
+    if "t" not in names:
+        raise FJRInputError(src, "t", "missing column (the header must have t, q_i, theta_i, [dq_i, dtheta_i,] tau_i)")
+    for col, name in enumerate(names):
+        if name == "t":
+            continue
+        m = _COLUMN.match(name)
+        if m is None:
+            raise FJRInputError(src, name or f"<column {col + 1}>",
+                                "unknown column (expected t, q_i, theta_i, [dq_i, dtheta_i,] tau_i, i = 1..n)")
+        index[m.group(1)][int(m.group(2))] = col
+    joints = max(index["q"]) if index["q"] else 0
+    if joints == 0:
+        raise FJRInputError(src, "q_1", "missing column")
+    if n is not None and joints != n:
+        raise FJRInputError(src, f"q_{joints}", f"the log has {joints} joints, the prior robot {n}")
+    n = joints
+    for kind in _REQUIRED + _OPTIONAL:
+        have = index[kind]
+        if kind in _OPTIONAL and not have:
+            continue
+        for i in range(1, n + 1):
+            if i not in have:
+                raise FJRInputError(src, f"{kind}_{i}", "missing column")
+        extra = sorted(set(have) - set(range(1, n + 1)))
+        if extra:
+            raise FJRInputError(src, f"{kind}_{extra[0]}", f"joint {extra[0]} does not exist (the log has {n} joints)")
+    rows = [line for line in body.splitlines() if line.strip()]
+    try:
+        data = np.array([[float(x) for x in line.split(",")] for line in rows], dtype=float)
+    except ValueError as exc:
+        raise FJRInputError(src, "<data>", f"not a number: {exc}") from None
+    if data.ndim != 2 or data.shape[0] == 0:
+        raise FJRInputError(src, "<data>", "no data rows")
+    if data.shape[1] != len(names):
+        raise FJRInputError(src, "<data>", f"rows must have {len(names)} values like the header")
+    for col, name in enumerate(names):
+        bad = np.flatnonzero(~np.isfinite(data[:, col]))
+        if bad.size:
+            raise FJRInputError(src, name, f"non-finite value (NaN or inf) in data row {bad[0] + 1}")
+    t = data[:, names.index("t")]
+    if t.size >= 2:
+        step = np.diff(t)
+        if np.any(step <= 0):
+            k = int(np.flatnonzero(step <= 0)[0])
+            raise FJRInputError(src, "t", f"time must increase: row {k + 2} has t = {t[k + 1]!r} after {t[k]!r}")
+        h = float(np.median(step))
+        uneven = np.flatnonzero(np.abs(step - h) > 1e-3 * h)
+        if uneven.size:
+            k = int(uneven[0])
+            raise FJRInputError(src, "t", f"unevenly spaced: step {step[k]:.6g} s at row {k + 2}, "
+                                f"the median step is {h:.6g} s")
+
+    def block(kind: str) -> np.ndarray | None:
+        if not index[kind]:
+            return None
+        return np.vstack([data[:, index[kind][i]] for i in range(1, n + 1)])
+
+    return ExperimentLog(source=src, t=t, q=block("q"), theta=block("theta"), tau=block("tau"),
+                         dq=block("dq"), dtheta=block("dtheta"))
+
+
+@dataclass(frozen=True, eq=False)
+class Derivatives:
+    """Filtered signals and their derivatives at the kept (trimmed, decimated) samples."""
+
+    source: str
+    """File of the log."""
+    t: np.ndarray
+    """Times (N,) [s]."""
+    q: np.ndarray
+    """(n, N) [rad]."""
+    dq: np.ndarray
+    """(n, N) [rad/s]."""
+    ddq: np.ndarray
+    """(n, N) [rad/s^2]."""
+    theta: np.ndarray
+    """(n, N) [rad]."""
+    dtheta: np.ndarray
+    """(n, N) [rad/s]."""
+    ddtheta: np.ndarray
+    """(n, N) [rad/s^2]."""
+    tau: np.ndarray
+    """Filtered motor torque (n, N) [Nm]."""
+    tau_measured: np.ndarray
+    """The logged (unfiltered) motor torque at the same samples (n, N) [Nm]."""
+    cutoff: float
+    """Cut-off frequency used [Hz]."""
+    chosen_from_log: bool
+    """True if the cut-off was chosen from the log."""
+
+    def states(self) -> tuple[np.ndarray, ...]:
+        """The regressor inputs ``(q, dq, ddq, theta, dtheta, ddtheta)``."""
+        return self.q, self.dq, self.ddq, self.theta, self.dtheta, self.ddtheta
+
+
+FILTER_ORDER = 4
+"""Order of the Butterworth low-pass (run forward and backward: effective order 8, zero phase)."""
+
+
+def choose_cutoff(log: ExperimentLog, snr_db: float = 60.0) -> float:
+    """The cut-off chosen from the log's position spectra [Hz] (module docstring)."""
+    fs = 1.0 / log.dt
+    nper = int(min(len(log), max(256, 2 ** int(math.log2(max(len(log) // 8, 1))))))
+    best = 0.0
+    for x in np.vstack([log.q, log.theta]):
+        f, P = scipy.signal.welch(scipy.signal.detrend(x), fs=fs, nperseg=nper)
+        floor = float(np.median(P[f >= fs / 4]))
+        if floor <= 0:
+            floor = float(np.max(P)) * 1e-12
+        above = np.flatnonzero(P > floor * 10 ** (snr_db / 10))
+        if above.size:
+            best = max(best, float(f[above[-1]]))
+    return float(np.clip(best, 0.5, fs / 10))
+
+
+def _lowpass(x: np.ndarray, cutoff: float, fs: float) -> np.ndarray:
+    b, a = scipy.signal.butter(FILTER_ORDER, cutoff / (fs / 2))
+    return scipy.signal.filtfilt(b, a, x, axis=-1, padtype="odd", padlen=min(x.shape[-1] - 1, 3 * int(fs / cutoff)))
+
+
+def minimum_samples(cutoff: float, fs: float) -> int:
+    """Fewest samples a log needs for the filter at ``cutoff``: the trimmed edges plus 10 kept."""
+    return 2 * edge_samples(cutoff, fs) + 10 * decimation(cutoff, fs)
+
+
+def edge_samples(cutoff: float, fs: float) -> int:
+    """Samples dropped at each end (the filter's transients): ``2 fs / f_c``."""
+    return int(math.ceil(2 * fs / cutoff))
+
+
+def decimation(cutoff: float, fs: float) -> int:
+    """Keep every k-th sample, ``k = max(1, floor(fs / (20 f_c)))``."""
+    return max(1, math.floor(fs / (20 * cutoff)))
+
+
+def estimate_derivatives(log: ExperimentLog, cutoff: float | None = None, snr_db: float = 60.0) -> Derivatives:
+    """Zero-phase filtered positions, velocities, accelerations and torque (module docstring).
+
+    Raises
+    ------
+    FJRInputError
+        If the cut-off is not in (0, fs/2) or the log is too short for the filter.
+    """
+    fs = 1.0 / log.dt
+    chosen = cutoff is None
+    fc = choose_cutoff(log, snr_db) if cutoff is None else float(cutoff)
+    if not (math.isfinite(fc) and 0 < fc < fs / 2):
+        raise FJRInputError(log.source, "cutoff", f"must be in (0, fs/2 = {fs / 2:g}) Hz, got {cutoff!r}")
+    if len(log) < minimum_samples(fc, fs):
+        raise FJRInputError(log.source, "t", f"{len(log)} samples are too few for the derivative filter at "
+                            f"{fc:.3g} Hz (needs at least {minimum_samples(fc, fs)})")
+    h = log.dt
+
+    def diff(x: np.ndarray) -> np.ndarray:
+        return np.gradient(x, h, axis=1)
+
+    q, th = _lowpass(log.q, fc, fs), _lowpass(log.theta, fc, fs)
+    dq = _lowpass(log.dq, fc, fs) if log.dq is not None else diff(q)
+    dth = _lowpass(log.dtheta, fc, fs) if log.dtheta is not None else diff(th)
+    ddq, ddth = diff(dq), diff(dth)
+    # the torque of tick k is held over [t_k, t_k + dt): centred at t_k it is the mean of ticks k-1 and k
+    held = np.concatenate([log.tau[:, :1], 0.5 * (log.tau[:, 1:] + log.tau[:, :-1])], axis=1)
+    tau = _lowpass(held, fc, fs)
+    keep = slice(edge_samples(fc, fs), len(log) - edge_samples(fc, fs), decimation(fc, fs))
+    return Derivatives(source=log.source, t=log.t[keep], q=q[:, keep], dq=dq[:, keep], ddq=ddq[:, keep],
+                       theta=th[:, keep], dtheta=dth[:, keep], ddtheta=ddth[:, keep], tau=tau[:, keep],
+                       tau_measured=log.tau[:, keep].copy(), cutoff=fc, chosen_from_log=chosen)
