@@ -16,7 +16,8 @@ from collections.abc import Sequence
 from fjr_symbolic import __version__
 from fjr_symbolic.errors import FJRInputError
 
-SUBCOMMANDS: tuple[str, ...] = ("model", "verify", "simulate", "compare", "tune", "codegen", "report")
+SUBCOMMANDS: tuple[str, ...] = ("model", "verify", "simulate", "compare", "tune", "codegen", "excitation", "identify",
+                                "report")
 """Modules of this package that register a subcommand, in ``--help`` order."""
 
 

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from fjr_symbolic.cli.common import add_robot_args, default_setpoint, load_inputs, parse_vector
+from fjr_symbolic.cli.excitation_cmd import add_reference_args, run_reference
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import LawName
 from fjr_symbolic.laws.common import ProxyScheme
@@ -70,6 +71,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--csv", metavar="FILE", help="write t, q, theta, dq, dtheta, tau per tick")
     p.add_argument("--json", metavar="FILE", help="write the indexes as JSON")
     p.add_argument("--plot", metavar="FILE", help="write a plot of q and tau_m (PNG, PDF or SVG)")
+    add_reference_args(p)
     p.set_defaults(func=run)
 
 
@@ -137,6 +139,8 @@ def _writable(path: str | None, flag: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Simulate, print the indexes, write the requested files; returns the exit status."""
+    if args.reference:
+        return run_reference(args)
     robot, gains = load_inputs(args)
     law = LawName(args.law)
     law_gains = gains.for_law(law, robot.n)

@@ -22,6 +22,10 @@ f_c, so of the kept samples (``fs_kept`` per second) only ``2 f_c`` per second a
 They are the errors of the unconstrained estimate; where no consistency constraint is
 active the constrained estimate equals it.
 
+Torque fit.  ``NRMSE_i = rms(tau_i - tau_hat_i) / rms(tau_i)`` with tau the logged torque
+through the same zero-phase filter as the positions and tau_hat the identified model's
+motor equation on the filtered motion.
+
 Excitation check.  The columns of the stacked base regressor are normalised to unit norm; its
 condition number must stay below ``max_condition`` (default 1e4).  Otherwise the right singular
 vectors of the small singular values name the base parameters the logs do not excite.
@@ -31,7 +35,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -138,6 +142,26 @@ def check_excitation(Yb: np.ndarray, base: BaseParameters, max_condition: float,
 
 
 @dataclass(frozen=True, eq=False)
+class TorqueTrace:
+    """Measured and predicted motor torques of one log at the kept samples."""
+
+    source: str
+    """The log file."""
+    t: np.ndarray
+    """Times (N,) [s]."""
+    measured: np.ndarray
+    """Logged motor torque through the log's derivative filter (n, N) [Nm]: the band the model
+    describes (a position loop's chatter on quantised encoders lies above it)."""
+    predicted: np.ndarray
+    """Torque the identified model predicts on the log's filtered motion (n, N) [Nm]."""
+
+    @property
+    def nrmse(self) -> np.ndarray:
+        """Per-joint ``rms(measured - predicted) / rms(measured)`` [-]."""
+        return nrmse(self.measured, self.predicted)
+
+
+@dataclass(frozen=True, eq=False)
 class Identification:
     """The result of :func:`identify`."""
 
@@ -163,8 +187,13 @@ class Identification:
     """(log, cut-off [Hz], chosen from the log) per fitting log."""
     samples: int
     """Rows per equation used in the fit."""
-    fit_nrmse: dict[str, np.ndarray] = field(default_factory=dict)
-    """Per fitting log: per-joint torque NRMSE ``rms(tau - tau_hat) / rms(tau)`` [-]."""
+    fit_traces: tuple[TorqueTrace, ...] = ()
+    """Measured and predicted torques of each fitting log."""
+
+    @property
+    def fit_nrmse(self) -> dict[str, np.ndarray]:
+        """Per fitting log: per-joint torque NRMSE ``rms(tau - tau_hat) / rms(tau)`` [-]."""
+        return {tr.source: tr.nrmse for tr in self.fit_traces}
 
     def separately_identified(self) -> dict[str, tuple[float, float]]:
         """Lumped parameters that are base parameters on their own: name -> (value, standard error)."""
@@ -241,21 +270,21 @@ def identify(prior: RobotDescription, logs: Sequence[ExperimentLog], options: Id
     pi = nearest_in_null_space(pi_fit, base.null_space(), pi_prior, prior, scale, reg.names, options.bounds)
     robot = robot_from_lumped(prior, pi, options.name or f"{prior.name}-identified", source="<identified>")
     pi_written = lumped_parameters(robot)
-    fit_nrmse = {d.source: nrmse(d.tau_measured, torque_prediction(reg, pi_written, d)) for d in derivs}
+    traces = tuple(TorqueTrace(d.source, d.t, d.tau, torque_prediction(reg, pi_written, d)) for d in derivs)
     return Identification(prior=prior, robot=robot, base=base, pi=pi_written, beta=base.beta(pi_written),
                           beta_wls=beta_wls, beta_se=beta_se, condition=cond, sigma=sigma,
                           cutoffs=tuple((d.source, d.cutoff, d.chosen_from_log) for d in derivs),
-                          samples=N, fit_nrmse=fit_nrmse)
+                          samples=N, fit_traces=traces)
 
 
 def validate(result: Identification, logs: Sequence[ExperimentLog], options: IdentifyOptions = IdentifyOptions(),
-             regressor: Regressor | None = None) -> dict[str, np.ndarray]:
-    """Per-joint torque NRMSE of the identified robot on other logs: source -> (n,) [-]."""
+             regressor: Regressor | None = None) -> tuple[TorqueTrace, ...]:
+    """Measured and predicted torques of the identified robot on other logs (``.nrmse`` per joint)."""
     reg = regressor or build_regressor(result.prior)
-    out = {}
+    out = []
     for log in logs:
         if log.n != result.prior.n:
             raise FJRInputError(log.source, f"q_{log.n}", f"the log has {log.n} joints, the prior robot {result.prior.n}")
         d = estimate_derivatives(log, options.cutoff, options.snr_db)
-        out[log.source] = nrmse(d.tau_measured, torque_prediction(reg, result.pi, d))
-    return out
+        out.append(TorqueTrace(log.source, d.t, d.tau, torque_prediction(reg, result.pi, d)))
+    return tuple(out)

@@ -232,7 +232,7 @@ def minimum_samples(cutoff: float, fs: float) -> int:
 
 def edge_samples(cutoff: float, fs: float) -> int:
     """Samples dropped at each end (the filter's transients): ``2 fs / f_c``."""
-    return int(math.ceil(2 * fs / cutoff))
+    return math.ceil(2 * fs / cutoff)
 
 
 def decimation(cutoff: float, fs: float) -> int:

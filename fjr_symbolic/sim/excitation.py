@@ -201,3 +201,41 @@ def rehearse(robot: RobotDescription, t: np.ndarray, theta_ref: np.ndarray, gain
     rms = np.sqrt(np.mean(tau ** 2, axis=1, keepdims=True))
     return Rehearsal(t=t, q=q, theta=th, dq=dq, dtheta=dth, q_meas=qm, theta_meas=thm, tau=tau,
                      tau_logged=tau + noise * rms, saturated=sat > 0.5)
+
+
+def read_reference(path: str, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Read a reference file ``t, theta_ref_1..theta_ref_n`` (as ``fjr excitation`` writes it).
+
+    Raises
+    ------
+    FJRInputError
+        Naming the file and the column for a missing column, a non-number or NaN, a
+        time axis that does not start at 0, increase evenly.
+    """
+    try:
+        with open(path, encoding="utf-8") as fh:
+            names = [c.strip() for c in fh.readline().strip().split(",")]
+            rows = [line for line in fh.read().splitlines() if line.strip()]
+    except OSError as exc:
+        raise FJRInputError(path, "<file>", f"cannot be read: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise FJRInputError(path, "<file>", "is not UTF-8 text") from None
+    expected = ["t"] + [f"theta_ref_{i + 1}" for i in range(n)]
+    for col in expected:
+        if col not in names:
+            raise FJRInputError(path, col, f"missing column (expected {', '.join(expected)})")
+    extra = [c for c in names if c not in expected]
+    if extra:
+        raise FJRInputError(path, extra[0], f"unknown column (expected {', '.join(expected)})")
+    try:
+        data = np.array([[float(x) for x in line.split(",")] for line in rows], dtype=float)
+    except ValueError as exc:
+        raise FJRInputError(path, "<data>", f"not a number: {exc}") from None
+    if data.ndim != 2 or data.shape[0] < 3 or data.shape[1] != len(names):
+        raise FJRInputError(path, "<data>", f"needs at least 3 rows of {len(names)} values")
+    for k, col in enumerate(names):
+        if not np.all(np.isfinite(data[:, k])):
+            raise FJRInputError(path, col, "non-finite value (NaN or inf)")
+    t = data[:, names.index("t")]
+    ref = np.vstack([data[:, names.index(f"theta_ref_{i + 1}")] for i in range(n)])
+    return t, ref

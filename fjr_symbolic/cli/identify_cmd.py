@@ -1,0 +1,105 @@
+"""``fjr identify``: logs in, a validated robot file out (with a report, JSON and a torque plot)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.fileio import atomic_write
+from fjr_symbolic.identify import Bound, IdentifyOptions, build_regressor, identify, read_log, validate
+from fjr_symbolic.identify.report import report_data, report_text, robot_toml, write_torque_plot
+from fjr_symbolic.robot import load_robot
+
+CLI = "<command line>"
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``identify`` subcommand."""
+    p = sub.add_parser("identify", help="identify the arm's parameters from logged experiments",
+                       description="Estimates each link's mass, first moment and inertia, the stiffnesses, motor "
+                                   "inertias and frictions from logs (t, q_i, theta_i, [dq_i, dtheta_i,] tau_i) by "
+                                   "weighted least squares on the base parameters with physical consistency as "
+                                   "constraints (cvxpy); the prior supplies gravity, link lengths, torque limits "
+                                   "and sensors. Writes a validated robot file.")
+    p.add_argument("--robot", metavar="PRIOR", required=True, help="prior robot file (TOML)")
+    p.add_argument("--log", metavar="FILE", action="append", required=True, help="a fitting log (repeatable)")
+    p.add_argument("--out", metavar="FILE", required=True, help="identified robot file to write (TOML)")
+    p.add_argument("--json", metavar="FILE", help="write the report as JSON")
+    p.add_argument("--plot", metavar="FILE", help="plot measured vs predicted torques (PNG, PDF or SVG)")
+    p.add_argument("--validate", metavar="FILE", action="append", default=[],
+                   help="a validation log (repeatable): torque NRMSE of the identified robot on it")
+    p.add_argument("--cutoff", type=float, metavar="HZ", help="derivative filter cut-off [Hz]; default: from the log")
+    p.add_argument("--max-condition", type=float, default=IdentifyOptions.max_condition,
+                   help="largest accepted condition number of the normalised base regressor (default 1e4)")
+    p.add_argument("--bound", metavar="NAME=LO:HI", action="append", default=[],
+                   help="extra bound on a lumped parameter, e.g. link_mass_2=0.5:1.5 (either side may be empty)")
+    p.add_argument("--name", help="name of the identified robot (default: PRIOR's name + '-identified')")
+    p.set_defaults(func=run)
+
+
+def parse_bound(text: str) -> Bound:
+    """``NAME=LO:HI`` -> :class:`Bound` (errors name ``--bound``)."""
+    name, sep, rng = text.partition("=")
+    lo, sep2, hi = rng.partition(":")
+    try:
+        lower = float(lo) if lo.strip() else -math.inf
+        upper = float(hi) if hi.strip() else math.inf
+    except ValueError:
+        lower = upper = math.nan
+    if not sep or not sep2 or not name.strip() or math.isnan(lower) or math.isnan(upper) or lower > upper:
+        raise FJRInputError(CLI, "--bound", f"must be NAME=LO:HI with LO <= HI, got {text!r}")
+    return Bound(name.strip(), lower, upper)
+
+
+def _check_output(path: str | None, flag: str) -> None:
+    if path is None:
+        return
+    target = Path(path)
+    if not target.resolve().parent.is_dir():
+        raise FJRInputError(CLI, flag, f"directory of {path!r} does not exist")
+    if target.is_dir():
+        raise FJRInputError(CLI, flag, f"{path!r} is a directory, not a file")
+    if flag == "--plot":
+        from matplotlib.figure import Figure
+        formats = Figure().canvas.get_supported_filetypes()
+        if target.suffix.lstrip(".").lower() not in formats:
+            raise FJRInputError(CLI, flag, f"unsupported plot format {target.suffix!r}")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Identify, print the report, write the robot file (and JSON, plot); nothing is written on an error."""
+    for path, flag in ((args.out, "--out"), (args.json, "--json"), (args.plot, "--plot")):
+        _check_output(path, flag)
+    prior = load_robot(args.robot)
+    if args.cutoff is not None and not (math.isfinite(args.cutoff) and args.cutoff > 0):
+        raise FJRInputError(CLI, "--cutoff", f"must be a finite number > 0 Hz, got {args.cutoff!r}")
+    if not (math.isfinite(args.max_condition) and args.max_condition > 1):
+        raise FJRInputError(CLI, "--max-condition", f"must be > 1, got {args.max_condition!r}")
+    options = IdentifyOptions(cutoff=args.cutoff, max_condition=args.max_condition,
+                              bounds=tuple(parse_bound(b) for b in args.bound), name=args.name)
+    logs = [read_log(path, prior.n) for path in args.log]
+    checks = [read_log(path, prior.n) for path in args.validate]
+    reg = build_regressor(prior)
+    result = identify(prior, logs, options, reg)
+    validation = validate(result, checks, options, reg) if checks else ()
+    text = report_text(result, validation)
+    header = (f"identified by fjr identify from {', '.join(args.log)} with the prior {args.robot}\n"
+              + "\n".join(text.splitlines()[:1]))
+    toml = robot_toml(result.robot, header)
+    # the file must reload to the same robot (validation, A1 included) before anything is written
+    import tomllib
+
+    from fjr_symbolic.robot import parse_robot
+    parse_robot(tomllib.loads(toml), args.out)
+    atomic_write(args.out, toml, "--out")
+    if args.json:
+        atomic_write(args.json, json.dumps(report_data(result, validation), indent=2) + "\n", "--json")
+    if args.plot:
+        write_torque_plot(list(result.fit_traces) + list(validation), args.plot,
+                          ["fit"] * len(result.fit_traces) + ["validation"] * len(validation))
+    print(text)
+    print(f"robot file written: {args.out}")
+    return 0
