@@ -97,19 +97,32 @@ def condition_number(Y: np.ndarray) -> float:
     return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
 
 
+def filtered_regressor(reg: Regressor, d: Derivatives) -> np.ndarray:
+    """Y on a log's filtered motion at its kept samples, (N, 2 n, p); the Coulomb columns are
+    filtered like the torque (parallel filtering, :mod:`fjr_symbolic.identify.log`)."""
+    Y = reg.evaluate(*d.states())
+    coulomb = [j for j, name in enumerate(reg.names) if "_coulomb_" in name]
+    q, _, ddq, th, _, ddth = d.states()
+    Yw = reg.evaluate(q, d.dq_wide, ddq, th, d.dtheta_wide, ddth)
+    for j in coulomb:
+        Y[:, :, j] = d.lowpass(Yw[:, :, j].T).T
+    return Y[d.keep]
+
+
 def stack(reg: Regressor, derivatives: Sequence[Derivatives]) -> Stacked:
     """Evaluate the regressor on each log's filtered signals and stack them."""
     Ys, bs, taus, spans = [], [], [], []
     row, ratios = 0, []
     for d in derivatives:
-        Y = reg.evaluate(*d.states())
-        b = np.concatenate([np.zeros_like(d.tau), d.tau]).T
+        Y = filtered_regressor(reg, d)
+        tau = d.tau[:, d.keep]
+        b = np.concatenate([np.zeros_like(tau), tau]).T
         Ys.append(Y)
         bs.append(b)
-        taus.append(d.tau_measured.T)
+        taus.append(d.tau_measured[:, d.keep].T)
         spans.append((d.source, row, row + Y.shape[0]))
         row += Y.shape[0]
-        ratios.append((1.0 / float(d.t[1] - d.t[0])) / (2 * d.cutoff))
+        ratios.append(d.fs_kept / (2 * d.cutoff))
     return Stacked(Y=np.concatenate(Ys), b=np.concatenate(bs), tau_measured=np.concatenate(taus), spans=tuple(spans),
                    bandwidth_ratio=float(max(1.0, max(ratios))))
 
@@ -206,8 +219,8 @@ class Identification:
 
 
 def torque_prediction(reg: Regressor, pi: np.ndarray, d: Derivatives) -> np.ndarray:
-    """Motor torque the model with ``pi`` predicts on a log's filtered motion, (n, N) [Nm]."""
-    Y = reg.evaluate(*d.states())
+    """Motor torque the model with ``pi`` predicts on a log's filtered motion at the kept samples, (n, N) [Nm]."""
+    Y = filtered_regressor(reg, d)
     return (Y[:, reg.n:] @ pi).T
 
 
@@ -270,7 +283,7 @@ def identify(prior: RobotDescription, logs: Sequence[ExperimentLog], options: Id
     pi = nearest_in_null_space(pi_fit, base.null_space(), pi_prior, prior, scale, reg.names, options.bounds)
     robot = robot_from_lumped(prior, pi, options.name or f"{prior.name}-identified", source="<identified>")
     pi_written = lumped_parameters(robot)
-    traces = tuple(TorqueTrace(d.source, d.t, d.tau, torque_prediction(reg, pi_written, d)) for d in derivs)
+    traces = tuple(TorqueTrace(d.source, d.t[d.keep], d.tau[:, d.keep], torque_prediction(reg, pi_written, d)) for d in derivs)
     return Identification(prior=prior, robot=robot, base=base, pi=pi_written, beta=base.beta(pi_written),
                           beta_wls=beta_wls, beta_se=beta_se, condition=cond, sigma=sigma,
                           cutoffs=tuple((d.source, d.cutoff, d.chosen_from_log) for d in derivs),
@@ -286,5 +299,5 @@ def validate(result: Identification, logs: Sequence[ExperimentLog], options: Ide
         if log.n != result.prior.n:
             raise FJRInputError(log.source, f"q_{log.n}", f"the log has {log.n} joints, the prior robot {result.prior.n}")
         d = estimate_derivatives(log, options.cutoff, options.snr_db)
-        out.append(TorqueTrace(log.source, d.t, d.tau, torque_prediction(reg, result.pi, d)))
+        out.append(TorqueTrace(log.source, d.t[d.keep], d.tau[:, d.keep], torque_prediction(reg, result.pi, d)))
     return tuple(out)
