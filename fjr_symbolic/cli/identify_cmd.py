@@ -33,7 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="a validation log (repeatable): torque NRMSE of the identified robot on it")
     p.add_argument("--cutoff", type=float, metavar="HZ", help="derivative filter cut-off [Hz]; default: from the log")
     p.add_argument("--max-condition", type=float, default=IdentifyOptions.max_condition,
-                   help="largest accepted condition number of the normalised base regressor (default 1e4)")
+                   help="largest accepted condition number of the normalised base regressor (default 50)")
     p.add_argument("--bound", metavar="NAME=LO:HI", action="append", default=[],
                    help="extra bound on a lumped parameter, e.g. link_mass_2=0.5:1.5 (either side may be empty)")
     p.add_argument("--name", help="name of the identified robot (default: PRIOR's name + '-identified')")

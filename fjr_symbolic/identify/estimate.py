@@ -27,8 +27,11 @@ through the same zero-phase filter as the positions and tau_hat the identified m
 motor equation on the filtered motion.
 
 Excitation check.  The columns of the stacked base regressor are normalised to unit norm; its
-condition number must stay below ``max_condition`` (default 1e4).  Otherwise the right singular
-vectors of the small singular values name the base parameters the logs do not excite.
+condition number must stay below ``max_condition`` (default 50).  Otherwise the right singular
+vectors of the small singular values name the base parameters the logs do not excite.  Measured
+on the shipped 2- and 3-joint robots: designed excitations give 3-9 (and errors well below 1 %);
+with one motor held still by its PD the condition number is 120 and that joint's motor friction
+comes out 70 times too large, so the limit sits between.
 """
 
 from __future__ import annotations
@@ -55,7 +58,7 @@ class IdentifyOptions:
     """Low-pass cut-off of the derivative filter [Hz]; ``None`` chooses it from each log."""
     snr_db: float = 60.0
     """Margin over the noise floor that defines the chosen cut-off [dB]."""
-    max_condition: float = 1e4
+    max_condition: float = 50.0
     """Largest condition number of the column-normalised base regressor accepted [-]."""
     bounds: tuple[Bound, ...] = ()
     """Extra bounds on lumped parameters."""

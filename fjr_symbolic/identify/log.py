@@ -114,8 +114,6 @@ def parse_log(names: list[str], body: str, src: str, n: int | None = None) -> Ex
         dup = next(c for c in names if names.count(c) > 1)
         raise FJRInputError(src, dup, "column appears twice")
     index: dict[str, dict[int, int]] = {k: {} for k in _REQUIRED + _OPTIONAL}
-    if "t" not in names:
-        raise FJRInputError(src, "t", "missing column (the header must have t, q_i, theta_i, [dq_i, dtheta_i,] tau_i)")
     for col, name in enumerate(names):
         if name == "t":
             continue
@@ -124,6 +122,8 @@ def parse_log(names: list[str], body: str, src: str, n: int | None = None) -> Ex
             raise FJRInputError(src, name or f"<column {col + 1}>",
                                 "unknown column (expected t, q_i, theta_i, [dq_i, dtheta_i,] tau_i, i = 1..n)")
         index[m.group(1)][int(m.group(2))] = col
+    if "t" not in names:
+        raise FJRInputError(src, "t", "missing column (the header must have t, q_i, theta_i, [dq_i, dtheta_i,] tau_i)")
     joints = max(index["q"]) if index["q"] else 0
     if joints == 0:
         raise FJRInputError(src, "q_1", "missing column")
