@@ -8,8 +8,15 @@ import casadi as ca
 import numpy as np
 
 from fjr_symbolic.functions import named_function
-from fjr_symbolic.identify import (ExperimentLog, Regressor, base_parameters, build_regressor, design_excitation,
-                                   read_log, reference)
+from fjr_symbolic.identify import (
+    ExperimentLog,
+    Regressor,
+    base_parameters,
+    build_regressor,
+    design_excitation,
+    read_log,
+    reference,
+)
 from fjr_symbolic.model import build_model
 from fjr_symbolic.robot import RobotDescription
 from fjr_symbolic.sim.excitation import rehearse

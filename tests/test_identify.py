@@ -8,16 +8,25 @@ import tomllib
 import casadi as ca
 import numpy as np
 import pytest
+from identify_helpers import excitation_log
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.functions import named_function
-from fjr_symbolic.identify import (Bound, IdentifyOptions, Regressor, base_parameters, build_regressor, identify,
-                                   linearity_residual, lumped_parameters, read_log, robot_from_lumped)
+from fjr_symbolic.identify import (
+    Bound,
+    IdentifyOptions,
+    base_parameters,
+    build_regressor,
+    identify,
+    linearity_residual,
+    lumped_parameters,
+    read_log,
+    robot_from_lumped,
+)
 from fjr_symbolic.identify.estimate import condition_number
 from fjr_symbolic.identify.regressor import random_states
 from fjr_symbolic.identify.report import report_data, robot_toml
 from fjr_symbolic.robot import SensorSpec, parse_robot
-from identify_helpers import excitation_log
 
 
 @pytest.fixture(scope="module")

@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from identify_helpers import DATA, excitation_log, model_errors
 
 from fjr_symbolic.identify import build_regressor, identify, lumped_parameters, validate
 from fjr_symbolic.robot import load_robot
-from identify_helpers import DATA, excitation_log, model_errors
 
 HELD_OUT = ("heldout_2dof", "heldout_3dof_a", "heldout_3dof_b")
 

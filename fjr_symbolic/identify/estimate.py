@@ -104,11 +104,10 @@ def filtered_regressor(reg: Regressor, d: Derivatives) -> np.ndarray:
     """Y on a log's filtered motion at its kept samples, (N, 2 n, p); the Coulomb columns are
     filtered like the torque (parallel filtering, :mod:`fjr_symbolic.identify.log`)."""
     Y = reg.evaluate(*d.states())
-    coulomb = [j for j, name in enumerate(reg.names) if "_coulomb_" in name]
     q, _, ddq, th, _, ddth = d.states()
-    Yw = reg.evaluate(q, d.dq_wide, ddq, th, d.dtheta_wide, ddth)
-    for j in coulomb:
-        Y[:, :, j] = d.lowpass(Yw[:, :, j].T).T
+    Yc = reg.evaluate(q, d.dq_wide, ddq, th, d.dtheta_wide, ddth, coulomb_only=True)
+    for k, j in enumerate(reg.coulomb):
+        Y[:, :, j] = d.lowpass(Yc[:, :, k].T).T
     return Y[d.keep]
 
 
@@ -286,7 +285,8 @@ def identify(prior: RobotDescription, logs: Sequence[ExperimentLog], options: Id
     pi = nearest_in_null_space(pi_fit, base.null_space(), pi_prior, prior, scale, reg.names, options.bounds)
     robot = robot_from_lumped(prior, pi, options.name or f"{prior.name}-identified", source="<identified>")
     pi_written = lumped_parameters(robot)
-    traces = tuple(TorqueTrace(d.source, d.t[d.keep], d.tau[:, d.keep], torque_prediction(reg, pi_written, d)) for d in derivs)
+    traces = tuple(TorqueTrace(d.source, d.t[d.keep], d.tau[:, d.keep], (data.Y[a:b, prior.n:] @ pi_written).T)
+                   for d, (_, a, b) in zip(derivs, data.spans))
     return Identification(prior=prior, robot=robot, base=base, pi=pi_written, beta=base.beta(pi_written),
                           beta_wls=beta_wls, beta_se=beta_se, condition=cond, sigma=sigma,
                           cutoffs=tuple((d.source, d.cutoff, d.chosen_from_log) for d in derivs),

@@ -109,6 +109,10 @@ class Regressor:
     """``fjr_regressor(q, dq, ddq, theta, dtheta, ddtheta) -> Y`` (2 n x p)."""
     residual: ca.Function
     """``fjr_residual(q, ..., ddtheta, pi) -> e`` the stacked residuals of the model itself (2 n)."""
+    coulomb: tuple[int, ...] = ()
+    """Indices of the Coulomb columns (``tanh(v / w)``)."""
+    coulomb_fn: ca.Function | None = None
+    """``fjr_regressor_coulomb(q, ..., ddtheta) -> Yc``: those columns only (2 n x len(coulomb))."""
     _maps: dict = field(default_factory=dict, repr=False)
     """Cache of ``fn.map(N)`` by N (building a map costs more than evaluating a short one)."""
 
@@ -118,14 +122,16 @@ class Regressor:
         return len(self.names)
 
     def evaluate(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, theta: np.ndarray,
-                 dtheta: np.ndarray, ddtheta: np.ndarray) -> np.ndarray:
-        """Y at N samples (inputs shaped (n, N)) as an array (N, 2 n, p)."""
+                 dtheta: np.ndarray, ddtheta: np.ndarray, coulomb_only: bool = False) -> np.ndarray:
+        """Y at N samples (inputs shaped (n, N)) as an array (N, 2 n, p) (or only the Coulomb columns)."""
         N = np.asarray(q).shape[1]
-        if N not in self._maps:
-            self._maps[N] = self.fn.map(N, "thread", 2)
-        fmap = self._maps[N]
-        Y = np.array(fmap(q, dq, ddq, theta, dtheta, ddtheta))  # (2n, p N), sample-major blocks
-        return Y.reshape(2 * self.n, N, self.p).transpose(1, 0, 2)
+        fn = self.coulomb_fn if coulomb_only else self.fn
+        key = (N, coulomb_only)
+        if key not in self._maps:
+            self._maps[key] = fn.map(N, "thread", 2)
+        cols = fn.size_out(0)[1]
+        Y = np.array(self._maps[key](q, dq, ddq, theta, dtheta, ddtheta))  # (2n, cols N), sample-major blocks
+        return Y.reshape(2 * self.n, N, cols).transpose(1, 0, 2)
 
 
 def build_regressor(prior: RobotDescription) -> Regressor:
@@ -165,7 +171,9 @@ def build_regressor(prior: RobotDescription) -> Regressor:
               "ddtheta": ddtheta}
     fn = named_function("fjr_regressor", inputs, {"Y": ca.densify(Y)}, cse=True)
     residual = named_function("fjr_residual", {**inputs, "pi": pi}, {"e": e})
-    return Regressor(n=n, names=names, fn=fn, residual=residual)
+    coulomb = tuple(j for j, name in enumerate(names) if "_coulomb_" in name)
+    coulomb_fn = named_function("fjr_regressor_coulomb", inputs, {"Yc": ca.densify(Y[:, list(coulomb)])}, cse=True)
+    return Regressor(n=n, names=names, fn=fn, residual=residual, coulomb=coulomb, coulomb_fn=coulomb_fn)
 
 
 def random_states(n: int, samples: int, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
