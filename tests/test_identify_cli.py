@@ -94,3 +94,15 @@ def test_bad_bound_and_reference(work, tmp_path, capsys):
     ref.write_text("t,theta_ref_1\n0,0\n0.001,0\n0.002,0\n")
     assert cli.main(["simulate", "--robot", str(TRUE), "--reference", str(ref), "--csv", str(tmp_path / "l.csv")]) == 2
     assert "theta_ref_2: missing column" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_report_with_logs_runs_on_the_identified_robot(work, tmp_path):
+    out = tmp_path / "report"
+    study = Path(__file__).parent.parent / "tuning" / "tiny_2dof.toml"
+    assert cli.main(["report", "--robot", str(PRIOR), "--log", str(work / "fit.csv"), "--validate",
+                     str(work / "check.csv"), "--study", str(study), "--out", str(out)]) == 0
+    md = (out / "report.md").read_text()
+    assert "Identification from logs (fjr identify)" in md
+    assert "heldout_2dof-prior-identified" in md  # the later stages use the identified robot
+    assert "NRMSE joint 2" in md and (out / "fig_identify_torques.png").exists()

@@ -21,6 +21,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--study", metavar="FILE", help="tuning study (TOML); default: tuning/paper_2dof.toml")
     p.add_argument("--out", metavar="DIR", default="report", help="output directory (default: report)")
     p.add_argument("--qd", metavar="Q1,Q2,...", help="set point q_d [rad]; default 0.6,0.5 (the paper's)")
+    p.add_argument("--log", metavar="FILE", action="append", default=[],
+                   help="experiment log (repeatable): identify the robot first (--robot is then the prior)")
+    p.add_argument("--validate", metavar="FILE", action="append", default=[],
+                   help="validation log of the identification (repeatable)")
     p.set_defaults(func=run)
 
 
@@ -32,6 +36,9 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise FJRInputError("<command line>", "--out", f"{out} exists and is not a directory")
-    page, md = build_report(ReportInputs(robot=robot, gains=gains, study=study, qd=qd, out_dir=out))
+    if args.validate and not args.log:
+        raise FJRInputError("<command line>", "--validate", "needs at least one --log")
+    page, md = build_report(ReportInputs(robot=robot, gains=gains, study=study, qd=qd, out_dir=out,
+                                         logs=tuple(args.log), validation_logs=tuple(args.validate)))
     print(f"report written: {page.resolve()}\n               {md.resolve()}")
     return 0

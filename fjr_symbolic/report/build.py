@@ -1,6 +1,7 @@
 """``fjr report``: the whole workflow on one robot, written as ``index.html`` and ``report.md``.
 
-Stages, in the order of the data flow: the robot and its assumptions, the proof obligations
+Stages, in the order of the data flow: with logs, the identification (the robot given is then
+the prior and every later stage uses the identified robot); the robot and its assumptions, the proof obligations
 (verify), the paper's comparison (sim), the gain tuning (sim -> tune), the generated C
 (codegen, for the tuned gains).  Each stage prints its progress and its wall time, and the
 report ends with a table of the stage times.
@@ -16,6 +17,7 @@ from pathlib import Path
 
 from fjr_symbolic.gains import GainSet
 from fjr_symbolic.report.document import Report, Section, table, write_report
+from fjr_symbolic.report.identification import identification_section
 from fjr_symbolic.report.stages import codegen_section, compare_section, robot_section, verify_section
 from fjr_symbolic.report.tuning import tuning_section
 from fjr_symbolic.robot import RobotDescription
@@ -36,6 +38,10 @@ class ReportInputs:
     """Set point of the comparison and of the generated C's defaults [rad]."""
     out_dir: Path
     """Where index.html, report.md and the figures go."""
+    logs: tuple[str, ...] = ()
+    """Experiment logs: if given, ``robot`` is the prior and the report runs on the identified robot."""
+    validation_logs: tuple[str, ...] = ()
+    """Validation logs of the identification."""
 
 
 def build_report(inputs: ReportInputs, log: Callable[[str], None] | None = None) -> tuple[Path, Path]:
@@ -51,7 +57,16 @@ def build_report(inputs: ReportInputs, log: Callable[[str], None] | None = None)
         tuned["gains"] = gainset
         return section
 
-    stages: list[tuple[str, Callable[[], Section]]] = [
+    stages: list[tuple[str, Callable[[], Section]]] = []
+    if inputs.logs:
+        say("[0] identify ...")
+        t0 = time.perf_counter()
+        section, robot = identification_section(robot, inputs.logs, inputs.validation_logs)
+        seconds = time.perf_counter() - t0
+        say(f"[0] identify done in {seconds:.1f} s")
+        sections.append(Section(section.title, section.blocks, seconds))
+        timings.append(("identify", seconds))
+    stages += [
         ("robot", lambda: robot_section(robot, qd)),
         ("verify", lambda: verify_section(robot, inputs.gains)),
         ("compare", lambda: compare_section(robot, inputs.gains, qd)),

@@ -1,0 +1,47 @@
+"""The report's identification stage: logs -> the identified robot the other stages then use."""
+
+from __future__ import annotations
+
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+from fjr_symbolic.identify import build_regressor, identify, read_log, validate
+from fjr_symbolic.identify.report import report_data, write_torque_plot
+from fjr_symbolic.report.document import Image, Paragraph, Section, table
+from fjr_symbolic.robot import RobotDescription
+
+
+def identification_section(prior: RobotDescription, logs: Sequence[str | Path],
+                           checks: Sequence[str | Path] = ()) -> tuple[Section, RobotDescription]:
+    """Identify the robot of ``prior`` from ``logs`` (``fjr identify``); returns the section and the robot."""
+    fit = [read_log(p, prior.n) for p in logs]
+    val = [read_log(p, prior.n) for p in checks]
+    reg = build_regressor(prior)
+    result = identify(prior, fit, regressor=reg)
+    traces = validate(result, val, regressor=reg) if val else ()
+    data = report_data(result, traces)
+    rows = [[bp["combination"], f"{bp['value']:.6g}", f"{bp['standard_error']:.2g}", bp["unit"]]
+            for bp in data["base_parameters"]]
+    nrmse = [[src, kind, *(f"{100 * v:.2f}" for v in vals)] for kind, key in (("fit", "fit_nrmse"),
+                                                                           ("validation", "validation_nrmse"))
+             for src, vals in data[key].items()]
+    cut = ", ".join(f"{Path(src).name}: {fc:.3g} Hz" for src, fc, _ in result.cutoffs)
+    blocks = [
+        Paragraph(f"The robot of this report was identified (`fjr identify`) from {len(fit)} log(s) with the prior "
+                  f"`{prior.source}` (its gravity, link lengths, torque limits and sensors). {result.base.r} base "
+                  f"parameters, condition number of the normalised regressor {result.condition:.3g}, derivative "
+                  f"filter cut-off {cut}. Weighted least squares with physical consistency as constraints "
+                  f"(cvxpy, Clarabel); the written robot file passes the robot validation and A1."),
+        table(["base parameter", "value", "standard error", "unit"], rows),
+        Paragraph("Not separately identifiable (set to the consistent values nearest the prior that keep the base "
+                  "parameters): " + ", ".join(data["not_separately_identifiable"]) + "."),
+        table(["log", "use", *(f"NRMSE joint {i + 1} [%]" for i in range(prior.n))], nrmse,
+              caption="Torque fit: rms(tau - tau_hat) / rms(tau) in the filter band"),
+    ]
+    with tempfile.TemporaryDirectory() as tmp:
+        png = Path(tmp) / "torques.png"
+        write_torque_plot(list(result.fit_traces) + list(traces), png,
+                          ["fit"] * len(result.fit_traces) + ["validation"] * len(traces))
+        blocks.append(Image("identify_torques", png.read_bytes(), "Measured vs predicted motor torques"))
+    return Section("Identification from logs (fjr identify)", tuple(blocks)), result.robot
