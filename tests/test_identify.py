@@ -247,3 +247,35 @@ def test_joint_without_excitation_is_refused_naming_its_parameters(arm2, tmp_pat
     named = [p.strip() for p in info.value.field.split(",")]
     assert named and all(p.endswith("_2") for p in named), named
     assert "motor_inertia_2" in named or "motor_coulomb_2" in named or "motor_viscous_2" in named
+
+
+def test_logged_velocities_are_used(tmp_path):
+    header = "t,q_1,q_2,theta_1,theta_2,dq_1,dq_2,dtheta_1,dtheta_2,tau_1,tau_2"
+    rows = [[k * 1e-3, 0.1, 0.2, 0.1, 0.2, 0.5, 0.6, 0.7, 0.8, 0.0, 0.0] for k in range(50)]
+    log = read_log(_write(tmp_path, "vel.csv", header, rows), 2)
+    np.testing.assert_array_equal(log.dtheta[:, 0], [0.7, 0.8])
+    with pytest.raises(FJRInputError, match="dtheta_2: missing column"):
+        read_log(_write(tmp_path, "vel2.csv", header.replace(",dtheta_2", ""), [r[:8] + r[9:] for r in rows]), 2)
+
+
+@pytest.mark.parametrize(("kwargs", "field"), [({"kp": (1.0, 0.0), "kd": (1.0, 1.0)}, "kp"),
+                                               ({"kp": (1.0, 1.0), "kd": (1.0, -1.0)}, "kd"),
+                                               ({"kp": (1.0,), "kd": (1.0, 1.0)}, "kd")])
+def test_pd_gains_are_validated(kwargs, field):
+    from fjr_symbolic.sim.excitation import PDGains
+
+    with pytest.raises(FJRInputError, match=rf"<api>: {field}: "):
+        PDGains(**kwargs)
+
+
+def test_excitation_respects_the_limits(arm2):
+    from fjr_symbolic.identify import ExcitationLimits, design_excitation
+
+    reg = build_regressor(arm2)
+    limits = ExcitationLimits(q_max=0.5, dq_max=0.8, torque_fraction=0.5)
+    d = design_excitation(arm2, reg, base_parameters(reg), limits=limits, max_iter=3)
+    assert np.all(d.max_q <= 0.5 + 1e-9) and np.all(d.max_dq <= 0.8 + 1e-9)
+    assert np.all(d.max_tau <= 0.5 * arm2.vector("torque_limit") + 1e-9)
+    assert d.condition <= d.initial_condition
+    q, dq, ddq = d.series.evaluate(np.array([0.0, d.series.period]))
+    np.testing.assert_allclose(np.c_[q, dq, ddq], 0.0, atol=1e-12)  # every period starts and ends at rest

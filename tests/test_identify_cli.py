@@ -106,3 +106,12 @@ def test_report_with_logs_runs_on_the_identified_robot(work, tmp_path):
     assert "Identification from logs (fjr identify)" in md
     assert "heldout_2dof-prior-identified" in md  # the later stages use the identified robot
     assert "NRMSE joint 2" in md and (out / "fig_identify_torques.png").exists()
+
+
+@pytest.mark.parametrize(("args", "flag"), [(["--harmonics", "1"], "--harmonics"), (["--duration", "-1"], "--duration"),
+                                            (["--torque-fraction", "2"], "--torque-fraction")])
+def test_excitation_bad_options(tmp_path, capsys, args, flag):
+    out = tmp_path / "ref.csv"
+    assert cli.main(["excitation", "--robot", str(PRIOR), "--out", str(out), *args]) == 2
+    assert flag in capsys.readouterr().err
+    assert not out.exists()

@@ -9,7 +9,7 @@ Swevers et al. (1997): each link angle follows
 
 periodic with period ``2 pi / omega_f``.  The offsets and the first harmonic are eliminated so
 that every period starts and ends at rest in the hanging position (``q = dq = ddq = 0``):
-``a_i1 = -sum_{l>1} a_il``, ``b_i1 = -sum_{l>1} l^2 b_il``, ``q_0i = sum_l b_il / (omega_f l)``.
+``a_i1 = -sum_{l>1} a_il``, ``b_i1 = -sum_{l>1} l b_il``, ``q_0i = sum_l b_il / (omega_f l)``.
 
 The design predicts the experiment with the prior robot: the link follows ``q(t)``, the spring
 carries ``tau_c = M q'' + C q' + g + tau_fl`` (inverse dynamics, the regressor times the prior's
@@ -31,6 +31,7 @@ import scipy.optimize
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.identify.base import BaseParameters
+from fjr_symbolic.identify.estimate import condition_number
 from fjr_symbolic.identify.regressor import Regressor, lumped_parameters
 from fjr_symbolic.robot import RobotDescription
 
@@ -77,7 +78,7 @@ class FourierExcitation:
         f = np.asarray(free, dtype=float).reshape(n, 2, harmonics - 1)
         ls = np.arange(2, harmonics + 1)
         a = np.column_stack([-f[:, 0].sum(axis=1), f[:, 0]])
-        b = np.column_stack([-(f[:, 1] * ls ** 2).sum(axis=1), f[:, 1]])
+        b = np.column_stack([-(f[:, 1] * ls).sum(axis=1), f[:, 1]])
         return FourierExcitation(base_frequency, a, b)
 
     def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -165,8 +166,6 @@ def design_excitation(prior: RobotDescription, reg: Regressor, base: BaseParamet
     seed : int
         Seed of the random start.
     """
-    from fjr_symbolic.identify.estimate import condition_number
-
     if harmonics < 2:
         raise FJRInputError("<api>", "harmonics", f"must be >= 2, got {harmonics}")
     if not (math.isfinite(base_frequency) and base_frequency > 0):

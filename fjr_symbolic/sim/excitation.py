@@ -52,11 +52,12 @@ class PDGains:
     def __post_init__(self) -> None:
         if len(self.kp) != len(self.kd):
             raise FJRInputError("<api>", "kd", f"needs {len(self.kp)} entries like kp, got {len(self.kd)}")
-        for label, vals, low in (("kp", self.kp, 0.0), ("kd", self.kd, -1.0)):
-            for v in vals:
-                if not np.isfinite(v) or (v <= 0 if low == 0.0 else v < 0):
-                    raise FJRInputError("<api>", label, f"entries must be finite and {'> 0' if low == 0 else '>= 0'}, "
-                                        f"got {v!r}")
+        for v in self.kp:
+            if not (np.isfinite(v) and v > 0):
+                raise FJRInputError("<api>", "kp", f"entries must be finite and > 0, got {v!r}")
+        for v in self.kd:
+            if not (np.isfinite(v) and v >= 0):
+                raise FJRInputError("<api>", "kd", f"entries must be finite and >= 0, got {v!r}")
 
     @staticmethod
     def default(robot: RobotDescription, bandwidth_hz: float = 5.0, damping: float = 1.0) -> PDGains:
@@ -187,8 +188,7 @@ def rehearse(robot: RobotDescription, t: np.ndarray, theta_ref: np.ndarray, gain
                    "substeps": REHEARSAL_SUBSTEPS, "robot": [repr(j) for j in robot.joints]}
     fn, _ = obtain("fjr_pd_horizon", description, lambda: _build_horizon(robot, ticks, ideal), Backend(backend))
     call = BufferedCall(fn)
-    x0 = np.concatenate([np.zeros(n), ref[:, 0], np.zeros(2 * n)])
-    x0[:n] = ref[:, 0]
+    x0 = np.concatenate([ref[:, 0], ref[:, 0], np.zeros(2 * n)])  # at rest, link and motor at the first reference
     inputs = {"x0": x0, "theta_ref": ref, "dtheta_ref": np.gradient(ref, dt, axis=1),
               "kp": np.asarray(gains.kp), "kd": np.asarray(gains.kd), "plant": plant_parameters(robot),
               "dt": np.array([dt]), "tau_limit": robot.vector("torque_limit"), "resolution": resolution_vector(robot)}
