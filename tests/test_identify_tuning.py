@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from identify_helpers import DATA, excitation_log
 
 from fjr_symbolic.gains import paper_gains
 from fjr_symbolic.identify import identify
@@ -13,7 +14,6 @@ from fjr_symbolic.robot import load_robot
 from fjr_symbolic.tune.objective import TuneProblem
 from fjr_symbolic.tune.run import tune
 from fjr_symbolic.tune.study import load_study, vector_from_gains
-from identify_helpers import DATA, excitation_log
 
 TUNING = Path(__file__).parent.parent / "tuning"
 
