@@ -3,6 +3,9 @@ proxy-based position control of flexible-joint robots (Sun et al. 2019, PBC-LSE 
 
 Data flows one way::
 
+    experiment logs (CSV) + prior --> identify/ (uses robot, model) --> a robot file
+                               |
+                               v
     robot file (TOML) --> robot.RobotDescription          gains file --> gains.GainSet
                                |                                              |
                                v                                              |
