@@ -279,3 +279,11 @@ def test_excitation_respects_the_limits(arm2):
     assert d.condition <= d.initial_condition
     q, dq, ddq = d.series.evaluate(np.array([0.0, d.series.period]))
     np.testing.assert_allclose(np.c_[q, dq, ddq], 0.0, atol=1e-12)  # every period starts and ends at rest
+
+
+def test_robot_file_fields_not_identifiable(result2):
+    from fjr_symbolic.identify.report import file_fields_not_identifiable
+
+    # no link mass enters (1) on its own, so no link's com or inertia about the com is fixed either
+    assert set(file_fields_not_identifiable(result2)) == {f"joint[{k}].{f}" for k in (1, 2)
+                                                         for f in ("link_mass", "link_com", "link_inertia")}

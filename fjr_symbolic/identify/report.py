@@ -43,6 +43,25 @@ def _unit(name: str) -> str:
     return UNITS[name.rsplit("_", 1)[0]]
 
 
+def file_fields_not_identifiable(result: Identification) -> tuple[str, ...]:
+    """Robot-file fields (``joint[k].link_mass`` ...) the data cannot fix on their own.
+
+    ``link_mass_k`` needs the lumped mass, ``link_com_k = h_k / m_k`` and
+    ``link_inertia_k = Izz_k - h_k^2 / m_k`` need the mass and the first moment (and Izz).
+    """
+    sep = result.separately_identified()
+    out = []
+    for k in range(1, result.prior.n + 1):
+        m, h, izz = (f"{kind}_{k}" in sep for kind in ("link_mass", "link_first_moment", "link_joint_inertia"))
+        if not m:
+            out.append(f"joint[{k}].link_mass")
+        if not (m and h):
+            out.append(f"joint[{k}].link_com")
+        if not (m and h and izz):
+            out.append(f"joint[{k}].link_inertia")
+    return tuple(out)
+
+
 def report_data(result: Identification, validation: Sequence[TorqueTrace] = ()) -> dict[str, object]:
     """The report as JSON-ready data (the same content as :func:`report_text`)."""
     base = result.base
@@ -59,6 +78,7 @@ def report_data(result: Identification, validation: Sequence[TorqueTrace] = ()) 
              "identifiable": name in separately}
             for j, name in enumerate(base.names)],
         "not_separately_identifiable": list(base.not_separately_identifiable()),
+        "file_fields_not_separately_identifiable": list(file_fields_not_identifiable(result)),
         "unidentifiable": [base.names[j] for j in base.zero],
         "condition_number": result.condition,
         "samples": result.samples,
@@ -81,6 +101,8 @@ def report_text(result: Identification, validation: Sequence[TorqueTrace] = ()) 
         out.append(f"  {bp['combination']:58s} {bp['value']:12.6g} +- {bp['standard_error']:.2g} {bp['unit']}")
     out.append("not separately identifiable (set to the value nearest the prior that keeps the base parameters): "
                + ", ".join(data["not_separately_identifiable"]))
+    out.append("robot-file fields that follow from those (M(q) and g(q) are determined, these fields are not): "
+               + ", ".join(data["file_fields_not_separately_identifiable"]))
     for label, key in (("torque NRMSE on the fitting logs", "fit_nrmse"), ("torque NRMSE on the validation logs",
                                                                           "validation_nrmse")):
         for src, vals in data[key].items():
@@ -128,4 +150,4 @@ def relative_errors(result: Identification, true: RobotDescription) -> dict[str,
             if name in sep and pt[j] != 0}
 
 
-__all__ = ["parameters_table", "relative_errors", "report_data", "report_text", "robot_toml", "write_torque_plot"]
+__all__ = ["file_fields_not_identifiable", "parameters_table", "relative_errors", "report_data", "report_text", "robot_toml", "write_torque_plot"]
