@@ -90,6 +90,9 @@ def test_bad_bound_and_reference(work, tmp_path, capsys):
     assert cli.main(["identify", "--robot", str(PRIOR), "--log", str(work / "fit.csv"), "--out",
                      str(tmp_path / "a.toml"), "--bound", "link_mass_2=3:1"]) == 2
     assert "--bound" in capsys.readouterr().err
+    assert cli.main(["identify", "--robot", str(PRIOR), "--log", str(work / "fit.csv"), "--out",
+                     str(tmp_path / "a.toml"), "--bound", "link_com_2=0:1"]) == 2
+    assert "--bound: unknown parameter 'link_com_2'" in capsys.readouterr().err
     ref = tmp_path / "ref.csv"
     ref.write_text("t,theta_ref_1\n0,0\n0.001,0\n0.002,0\n")
     assert cli.main(["simulate", "--robot", str(TRUE), "--reference", str(ref), "--csv", str(tmp_path / "l.csv")]) == 2

@@ -5,13 +5,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import tomllib
 from pathlib import Path
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write
-from fjr_symbolic.identify import Bound, IdentifyOptions, build_regressor, identify, read_log, validate
+from fjr_symbolic.identify import Bound, IdentifyOptions, build_regressor, identify, parameter_names, read_log, validate
 from fjr_symbolic.identify.report import report_data, report_text, robot_toml, write_torque_plot
-from fjr_symbolic.robot import load_robot
+from fjr_symbolic.robot import load_robot, parse_robot
 
 CLI = "<command line>"
 
@@ -78,8 +79,11 @@ def run(args: argparse.Namespace) -> int:
         raise FJRInputError(CLI, "--cutoff", f"must be a finite number > 0 Hz, got {args.cutoff!r}")
     if not (math.isfinite(args.max_condition) and args.max_condition > 1):
         raise FJRInputError(CLI, "--max-condition", f"must be > 1, got {args.max_condition!r}")
-    options = IdentifyOptions(cutoff=args.cutoff, max_condition=args.max_condition,
-                              bounds=tuple(parse_bound(b) for b in args.bound), name=args.name)
+    bounds = tuple(parse_bound(b) for b in args.bound)
+    for b in bounds:
+        if b.name not in parameter_names(prior.n):
+            raise FJRInputError(CLI, "--bound", f"unknown parameter {b.name!r} (one of {', '.join(parameter_names(prior.n))})")
+    options = IdentifyOptions(cutoff=args.cutoff, max_condition=args.max_condition, bounds=bounds, name=args.name)
     logs = [read_log(path, prior.n) for path in args.log]
     checks = [read_log(path, prior.n) for path in args.validate]
     reg = build_regressor(prior)
@@ -90,9 +94,6 @@ def run(args: argparse.Namespace) -> int:
               + "\n".join(text.splitlines()[:1]))
     toml = robot_toml(result.robot, header)
     # the file must reload to the same robot (validation, A1 included) before anything is written
-    import tomllib
-
-    from fjr_symbolic.robot import parse_robot
     parse_robot(tomllib.loads(toml), args.out)
     atomic_write(args.out, toml, "--out")
     if args.json:
