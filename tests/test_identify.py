@@ -287,3 +287,25 @@ def test_robot_file_fields_not_identifiable(result2):
     # no link mass enters (1) on its own, so no link's com or inertia about the com is fixed either
     assert set(file_fields_not_identifiable(result2)) == {f"joint[{k}].{f}" for k in (1, 2)
                                                          for f in ("link_mass", "link_com", "link_inertia")}
+
+
+def test_constraints_correct_an_inconsistent_estimate(arm2):
+    """An unconstrained estimate with negative motor friction and a negative link-2 inertia (not a body)
+    comes back consistent: the friction on its bound, the inertia positive, the other base parameters kept."""
+    from fjr_symbolic.identify.consistency import constrained_fit
+
+    reg = build_regressor(arm2)
+    base = base_parameters(reg)
+    pi_true = lumped_parameters(arm2)
+    beta_bad = base.beta(pi_true)
+    rows = {reg.names[j]: k for k, j in enumerate(base.independent)}
+    beta_bad[rows["motor_viscous_1"]] = -0.05
+    beta_bad[rows["link_joint_inertia_2"]] = -1e-3
+    scale = np.maximum(np.abs(pi_true), 1e-3)
+    pi = constrained_fit(np.eye(base.r), beta_bad, base.E, arm2, scale, reg.names)
+    beta = base.beta(pi)
+    assert -1e-9 <= beta[rows["motor_viscous_1"]] < 1e-5  # on its bound, to the solver tolerance
+    assert beta[rows["link_joint_inertia_2"]] > 0
+    robot_from_lumped(arm2, pi)  # a valid robot: positive inertias about the centres of mass, A1
+    keep = [k for name, k in rows.items() if name.startswith(("stiffness", "motor_inertia", "link_coulomb"))]
+    np.testing.assert_allclose(beta[keep], beta_bad[keep], rtol=1e-5)
