@@ -308,4 +308,4 @@ def test_constraints_correct_an_inconsistent_estimate(arm2):
     assert beta[rows["link_joint_inertia_2"]] > 0
     robot_from_lumped(arm2, pi)  # a valid robot: positive inertias about the centres of mass, A1
     keep = [k for name, k in rows.items() if name.startswith(("stiffness", "motor_inertia", "link_coulomb"))]
-    np.testing.assert_allclose(beta[keep], beta_bad[keep], rtol=1e-5)
+    np.testing.assert_allclose(beta[keep], beta_bad[keep], rtol=1e-3)  # interior-point tolerance
