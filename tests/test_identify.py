@@ -309,3 +309,12 @@ def test_constraints_correct_an_inconsistent_estimate(arm2):
     robot_from_lumped(arm2, pi)  # a valid robot: positive inertias about the centres of mass, A1
     keep = [k for name, k in rows.items() if name.startswith(("stiffness", "motor_inertia", "link_coulomb"))]
     np.testing.assert_allclose(beta[keep], beta_bad[keep], rtol=1e-3)  # interior-point tolerance
+
+
+def test_several_logs_are_stacked(arm2, log2, result2):
+    """The same log given twice is the same least-squares problem: the same estimate, same fit."""
+    twice = identify(arm2, [log2, log2])
+    assert twice.samples == 2 * result2.samples
+    np.testing.assert_allclose(twice.beta_wls, result2.beta_wls, rtol=1e-9)
+    np.testing.assert_allclose(twice.beta, result2.beta, rtol=1e-4)
+    assert len(twice.fit_traces) == 2

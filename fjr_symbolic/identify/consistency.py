@@ -113,12 +113,14 @@ def _solve(problem: cp.Problem) -> str:
     return status
 
 
-def constrained_fit(R: np.ndarray, c: np.ndarray, E: np.ndarray, prior: RobotDescription, scale: np.ndarray,
+def constrained_fit(R: np.ndarray, beta_ls: np.ndarray, E: np.ndarray, prior: RobotDescription, scale: np.ndarray,
                     names: tuple[str, ...], bounds: tuple[Bound, ...] = (), source: str = "<api>") -> np.ndarray:
-    """Lumped pi minimising ``||R E pi - c||^2`` under the consistency constraints (module docstring).
+    """Lumped pi minimising ``||R (E pi - beta_ls)||^2`` under the consistency constraints (module docstring).
 
-    ``R`` (r x r) and ``c`` come from the QR factorisation of the weighted base regressor, so
-    the objective is the weighted least-squares cost up to a constant.
+    ``R`` (r x r) is the triangular factor of the weighted base regressor and ``beta_ls`` its
+    unconstrained solution, so the objective is the weighted least-squares cost up to a
+    constant; written about the unconstrained optimum it is O(1) there (a change of one
+    standard error costs about 1), which keeps the solver's absolute tolerance meaningful.
 
     Raises
     ------
@@ -128,7 +130,7 @@ def constrained_fit(R: np.ndarray, c: np.ndarray, E: np.ndarray, prior: RobotDes
     x = cp.Variable(len(names))
     pi = cp.multiply(scale, x)
     groups = _constraints(pi, prior, scale, MARGIN, bounds, names)
-    objective = cp.Minimize(cp.sum_squares((R @ E) @ pi - c) / float(np.sum(c ** 2) + 1.0))
+    objective = cp.Minimize(cp.sum_squares((R @ E) @ pi - R @ beta_ls))
     problem = cp.Problem(objective, [con for _, group in groups for con in group])
     status = _solve(problem)
     if status == cp.INFEASIBLE:
