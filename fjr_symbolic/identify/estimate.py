@@ -281,7 +281,8 @@ def identify(prior: RobotDescription, logs: Sequence[ExperimentLog], options: Id
     # constrained fit over the lumped parameters, then the unidentifiable directions nearest the prior
     pi_prior = lumped_parameters(prior)
     scale = np.maximum(np.abs(pi_prior), 1e-3 * np.max(np.abs(pi_prior)))
-    pi_fit = constrained_fit(R / math.sqrt(s2) if s2 > 0 else R, beta_wls, base.E, prior, scale, reg.names, options.bounds, sources)
+    R_se = R / math.sqrt(s2) if s2 > 0 else R  # cost in units of the standard errors
+    pi_fit = constrained_fit(R_se, beta_wls, base.E, prior, scale, reg.names, options.bounds, sources)
     pi = nearest_in_null_space(pi_fit, base.null_space(), pi_prior, prior, scale, reg.names, options.bounds)
     robot = robot_from_lumped(prior, pi, options.name or f"{prior.name}-identified", source="<identified>")
     pi_written = lumped_parameters(robot)
