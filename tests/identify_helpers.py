@@ -7,6 +7,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.identify import (
     ExperimentLog,
@@ -23,7 +24,7 @@ from fjr_symbolic.sim.excitation import rehearse
 
 DATA = Path(__file__).parent / "data" / "identify"
 DURATION = 30.0
-DT = 1e-3
+DT = CONTROL_PERIOD
 TORQUE_NOISE = 0.005
 
 
