@@ -8,7 +8,7 @@ import sys
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GainSet, load_gains, paper_gains
-from fjr_symbolic.robot import load_robot
+from fjr_symbolic.robot import RobotDescription, load_robot
 from fjr_symbolic.robot_urdf import Robot
 from fjr_symbolic.sim import Backend, backend_status
 
@@ -49,3 +49,11 @@ def default_setpoint(n: int) -> tuple[float, ...]:
 def report_backend(backend: Backend | str = Backend.AUTO) -> None:
     """Say once, on stderr, which simulator backend the command runs on and why (no silent fallback)."""
     print(backend_status(Backend(backend)).message(), file=sys.stderr)
+
+
+def require_planar(robot: Robot, command: str) -> RobotDescription:
+    """The robot as a planar chain, or a one-line refusal for a URDF-backed arm (``command`` is planar-only)."""
+    if not isinstance(robot, RobotDescription):
+        raise FJRInputError(robot.source, "urdf", f"fjr {command} supports planar-chain robot files only "
+                            "(its regressor uses the planar link parameters); a URDF arm is not supported yet")
+    return robot

@@ -60,6 +60,7 @@ from fjr_symbolic.sim.compare import (
     write_plots,
 )
 from fjr_symbolic.sim.compiled import Backend, BackendStatus, LoadInfo, backend_status
+from fjr_symbolic.sim.excitation import PDGains, read_reference, rehearse
 from fjr_symbolic.sim.linear import Linearisation, LinearStep, linear_step
 from fjr_symbolic.sim.modes import Mode, check_matrices, law_modes, modes, modes_table, spectral_decay_rate
 from fjr_symbolic.sim.plant import simulation_plant
@@ -68,10 +69,11 @@ from fjr_symbolic.sim.sensors import encoder
 from fjr_symbolic.sim.simulator import BatchResult, SimResult, Simulator, simulate
 
 __all__ = ["LAW_ORDER", "PAPER_TABLES", "STATE_BLOCKS", "TABLES", "AblationRow", "Backend", "BackendStatus",
-           "BatchResult", "Case", "Disturbance", "LinearStep", "Linearisation", "LoadInfo", "Mode", "Scenario",
-           "SimResult", "Simulator", "StateLayout", "Variant", "ablation_json", "ablation_variants",
+           "BatchResult", "Case", "Disturbance", "LinearStep", "Linearisation", "LoadInfo", "Mode", "PDGains",
+           "Scenario", "SimResult", "Simulator", "StateLayout", "Variant", "ablation_json", "ablation_variants",
            "backend_status", "build_horizon", "build_tick", "check_matrices", "disturbance_fidelity", "encoder",
            "format_ablation", "format_changes", "format_tables", "gain_names", "gain_vector", "law_modes",
            "linear_step", "mode_name", "modes", "modes_json", "modes_table", "plant_parameter_names",
-           "plant_parameters", "resolution_vector", "run_ablation", "run_comparison", "simulate", "simulation_plant",
-           "spectral_decay_rate", "table3_changes", "uses_ideal_sensors", "write_plots"]
+           "plant_parameters", "read_reference", "rehearse", "resolution_vector", "run_ablation", "run_comparison",
+           "simulate", "simulation_plant", "spectral_decay_rate", "table3_changes", "uses_ideal_sensors",
+           "write_plots"]
