@@ -13,7 +13,7 @@ from fjr_symbolic.identify import identify
 from fjr_symbolic.robot import load_robot
 from fjr_symbolic.tune.objective import TuneProblem
 from fjr_symbolic.tune.run import tune
-from fjr_symbolic.tune.study import load_study, vector_from_gains
+from fjr_symbolic.tune import load_study, vector_from_gains
 
 TUNING = Path(__file__).parent.parent / "tuning"
 
