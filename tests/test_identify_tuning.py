@@ -11,9 +11,9 @@ from identify_helpers import DATA, excitation_log
 from fjr_symbolic.gains import paper_gains
 from fjr_symbolic.identify import identify
 from fjr_symbolic.robot import load_robot
+from fjr_symbolic.tune import load_study, vector_from_gains
 from fjr_symbolic.tune.objective import TuneProblem
 from fjr_symbolic.tune.run import tune
-from fjr_symbolic.tune import load_study, vector_from_gains
 
 TUNING = Path(__file__).parent.parent / "tuning"
 
