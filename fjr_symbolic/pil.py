@@ -55,6 +55,7 @@ from fjr_symbolic.sim import (
     resolution_vector,
     simulation_plant,
     uses_ideal_sensors,
+    velocity_filter,
 )
 
 PIL_LAWS = (LawName.PBC_LSE, LawName.PBC)
@@ -125,7 +126,7 @@ def _sensor(robot: Robot, scenario: Scenario) -> ca.Function:
     n = robot.n
     x, mem = ca.SX.sym("x", 4 * n), ca.SX.sym("mem", 4 * n)
     res = ca.DM(resolution_vector(robot))
-    dt, tc = scenario.dt, scenario.velocity_filter
+    dt, tc = scenario.dt, velocity_filter(robot, scenario)
     link = encoder(x[:n], res[n:], mem[:n], mem[2 * n:3 * n], dt, tc)
     motor = encoder(x[n:2 * n], res[:n], mem[n:2 * n], mem[3 * n:], dt, tc)
     meas = ca.vertcat(link.position, motor.position, link.velocity, motor.velocity)

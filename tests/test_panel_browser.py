@@ -219,7 +219,7 @@ def test_notebook_03_panel_renders_in_headless_chromium(jupyter, browser, tmp_pa
     time.sleep(1.0)  # let the page paint
     rect = browser.js("(() => { const r = document.querySelector('.jp-OutputArea img.widget-image')"
                       ".getBoundingClientRect(); return {x: r.x, y: r.y, w: r.width, h: r.height}; })()")
-    shot = tmp_path / "panel.png"
+    shot = tmp_path / "panel.png"  # kept in the pytest tmp dir for a failed run
     shot.write_bytes(base64.b64decode(browser("Page.captureScreenshot", format="png")["data"]))
     import matplotlib.image as mpimg
     img = mpimg.imread(shot)[..., :3]
@@ -235,8 +235,10 @@ def test_notebook_03_panel_renders_in_headless_chromium(jupyter, browser, tmp_pa
     blue = np.count_nonzero((figure[..., 2] > 0.55) & (figure[..., 0] < 0.35))
     orange = np.count_nonzero((figure[..., 0] > 0.85) & (figure[..., 2] < 0.25) & (figure[..., 1] > 0.35))
     assert inside > 2000 and blue > 500 and orange > 500, (inside, blue, orange)
-    area = (x1 - x0) * (y1 - y0)
-    assert inside / area > 3 * outside / (img.shape[0] * img.shape[1] - area), (inside, outside)
+    # the figure is where the plot colours are: JupyterLab's chrome is blue too, but nothing of it is C1
+    # orange, so nearly all orange pixels of the page lie in the figure's image
+    page_orange = np.count_nonzero((img[..., 0] > 0.85) & (img[..., 2] < 0.25) & (img[..., 1] > 0.35))
+    assert orange >= 0.9 * page_orange, (orange, page_orange, inside, outside)
     if os.environ.get("FJR_PANEL_SCREENSHOT"):  # docs/panel.png: the output area of the panel cell
         box = browser.js("(() => { const r = document.querySelector('.jp-OutputArea-output').getBoundingClientRect();"
                          " return [r.x, r.y, r.width, r.height]; })()")

@@ -58,8 +58,11 @@ def sensors_lines(robot: object) -> list[str]:
     sensors = getattr(robot, "sensors", None)
     if sensors is None:
         return []
-    return ["[sensors]", f"motor_counts_per_rev = {list(sensors.motor_counts_per_rev)}",
-            f"link_counts_per_rev = {list(sensors.link_counts_per_rev)}"]
+    lines = ["[sensors]", f"motor_counts_per_rev = {list(sensors.motor_counts_per_rev)}",
+             f"link_counts_per_rev = {list(sensors.link_counts_per_rev)}"]
+    if sensors.velocity_filter:
+        lines.append(f"velocity_filter = {sensors.velocity_filter!r}")
+    return lines
 
 
 def write_planar_urdf_robot(robot: RobotDescription, folder: Path) -> Path:

@@ -47,6 +47,7 @@ from fjr_symbolic.sim.closed_loop import (
     plant_parameters,
     resolution_vector,
     uses_ideal_sensors,
+    velocity_filter,
 )
 from fjr_symbolic.sim.compare import (
     LAW_ORDER,
@@ -76,4 +77,4 @@ __all__ = ["LAW_ORDER", "PAPER_TABLES", "STATE_BLOCKS", "TABLES", "AblationRow",
            "linear_step", "mode_name", "modes", "modes_json", "modes_table", "plant_parameter_names",
            "plant_parameters", "read_reference", "rehearse", "resolution_vector", "run_ablation", "run_comparison",
            "simulate", "simulation_plant", "spectral_decay_rate", "table3_changes", "uses_ideal_sensors",
-           "write_plots"]
+           "velocity_filter", "write_plots"]

@@ -80,9 +80,15 @@ class StateLayout:
         return slice(i * self.n, (i + 1) * self.n)
 
 
-def plant_parameter_names(n: int) -> tuple[str, ...]:
-    """Names of the ``plant`` input: ``gravity`` then each field of :data:`PARAM_FIELDS` per joint."""
-    return ("gravity", *(f"{k}_{i + 1}" for k in PARAM_FIELDS for i in range(n)))
+def plant_parameter_names(n: int, robot: Robot | None = None) -> tuple[str, ...]:
+    """Names of the ``plant`` input: ``gravity`` then each field of :data:`PARAM_FIELDS` per joint
+    (for a URDF-backed ``robot``: gravity then its drive fields, :func:`plant_parameters`)."""
+    fields: tuple[str, ...] = PARAM_FIELDS
+    if isinstance(robot, UrdfRobotDescription):
+        from fjr_symbolic.model_urdf import DRIVE_PARAM_FIELDS
+
+        fields = tuple(DRIVE_PARAM_FIELDS)
+    return ("gravity", *(f"{k}_{i + 1}" for k in fields for i in range(n)))
 
 
 def plant_parameters(robot: Robot) -> np.ndarray:
@@ -136,6 +142,13 @@ def resolution_vector(robot: Robot) -> np.ndarray:
 def uses_ideal_sensors(robot: Robot, scenario: Scenario) -> bool:
     """Whether the controller sees the exact state (``--ideal`` or no ``[sensors]`` table)."""
     return scenario.ideal_sensors or robot.sensors is None
+
+
+def velocity_filter(robot: Robot, scenario: Scenario) -> float:
+    """The velocity low-pass time constant in use [s]: the scenario's, else the robot's ``[sensors]``, else 0."""
+    if scenario.velocity_filter is not None:
+        return float(scenario.velocity_filter)
+    return robot.sensors.velocity_filter if robot.sensors is not None else 0.0
 
 
 def _push(robot: Robot, plant: FJRModel, force: ca.SX, point: ca.SX) -> ca.SX:

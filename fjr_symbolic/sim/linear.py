@@ -69,11 +69,11 @@ def state_blocks(law: LawName | str) -> tuple[str, ...]:
     return active_blocks(law, ideal=True)
 
 
-def without_coulomb(plant: np.ndarray, n: int) -> np.ndarray:
+def without_coulomb(plant: np.ndarray, n: int, robot: Robot | None = None) -> np.ndarray:
     """Plant parameter vectors (rows, :func:`~fjr_symbolic.sim.closed_loop.plant_parameter_names` order)
     with every ``motor_coulomb_i`` and ``link_coulomb_i`` set to 0 [Nm] (a copy)."""
     out = np.array(plant, dtype=float, copy=True)
-    cols = [i for i, name in enumerate(plant_parameter_names(n)) if "_coulomb_" in name]
+    cols = [i for i, name in enumerate(plant_parameter_names(n, robot)) if "_coulomb_" in name]
     out[..., cols] = 0.0
     return out
 
@@ -96,6 +96,7 @@ class LinearStep:
     def __init__(self, robot: Robot, law: LawName | str, substeps: int | None = None,
                  newton_cap: int = SIM_NEWTON_CAP) -> None:
         self.law = LawName(law)
+        self.robot = robot
         n = self.n = robot.n
         layout = StateLayout(n)
         scenario = Scenario(qd=tuple([0.0] * n), ideal_sensors=True, substeps=substeps, newton_cap=newton_cap)
@@ -155,7 +156,7 @@ class LinearStep:
         The Coulomb levels of ``plant`` are set to zero first (:func:`without_coulomb`, module doc).
         """
         qd, gains, plant = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (qd, gains, plant))
-        plant = without_coulomb(plant, self.n)
+        plant = without_coulomb(plant, self.n, self.robot)
         N = qd.shape[0]
         lim = np.broadcast_to(np.asarray(tau_limit, dtype=float), (N, self.n))
         lim = np.where(np.isfinite(lim), lim, 1e300)

@@ -39,6 +39,7 @@ from fjr_symbolic.sim.closed_loop import (
     plant_parameters,
     resolution_vector,
     uses_ideal_sensors,
+    velocity_filter,
 )
 from fjr_symbolic.sim.compiled import Backend, LoadInfo, obtain
 from fjr_symbolic.sim.scenario import Scenario
@@ -244,9 +245,7 @@ class Simulator:
     @property
     def velocity_filter(self) -> float:
         """The velocity low-pass time constant in use [s]: the scenario's, else the robot's sensors'."""
-        if self.scenario.velocity_filter is not None:
-            return float(self.scenario.velocity_filter)
-        return self.robot.sensors.velocity_filter if self.robot.sensors is not None else 0.0
+        return velocity_filter(self.robot, self.scenario)
 
     # ----------------------------------------------------------------- running
     def _check_overrides(self, overrides: Mapping[str, object]) -> None:

@@ -52,8 +52,8 @@ def chain(ctx: Context) -> tuple[str, str, str]:
 def _inertia_floor(ctx: Context) -> tuple[float, str]:
     """A constant m_M with M(q) >= m_M I for all q: lambda_min(L^T diag(I) L) if P1's certificate holds."""
     m = ctx.symbolic
-    if m.param_names:
-        inertia = [float(v) for p, v in zip(m.param_names, m.param_values) if p.startswith("link_inertia")]
+    inertia = [float(v) for p, v in zip(m.param_names, m.param_values) if p.startswith("link_inertia")]
+    if inertia:                     # a planar chain: the P1 certificate's constant
         n = len(inertia)
         L = np.tril(np.ones((n, n)))
         floor = float(np.linalg.eigvalsh(L.T @ np.diag(inertia) @ L).min())
