@@ -7,6 +7,7 @@ Data flows one way::
                                |
                                v
     robot file (TOML) --> robot.RobotDescription          gains file --> gains.GainSet
+       (or a URDF-backed one: robot_urdf, model_urdf)                         |
                                |                                              |
                                v                                              |
                      model.FJRModel  (plant (1): M, C, g, U_g, J_g, friction) |
@@ -28,8 +29,8 @@ Data flows one way::
 
 ``checks`` (every input check) and ``defaults`` (the named default numbers) serve every
 stage.  The three branches never import each other; ``pil`` (processor in the loop, which
-needs both the simulator's plant and the target), ``cli`` and ``report`` sit on top and
-reach the branches through their package faces.
+needs both the simulator's plant and the target), ``cli``, ``report`` and ``interactive``
+(the notebook panel) sit on top and reach the branches through their package faces.
 """
 
 from fjr_symbolic.errors import FJRInputError
