@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from pathlib import Path
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GainSet, load_gains, paper_gains
@@ -57,3 +58,21 @@ def require_planar(robot: Robot, command: str) -> RobotDescription:
         raise FJRInputError(robot.source, "urdf", f"fjr {command} supports planar-chain robot files only "
                             "(its regressor uses the planar link parameters); a URDF arm is not supported yet")
     return robot
+
+
+def writable_output(path: str | None, flag: str) -> None:
+    """Refuse an output path before the run rather than fail after it: its directory must exist, it must
+    not be a directory, and a ``--plot`` file needs a format matplotlib writes."""
+    if path is None:
+        return
+    target = Path(path)
+    if not target.resolve().parent.is_dir():
+        raise FJRInputError("<command line>", flag, f"directory of {path!r} does not exist")
+    if target.is_dir():
+        raise FJRInputError("<command line>", flag, f"{path!r} is a directory, not a file")
+    if flag == "--plot":
+        from matplotlib.figure import Figure
+        formats = Figure().canvas.get_supported_filetypes()
+        if target.suffix.lstrip(".").lower() not in formats:
+            raise FJRInputError("<command line>", flag, f"unsupported plot format {target.suffix!r} "
+                                f"(use one of: {', '.join(sorted(formats))})")

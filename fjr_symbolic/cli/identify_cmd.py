@@ -6,9 +6,8 @@ import argparse
 import json
 import math
 import tomllib
-from pathlib import Path
 
-from fjr_symbolic.cli.common import require_planar
+from fjr_symbolic.cli.common import require_planar, writable_output
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write
 from fjr_symbolic.identify import Bound, IdentifyOptions, build_regressor, identify, parameter_names, read_log, validate
@@ -56,25 +55,10 @@ def parse_bound(text: str) -> Bound:
     return Bound(name.strip(), lower, upper)
 
 
-def _check_output(path: str | None, flag: str) -> None:
-    if path is None:
-        return
-    target = Path(path)
-    if not target.resolve().parent.is_dir():
-        raise FJRInputError(CLI, flag, f"directory of {path!r} does not exist")
-    if target.is_dir():
-        raise FJRInputError(CLI, flag, f"{path!r} is a directory, not a file")
-    if flag == "--plot":
-        from matplotlib.figure import Figure
-        formats = Figure().canvas.get_supported_filetypes()
-        if target.suffix.lstrip(".").lower() not in formats:
-            raise FJRInputError(CLI, flag, f"unsupported plot format {target.suffix!r}")
-
-
 def run(args: argparse.Namespace) -> int:
     """Identify, print the report, write the robot file (and JSON, plot); nothing is written on an error."""
     for path, flag in ((args.out, "--out"), (args.json, "--json"), (args.plot, "--plot")):
-        _check_output(path, flag)
+        writable_output(path, flag)
     prior = require_planar(load_robot(args.robot), "identify")
     if args.cutoff is not None and not (math.isfinite(args.cutoff) and args.cutoff > 0):
         raise FJRInputError(CLI, "--cutoff", f"must be a finite number > 0 Hz, got {args.cutoff!r}")

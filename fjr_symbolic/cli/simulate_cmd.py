@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fjr_symbolic.cli.common import add_robot_args, default_setpoint, load_inputs, parse_vector
+from fjr_symbolic.cli.common import add_robot_args, default_setpoint, load_inputs, parse_vector, writable_output
 from fjr_symbolic.cli.excitation_cmd import add_reference_args, run_reference
 from fjr_symbolic.cli.pil_cmd import add_pil_args, run_pil_cli
 from fjr_symbolic.defaults import CONTROL_PERIOD
@@ -131,23 +131,6 @@ def write_plot(result: SimResult, path: str | Path) -> None:
     plt.close(fig)
 
 
-def _writable(path: str | None, flag: str) -> None:
-    """Refuse an output path before the run rather than fail after it."""
-    if path is None:
-        return
-    target = Path(path)
-    if not target.resolve().parent.is_dir():
-        raise FJRInputError(CLI, flag, f"directory of {path!r} does not exist")
-    if target.is_dir():
-        raise FJRInputError(CLI, flag, f"{path!r} is a directory, not a file")
-    if flag == "--plot":
-        from matplotlib.figure import Figure
-        formats = Figure().canvas.get_supported_filetypes()
-        if target.suffix.lstrip(".").lower() not in formats:
-            raise FJRInputError(CLI, flag, f"unsupported plot format {target.suffix!r} "
-                                f"(use one of: {', '.join(sorted(formats))})")
-
-
 def run(args: argparse.Namespace) -> int:
     """Simulate, print the indexes, write the requested files; returns the exit status."""
     if args.reference:
@@ -157,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
     law_gains = gains.for_law(law, robot.n)
     scenario = scenario_from_args(args, robot, args.case)
     for path, flag in ((args.csv, "--csv"), (args.json, "--json"), (args.plot, "--plot")):
-        _writable(path, flag)
+        writable_output(path, flag)
     if getattr(args, "pil", None):
         return run_pil_cli(args, robot, gains, law, scenario)
     sim = Simulator(robot, law, scenario, backend=args.backend)
