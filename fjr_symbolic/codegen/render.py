@@ -43,8 +43,9 @@ def template_names() -> list[str]:
 
 
 def template_text(name: str) -> str:
-    """The text of the template ``name`` (a file in ``c_templates/``)."""
-    path = resources.files(TEMPLATE_PACKAGE) / TEMPLATE_DIR / name
+    """The text of the template ``name``: a file in ``c_templates/``, or ``<group>/<file>`` in one of
+    its subdirectories (``pil/``, ``cmake/``: the target-side files)."""
+    path = resources.files(TEMPLATE_PACKAGE).joinpath(TEMPLATE_DIR, *name.split("/"))
     if not path.is_file():
         raise FileNotFoundError(f"no template {name!r} in {TEMPLATE_PACKAGE}/{TEMPLATE_DIR} "
                                 f"(have: {', '.join(template_names())})")

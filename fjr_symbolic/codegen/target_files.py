@@ -3,45 +3,25 @@
 The templates live in ``c_templates/pil/`` (start-up code, linker script, firmware main of
 the processor-in-the-loop target) and ``c_templates/cmake/`` (``CMakeLists.txt`` of a
 generated directory, an ``arm-none-eabi-gcc`` toolchain file).  They are filled by
-:func:`render`: each ``@KEY@`` is replaced by its value and a key left over is an error.
+:func:`render`, the same ``@KEY@`` filler as the controller's templates
+(:mod:`fjr_symbolic.codegen.render`).
 No C, linker or CMake text lives in Python strings.
 """
 
 from __future__ import annotations
 
-import re
-from importlib import resources
-
+from fjr_symbolic.codegen.render import fill, template_text
 from fjr_symbolic.codegen.templates import HeaderInfo
-
-_KEY = re.compile(r"@([A-Z][A-Z0-9_]*)@")
 
 PIL_SOURCES = ("startup.c", "pil_main.c")
 """C files of the PIL firmware besides the controller (``c_templates/pil/``)."""
 
 
-def template_text(group: str, name: str) -> str:
-    """The raw text of ``c_templates/<group>/<name>``."""
-    return resources.files("fjr_symbolic.codegen").joinpath("c_templates", group, name).read_text(encoding="utf-8")
-
-
 def render(group: str, name: str, values: dict[str, object] | None = None) -> str:
-    """``c_templates/<group>/<name>`` with every ``@KEY@`` replaced by ``str(values[KEY])``.
-
-    Raises
-    ------
-    KeyError
-        If the template names a key that ``values`` lacks.
-    """
-    values = values or {}
-
-    def fill(match: re.Match[str]) -> str:
-        key = match.group(1)
-        if key not in values:
-            raise KeyError(f"template {group}/{name} needs @{key}@")
-        return str(values[key])
-
-    return _KEY.sub(fill, template_text(group, name))
+    """``c_templates/<group>/<name>`` with every ``@KEY@`` replaced by ``str(values[KEY])``
+    (:func:`fjr_symbolic.codegen.render.fill`: a placeholder without a value is an error)."""
+    path = f"{group}/{name}"
+    return fill(template_text(path), {k: str(v) for k, v in (values or {}).items()}, path)
 
 
 def cmake_lists(info: HeaderInfo) -> str:
