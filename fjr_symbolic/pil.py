@@ -134,6 +134,14 @@ def _sensor(robot: Robot, scenario: Scenario) -> ca.Function:
     return named_function("fjr_pil_sensor", {"x": x, "mem": mem}, {"meas": meas, "mem_next": mem_next})
 
 
+def check_tolerance(robot: Robot, gains: GainSet, law: LawName, precision: Precision | str,
+                    policy: str) -> float:
+    """The ``newton_tol`` the target runs for ``law`` (:func:`~fjr_symbolic.codegen.check_newton_tol`:
+    refused, or clamped with a warning, when ``precision`` cannot reach it)."""
+    g = gains.for_proxy_law(law, robot.n)
+    return check_newton_tol(robot, g.newton_tol, precision, policy, g.source)
+
+
 def run_pil(robot: Robot, gains: GainSet, law: LawName | str, scenario: Scenario,
             board: Board | str = Board.CORTEX_M4, precision: Precision | str = Precision.SINGLE,
             target_gains: GainSet | None = None, work: str | Path | None = None,
@@ -169,8 +177,7 @@ def run_pil(robot: Robot, gains: GainSet, law: LawName | str, scenario: Scenario
         raise FJRInputError(scenario.source, "--law", f"--pil runs the generated C, which exists for "
                             f"{' and '.join(x.value for x in PIL_LAWS)}, not {law.value}")
     compiled = target_gains if target_gains is not None else gains
-    check_newton_tol(robot, compiled.for_proxy_law(law, robot.n).newton_tol, precision, tolerance_policy,
-                     getattr(compiled.for_law(law, robot.n), "source", scenario.source))
+    check_tolerance(robot, compiled, law, precision, tolerance_policy)
     host = Simulator(robot, law, scenario).run(gains.for_law(law, robot.n))
     with tempfile.TemporaryDirectory(prefix="fjr_pil_") as tmp:
         base = Path(work) if work is not None else Path(tmp)

@@ -13,7 +13,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from fjr_symbolic.codegen import TARGETS, Board, Transport, check_newton_tol, require_tools
+from fjr_symbolic.codegen import TARGETS, Board, Transport, require_tools
 from fjr_symbolic.gains import GainSet, LawName
 from fjr_symbolic.robot_urdf import Robot
 from fjr_symbolic.sim import Scenario
@@ -39,13 +39,12 @@ def run_pil_cli(args: argparse.Namespace, robot: Robot, gains: GainSet, law: Law
                 scenario: Scenario) -> int:
     """Run, print the indexes and the comparison, write CSV/JSON/plot; 0 if it matches, else 1."""
     from fjr_symbolic.cli.simulate_cmd import format_metrics, metrics_json, write_csv, write_plot
-    from fjr_symbolic.pil import MATCH_TOLERANCE, PIL_LAWS, run_pil
+    from fjr_symbolic.pil import MATCH_TOLERANCE, PIL_LAWS, check_tolerance, run_pil
 
     board = Board(args.pil)
     policy = "clamp" if args.clamp_tolerance else "refuse"
     if law in PIL_LAWS and policy == "refuse":  # refuse an unreachable tolerance before needing any tool
-        check_newton_tol(robot, gains.for_proxy_law(law, robot.n).newton_tol, args.pil_precision, policy,
-                         getattr(gains.for_law(law, robot.n), "source", "<command line>"))
+        check_tolerance(robot, gains, law, args.pil_precision, policy)
     require_tools()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -83,13 +82,12 @@ def compare_pil(args: argparse.Namespace, robot: Robot, gains: GainSet, scenario
 
     Returns ``{case: {law: PILResult.to_dict()}}``.
     """
-    from fjr_symbolic.pil import MATCH_TOLERANCE, PIL_LAWS, run_pil
+    from fjr_symbolic.pil import MATCH_TOLERANCE, PIL_LAWS, check_tolerance, run_pil
 
     board = Board(args.pil)
     policy = "clamp" if args.clamp_tolerance else "refuse"
     for law in PIL_LAWS:
-        check_newton_tol(robot, gains.for_proxy_law(law, robot.n).newton_tol, args.pil_precision, policy,
-                         getattr(gains.for_law(law, robot.n), "source", "<command line>"))
+        check_tolerance(robot, gains, law, args.pil_precision, policy)
     require_tools()
     print(f"Processor in the loop on {board.value} ({TARGETS[board].machine}, QEMU), fjr_real = "
           f"{'float' if args.pil_precision == 'single' else 'double'}: max |q_PIL - q_host| per joint [rad]")

@@ -95,17 +95,15 @@ def build_info(robot: Robot, gains: GainSet, options: CodegenOptions) -> HeaderI
     """
     n = robot.n
     options.check_joints(n)
-    g = gains.for_law(options.law, n)
-    if not isinstance(g, (PBCLSEGains, PBCGains)):
-        raise FJRInputError(gains.source, "law", f"fjr codegen generates PBC-LSE or PBC, not {options.law}")
+    g = gains.for_proxy_law(options.law, n)
     cap = options.cap_for(g.newton_max_iter)
     if g.newton_max_iter > cap:
-        raise FJRInputError(getattr(g, "source", "<api>"), f"{options.law}.newton_max_iter",
+        raise FJRInputError(g.source, f"{options.law}.newton_max_iter",
                             f"{g.newton_max_iter} exceeds the generation-time Newton cap {cap} "
                             f"(raise --newton-cap, or omit it to follow the gains file)")
     defaults = _default_values(param_layout(options.law), robot, g, options)
     defaults["newton_tol"] = (check_newton_tol(robot, float(g.newton_tol), options.precision, options.tolerance_policy,
-                                               getattr(g, "source", "<api>")),)
+                                               g.source),)
     return HeaderInfo(
         robot_name=robot.name.replace("*/", "* /").replace('"', "'"),
         robot_source=os.path.basename(robot.source) if robot.source != "<api>" else "<api>",
