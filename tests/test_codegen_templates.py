@@ -44,12 +44,13 @@ PRE_MOVE_DIGESTS = {
     (2, "pbc", "double"): "de252c17f92df6487a5978a0eb3e6498261a136dbb4a812bbd6c975a8dcb966d",
     (2, "pbc", "single"): "f862f7a15de8352a2c499dd399c161325a0c5db20875a65ae495e1a45d55f88d",
 }
-PRE_MOVE_FILES = ("fjr_controller.h", "fjr_controller.c", "Makefile", "README.md")
-"""The files the generator wrote before the move (``CMakeLists.txt`` came later, with the PIL work)."""
 """SHA-256 of ``name NUL bytes NUL`` over :data:`PRE_MOVE_FILES`, as written by the generator before the
 templates moved to files (commit 161e45f; paper gains, q_d = (0.6, 0.5[, 0.4]), default cap 8).
 After a deliberate change of the generated code, print the new digests with :func:`_digest`
 and review the diff of the committed ``codegen/`` directories."""
+
+PRE_MOVE_FILES = ("fjr_controller.h", "fjr_controller.c", "Makefile", "README.md")
+"""The files the generator wrote before the move (``CMakeLists.txt`` came later, with the PIL work)."""
 
 
 def _digest(files: dict[str, str]) -> str:

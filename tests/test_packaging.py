@@ -19,7 +19,9 @@ REPO = Path(__file__).resolve().parents[1]
 def test_shipped_study_is_the_tuning_copy() -> None:
     """The package-data study is byte-identical to the user-facing copy in tuning/."""
     assert default_study_path().read_bytes() == (REPO / "tuning" / "paper_2dof.toml").read_bytes()
-    assert REPO not in default_study_path().resolve().parents or "data" in default_study_path().parts
+    import fjr_symbolic
+    package = Path(fjr_symbolic.__file__).resolve().parent
+    assert default_study_path().resolve().is_relative_to(package)   # package data, not the source tree's tuning/
 
 
 def test_non_utf8_study_is_one_line_and_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
