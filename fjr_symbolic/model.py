@@ -27,7 +27,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import casadi as ca
 import numpy as np
@@ -182,6 +182,15 @@ class FJRModel:
         """Plant right-hand side dx/dt of (1) for x = (q, theta, dq, dtheta)."""
         return ca.vertcat(self.dq, self.dtheta, self.link_acceleration(tau_ext),
                           self.motor_acceleration(tau_m))
+
+
+def planar_gravity_coefficients(gravity: Any, mass: Sequence[Any], length: Sequence[Any],
+                                com: Sequence[Any]) -> list[Any]:
+    """``c_k = gravity (m_k lc_k + l_k sum_{j > k} m_j)`` of a planar chain, with
+    ``U_g(q) = -sum_k c_k cos(q_1 + ... + q_k)`` [Nm], for numbers or SX alike (the closed form
+    that the simulator's fast plant and verify's hand-derived reference both use)."""
+    n = len(mass)
+    return [gravity * (mass[k] * com[k] + length[k] * sum(mass[k + 1:], 0 * gravity)) for k in range(n)]
 
 
 def rk4_hold(rhs: Callable[..., ca.SX], x: ca.SX, h: ca.SX | float, substeps: int, *held: ca.SX) -> ca.SX:

@@ -27,7 +27,7 @@ import casadi as ca
 import numpy as np
 
 from fjr_symbolic.functions import named_function
-from fjr_symbolic.model import FJRModel, build_model, coriolis_matrix, friction_torque
+from fjr_symbolic.model import FJRModel, build_model, coriolis_matrix, friction_torque, planar_gravity_coefficients
 from fjr_symbolic.robot_urdf import Robot, UrdfRobotDescription
 
 
@@ -57,10 +57,11 @@ def gravity_torque(model: FJRModel) -> ca.SX:
     ``c_k = gravity (m_k lc_k + l_k sum_{j > k} m_j)`` and sin(s_k) from :func:`absolute_angle_trig`."""
     n = model.n
     S, _ = absolute_angle_trig(model.q)
-    grav = _param(model, "gravity")
-    mass = [_param(model, f"link_mass_{k + 1}") for k in range(n)]
-    coef = [grav * (mass[k] * _param(model, f"link_com_{k + 1}")
-                    + _param(model, f"link_length_{k + 1}") * sum(mass[k + 1:], ca.SX(0))) for k in range(n)]
+    def link(field: str) -> list[ca.SX]:
+        return [_param(model, f"{field}_{k + 1}") for k in range(n)]
+
+    coef = planar_gravity_coefficients(_param(model, "gravity"), link("link_mass"), link("link_length"),
+                                       link("link_com"))
     return ca.vertcat(*(sum(coef[k] * S[k] for k in range(i, n)) for i in range(n)))
 
 

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from fjr_symbolic.model import FJRModel
+from fjr_symbolic.model import FJRModel, planar_gravity_coefficients
 
 
 def _values(source: FJRModel, name: str, symbolic: bool) -> list:
@@ -57,7 +57,7 @@ def planar_gravity(model: FJRModel, source: FJRModel) -> tuple[ca.SX, ca.SX] | N
     length = _values(source, "link_length", symbolic)
     com = _values(source, "link_com", symbolic)
     n = model.n
-    c = [grav * (mass[j] * com[j] + length[j] * sum(mass[j + 1:], ca.SX(0))) for j in range(n)]
+    c = planar_gravity_coefficients(grav, mass, length, com)
     s = [sum((model.q[k] for k in range(j + 1)), ca.SX(0)) for j in range(n)]
     g = ca.vertcat(*(sum((c[j] * ca.sin(s[j]) for j in range(i, n)), ca.SX(0)) for i in range(n)))
     jg = ca.SX.zeros(n, n)
