@@ -6,8 +6,8 @@ Data flow (this module sits on top of two branches, like ``cli/`` and ``report/`
     robot, gains, Scenario --> codegen.generate (single precision, the scenario's q_d and dt
                                as defaults) --> codegen.target.build_firmware --> TargetSession
                                                                                    |  frames (semihosting / UART)
-    sim.plant.simulation_plant + model.rk4_hold (the simulator's plant (1) and      |
-    integrator, same substeps) + sim.sensors.encoder (quantisation, differences) <--+
+    sim.plant_step (the simulator's own plant (1), RK4 and disturbance, joint or  |
+    push) + sim.sensors.encoder (quantisation, differences) <-------------------------+
           |  each tick: measure on the host -> fjr_step on the target -> tau -> plant
           v
     PILResult: the PIL trajectory (a sim.SimResult) beside the host simulation (sim.Simulator)
@@ -44,7 +44,6 @@ from fjr_symbolic.codegen import (
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.gains import GainSet, LawName
-from fjr_symbolic.model import rk4_hold
 from fjr_symbolic.robot_urdf import Robot
 from fjr_symbolic.sim import (
     Scenario,
@@ -52,6 +51,7 @@ from fjr_symbolic.sim import (
     Simulator,
     encoder,
     plant_parameters,
+    plant_step,
     resolution_vector,
     simulation_plant,
     uses_ideal_sensors,
@@ -104,20 +104,12 @@ class PILResult:
 
 
 def _plant_step(robot: Robot, scenario: Scenario, law: LawName) -> ca.Function:
-    """x(t_k + dt) from x(t_k), the held torque and t_k: the simulator's plant, RK4 and disturbance."""
-    plant = simulation_plant(robot)
+    """x(t_k + dt) from x(t_k), the held torque and t_k: the simulator's own plant step
+    (:func:`fjr_symbolic.sim.plant_step`: RK4, joint torque or push disturbance)."""
     n = robot.n
     x, tau, t = ca.SX.sym("x", 4 * n), ca.SX.sym("tau", n), ca.SX.sym("t")
-    tau_m, tau_e = ca.SX.sym("tau_m", n), ca.SX.sym("tau_ext", n)
-    rhs = named_function("fjr_pil_rhs", {"x": plant.state, "tau_m": tau_m, "tau_ext": tau_e, "plant": plant.params},
-                         {"xdot": plant.rhs(tau_m, tau_e)})
-    dt = scenario.dt
-    eps = 1e-9 * dt  # as the simulator's tick: the first tick at or after the start
-    start, duration = scenario.disturbance_start, scenario.disturbance_duration
-    on = ca.logic_and(t >= start - eps, t < start + duration - eps)
-    ext = ca.if_else(on, ca.DM(scenario.disturbance_vector()), ca.SX.zeros(n))
-    substeps = scenario.substeps_for(law)
-    x_next = rk4_hold(rhs, x, dt / substeps, substeps, tau, ext, ca.DM(plant_parameters(robot)))
+    x_next = plant_step(robot, simulation_plant(robot), law, scenario, x, tau, t,
+                        ca.DM(scenario.disturbance_input()), scenario.dt, ca.DM(plant_parameters(robot)))
     return named_function("fjr_pil_plant", {"x": x, "tau": tau, "t": t}, {"x_next": x_next})
 
 

@@ -49,6 +49,23 @@ def test_push_enters_as_jacobian_transpose_force(robot2: RobotDescription, gains
     assert np.max(np.abs(run.q[0] - nominal.q[0])) > 1e-3
 
 
+def test_pil_host_plant_applies_the_push_as_the_simulator_does(robot2: RobotDescription, gains2: GainSet) -> None:
+    """The processor-in-the-loop host integrates the simulator's own plant step: a push on the last link
+    moves its plant exactly as in the simulation (it used to apply the joint torques only)."""
+    from fjr_symbolic.pil import _plant_step
+    sc = Scenario(qd=QD, duration=0.5, ideal_sensors=True, case=Case.DISTURBANCE, disturbance="force",
+                  disturbance_force=(4.0, -2.0), disturbance_point=0.7, substeps=16)
+    run = Simulator(robot2, "pbc", sc, backend="interpreted").run(gains2)
+    step, quiet = _plant_step(robot2, sc, "pbc"), _plant_step(robot2, sc.with_(case=Case.NOMINAL), "pbc")
+    k = 350                # inside the window [0.3, 0.4) s
+    x0 = np.concatenate([run.q[:, k], run.theta[:, k], run.dq[:, k], run.dtheta[:, k]])
+    x1 = np.concatenate([run.q[:, k + 1], run.theta[:, k + 1], run.dq[:, k + 1], run.dtheta[:, k + 1]])
+    pushed = np.array(step(x=x0, tau=run.tau[:, k], t=k * sc.dt)["x_next"]).ravel()
+    np.testing.assert_allclose(pushed, x1, rtol=0, atol=1e-12)
+    unpushed = np.array(quiet(x=x0, tau=run.tau[:, k], t=k * sc.dt)["x_next"]).ravel()
+    assert np.max(np.abs(unpushed - x1)) > 1e-7
+
+
 @pytest.mark.slow
 def test_joint_torque_reproduces_table3_better_than_a_push(robot2: RobotDescription, gains2: GainSet) -> None:
     """The README's statement, from a run: at the defaults (1 Nm on joint 2, a 5 N horizontal push at the

@@ -45,6 +45,7 @@ from fjr_symbolic.sim.closed_loop import (
     gain_vector,
     plant_parameter_names,
     plant_parameters,
+    plant_step,
     resolution_vector,
     uses_ideal_sensors,
     velocity_filter,
@@ -75,6 +76,6 @@ __all__ = ["LAW_ORDER", "PAPER_TABLES", "STATE_BLOCKS", "TABLES", "AblationRow",
            "backend_status", "build_horizon", "build_tick", "check_matrices", "disturbance_fidelity", "encoder",
            "format_ablation", "format_changes", "format_tables", "gain_names", "gain_vector", "law_modes",
            "linear_step", "mode_name", "modes", "modes_json", "modes_table", "plant_parameter_names",
-           "plant_parameters", "read_reference", "rehearse", "resolution_vector", "run_ablation", "run_comparison",
-           "simulate", "simulation_plant", "spectral_decay_rate", "table3_changes", "uses_ideal_sensors",
-           "velocity_filter", "write_plots"]
+           "plant_parameters", "plant_step", "read_reference", "rehearse", "resolution_vector", "run_ablation",
+           "run_comparison", "simulate", "simulation_plant", "spectral_decay_rate", "table3_changes",
+           "uses_ideal_sensors", "velocity_filter", "write_plots"]

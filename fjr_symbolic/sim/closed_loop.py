@@ -158,6 +158,29 @@ def _push(robot: Robot, plant: FJRModel, force: ca.SX, point: ca.SX) -> ca.SX:
     return push_torque(plant, force, point)
 
 
+def plant_step(robot: Robot, plant: FJRModel, law: LawName, scenario: Scenario, x: ca.SX, tau: ca.SX,
+               t: ca.SX, dist: ca.SX | ca.DM, dt: ca.SX | float, p: ca.SX | ca.DM) -> ca.SX:
+    """The plant state one control period after ``x`` under the held torque ``tau`` and the
+    disturbance input ``dist`` (:meth:`~fjr_symbolic.sim.scenario.Scenario.disturbance_input`:
+    joint torques and a push on the last link, on for the ticks with
+    ``start <= t_k < start + duration``): fixed-step RK4 of (1) with the law's substeps.
+    The simulator's tick and the processor-in-the-loop host (:mod:`fjr_symbolic.pil`) both use it."""
+    n = robot.n
+    tau_m, tau_e = ca.SX.sym("tau_m", n), ca.SX.sym("tau_ext", n)
+    force, point = ca.SX.sym("force", 2), ca.SX.sym("point")
+    rhs = named_function("fjr_plant_rhs", {"x": plant.state, "tau_m": tau_m, "tau_ext": tau_e, "force": force,
+                                           "point": point, "plant": plant.params},
+                         {"xdot": plant.rhs(tau_m, tau_e + _push(robot, plant, force, point))})
+    # ticks with start <= t_k < start + duration (t_k = k dt), compared with a margin of 1e-9 of a
+    # period against round-off in k dt, so that the first tick on is the first at or after start
+    eps = 1e-9 * dt
+    on = ca.logic_and(t >= dist[n] - eps, t < dist[n] + dist[n + 1] - eps)
+    tau_ext = ca.if_else(on, dist[:n], ca.SX.zeros(n))
+    push = ca.if_else(on, dist[n + 2:n + 4], ca.SX.zeros(2))
+    substeps = scenario.substeps_for(law)
+    return rk4_hold(rhs, x, dt / substeps, substeps, tau, tau_ext, push, dist[n + 4], p)
+
+
 def build_tick(robot: Robot, law: LawName | str, scenario: Scenario,
                quantised: bool = True) -> ca.Function:
     """The one-tick closed-loop step as a named SX Function ``fjr_tick_<law>``.
@@ -230,20 +253,8 @@ def build_tick(robot: Robot, law: LawName | str, scenario: Scenario,
     saturated = ca.logic_not(within)
 
     # plant, zero-order hold
-    tau_m, tau_e = ca.SX.sym("tau_m", n), ca.SX.sym("tau_ext", n)
-    force, point = ca.SX.sym("force", 2), ca.SX.sym("point")
-    rhs = named_function("fjr_plant_rhs", {"x": plant.state, "tau_m": tau_m, "tau_ext": tau_e, "force": force,
-                                           "point": point, "plant": plant.params},
-                         {"xdot": plant.rhs(tau_m, tau_e + _push(robot, plant, force, point))})
-    # ticks with start <= t_k < start + duration (t_k = k dt), compared with a margin of 1e-9 of a
-    # period against round-off in k dt, so that the first tick on is the first at or after start
-    eps = 1e-9 * dt
-    on = ca.logic_and(t >= dist[n] - eps, t < dist[n] + dist[n + 1] - eps)
-    tau_ext = ca.if_else(on, dist[:n], ca.SX.zeros(n))
-    push = ca.if_else(on, dist[n + 2:n + 4], ca.SX.zeros(2))
     x = ca.vertcat(blk["q"], blk["theta"], blk["dq"], blk["dtheta"])
-    substeps = scenario.substeps_for(law)
-    x = rk4_hold(rhs, x, dt / substeps, substeps, tau, tau_ext, push, dist[n + 4], p)
+    x = plant_step(robot, plant, law, scenario, x, tau, t, dist, dt, p)
 
     z_next = blk["z"] + dt * out["z_dot"]
     xc_next = ca.vertcat(x, z_next, out["qbar"], *mem)
