@@ -240,6 +240,26 @@ def _symbols(n: int) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
     return (ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("theta", n), ca.SX.sym("dtheta", n))
 
 
+def robot_parameters(robot: RobotDescription | UrdfRobotDescription, names: Sequence[str], symbolic: bool
+                     ) -> tuple[ca.SX | float, dict[str, list[Any]], ca.SX, np.ndarray, tuple[str, ...]]:
+    """Gravity and the per-joint fields ``names`` of a robot as the model's parameters.
+
+    Returns ``(gravity, {name: one entry per joint}, params, param_values, param_names)``: with
+    ``symbolic`` the entries are SX symbols ``<name>_<i>`` and ``params`` stacks them after
+    ``gravity`` (``param_values`` their values); otherwise the entries are the robot's numbers
+    and ``params`` is empty.
+    """
+    n = robot.n
+    values = {k: robot.vector(k) for k in names}
+    if not symbolic:
+        return robot.gravity, {k: [float(x) for x in v] for k, v in values.items()}, ca.SX(0, 1), np.zeros(0), ()
+    syms = {k: ca.vertcat(*(ca.SX.sym(f"{k}_{i + 1}") for i in range(n))) for k in names}
+    grav = ca.SX.sym("gravity")
+    return (grav, {k: [syms[k][i] for i in range(n)] for k in names}, ca.vertcat(grav, *syms.values()),
+            np.concatenate([[robot.gravity], *values.values()]),
+            ("gravity", *(f"{k}_{i + 1}" for k in names for i in range(n))))
+
+
 def build_model(robot: RobotDescription | UrdfRobotDescription, symbolic: bool = False,
                 coulomb_width: float | None = None) -> FJRModel:
     """Build the symbolic plant (1) of a planar chain of flexible joints.
@@ -270,18 +290,7 @@ def build_model(robot: RobotDescription | UrdfRobotDescription, symbolic: bool =
     q, dq, theta, dtheta = _symbols(n)
     names = ("link_mass", "link_length", "link_com", "link_inertia", "stiffness", "motor_inertia",
              "motor_viscous", "motor_coulomb", "link_viscous", "link_coulomb")
-    values = {k: robot.vector(k) for k in names}
-    params, param_values, param_names = ca.SX(0, 1), np.zeros(0), tuple[str, ...]()
-    if symbolic:
-        syms = {k: ca.vertcat(*(ca.SX.sym(f"{k}_{i + 1}") for i in range(n))) for k in names}
-        grav = ca.SX.sym("gravity")
-        params = ca.vertcat(grav, *syms.values())
-        param_values = np.concatenate([[robot.gravity], *values.values()])
-        param_names = ("gravity", *(f"{k}_{i + 1}" for k in names for i in range(n)))
-        p = {k: [syms[k][i] for i in range(n)] for k in names}
-    else:
-        grav = robot.gravity
-        p = {k: [float(x) for x in v] for k, v in values.items()}
+    grav, p, params, param_values, param_names = robot_parameters(robot, names, symbolic)
 
     # Planar kinematics: absolute angles s_k, q = 0 hanging down, y up.
     s = [sum(q[j] for j in range(k + 1)) for k in range(n)]

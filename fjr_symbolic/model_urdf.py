@@ -32,7 +32,7 @@ import numpy as np
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.functions import named_function
-from fjr_symbolic.model import FJRModel, coriolis_matrix, friction_torque
+from fjr_symbolic.model import FJRModel, coriolis_matrix, friction_torque, robot_parameters
 from fjr_symbolic.robot import FrictionSpec
 from fjr_symbolic.robot_urdf import UrdfRobotDescription
 
@@ -145,19 +145,8 @@ def build_urdf_model(robot: UrdfRobotDescription, symbolic: bool = False,
     n = robot.n
     q, dq, theta, dtheta = (ca.SX.sym(k, n) for k in ("q", "dq", "theta", "dtheta"))
     M, u_unit = adam_expressions(robot, q)
-    values = {k: robot.vector(k) for k in DRIVE_PARAM_FIELDS}
-    params, param_values, param_names = ca.SX(0, 1), np.zeros(0), tuple[str, ...]()
-    grav: ca.SX | float
-    if symbolic:
-        syms = {k: ca.vertcat(*(ca.SX.sym(f"{k}_{i + 1}") for i in range(n))) for k in DRIVE_PARAM_FIELDS}
-        grav = ca.SX.sym("gravity")
-        params = ca.vertcat(grav, *syms.values())
-        param_values = np.concatenate([[robot.gravity], *values.values()])
-        param_names = ("gravity", *(f"{k}_{i + 1}" for k in DRIVE_PARAM_FIELDS for i in range(n)))
-        p = syms
-    else:
-        grav = robot.gravity
-        p = {k: ca.SX(v) for k, v in values.items()}
+    grav, entries, params, param_values, param_names = robot_parameters(robot, DRIVE_PARAM_FIELDS, symbolic)
+    p = {k: ca.SX(ca.vertcat(*v)) for k, v in entries.items()}
     U_g = grav * u_unit
     g = ca.gradient(U_g, q)
     u_fn = named_function("urdf_unit_potential", {"q": q}, {"u": u_unit})
