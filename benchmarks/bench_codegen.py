@@ -32,12 +32,19 @@ import casadi as ca
 import numpy as np
 
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files
-from fjr_symbolic.codegen.measure import OURS, callgrind_per_call, compile_bench, m4_size, record_trajectory, time_step
 from fjr_symbolic.defaults import SIM_NEWTON_CAP
 from fjr_symbolic.gains import paper_gains
 from fjr_symbolic.laws import build_law_function
 from fjr_symbolic.model import build_model
 from fjr_symbolic.robot import load_robot
+from fjr_symbolic.target.host_measure import (
+    OURS,
+    callgrind_per_call,
+    compile_bench,
+    m4_size,
+    record_trajectory,
+    time_step,
+)
 
 TICKS = 3000
 QD = (0.6, 0.5)
@@ -140,7 +147,7 @@ def main() -> None:
         taus = {c: law_torques(c, xs, gains.pbc_lse, dt) for c in caps}
         dtau = float(np.max(np.abs(taus[caps[0]] - taus[caps[-1]])))
         print(f"accuracy: max |tau(cap {caps[0]}) - tau(cap {caps[-1]})| = {dtau:.1e} Nm along the trajectory "
-              f"(the generated code computes the cap-{cap} law: tests/test_codegen_c.py)")
+              f"(the generated code computes the cap-{cap} law: tests/codegen/test_codegen_c.py)")
         rows = []
         for label, (exe, fn) in exes.items():
             median, best = time_step(exe, traj, args.reps)

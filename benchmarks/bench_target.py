@@ -32,12 +32,12 @@ from pathlib import Path
 import numpy as np
 
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files
-from fjr_symbolic.codegen.target import Board, TargetSession, Transport, build_firmware, missing_tools
-from fjr_symbolic.codegen.target_measure import CLOCK_HZ, CPI, measure_cost
 from fjr_symbolic.gains import paper_gains
-from fjr_symbolic.pil import run_pil
 from fjr_symbolic.robot import builtin_robot_path, load_robot
 from fjr_symbolic.sim import Scenario
+from fjr_symbolic.target import Board, TargetSession, Transport, build_firmware, missing_tools
+from fjr_symbolic.target.measure import CLOCK_HZ, CPI, measure_cost
+from fjr_symbolic.target.pil import run_pil
 
 
 def main() -> None:

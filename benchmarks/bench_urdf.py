@@ -33,12 +33,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from urdf_helpers import PANDA_URDF, package_urdf, write_panda_robot  # noqa: E402
 
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files  # noqa: E402
-from fjr_symbolic.codegen.measure import m4_size, measure_controller  # noqa: E402
 from fjr_symbolic.functions import named_function  # noqa: E402
 from fjr_symbolic.gains import LawName, load_gains, paper_gains  # noqa: E402
 from fjr_symbolic.model import build_model  # noqa: E402
 from fjr_symbolic.robot import load_robot  # noqa: E402
 from fjr_symbolic.sim import Scenario, Simulator  # noqa: E402
+from fjr_symbolic.target.host_measure import m4_size, measure_controller  # noqa: E402
 
 PANDA_GAINS = Path(__file__).resolve().parents[1] / "tests" / "data" / "urdf" / "panda_gains.toml"
 PANDA_QD = (0.3, -0.4, 0.2, -1.8, 0.1, 1.5, 0.5)

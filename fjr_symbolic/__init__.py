@@ -37,7 +37,7 @@ from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GainSet, LawName, load_gains, paper_gains
 from fjr_symbolic.model import FJRModel, build_model, build_model_from_expressions
 from fjr_symbolic.robot import RobotDescription, load_robot
+from fjr_symbolic.version import __version__
 
 __all__ = ["FJRInputError", "FJRModel", "GainSet", "LawName", "RobotDescription", "build_model",
-           "build_model_from_expressions", "load_gains", "load_robot", "paper_gains"]
-__version__ = "0.1.0"
+           "build_model_from_expressions", "load_gains", "load_robot", "paper_gains", "__version__"]

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+from repo_paths import NOTEBOOKS
 import json
 import os
 from pathlib import Path
 
 import pytest
 
-NOTEBOOKS = sorted((Path(__file__).parent.parent / "notebooks").glob("*.ipynb"))
+NOTEBOOKS = sorted(NOTEBOOKS.glob("*.ipynb"))
 
 
 def test_there_are_five_notebooks():

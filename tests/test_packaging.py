@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from repo_paths import REPO
 import os
 import subprocess
 import sys
@@ -13,7 +14,7 @@ import pytest
 from fjr_symbolic.cli import main
 from fjr_symbolic.tune import default_study_path, load_study
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = REPO
 
 
 def test_shipped_study_is_the_tuning_copy() -> None:

@@ -13,7 +13,7 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-from fjr_symbolic import __version__
+from fjr_symbolic.version import __version__
 from fjr_symbolic.errors import FJRInputError
 
 SUBCOMMANDS: tuple[str, ...] = ("model", "verify", "simulate", "compare", "tune", "robustness", "codegen", "excitation",

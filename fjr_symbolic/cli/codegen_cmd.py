@@ -10,17 +10,9 @@ import warnings
 from pathlib import Path
 
 from fjr_symbolic.cli.common import add_robot_args, default_setpoint, load_inputs, parse_vector
-from fjr_symbolic.codegen import (
-    Board,
-    CodegenOptions,
-    build_firmware,
-    format_cost,
-    generate,
-    measure_cost,
-    require_tools,
-    write_files,
-)
+from fjr_symbolic.codegen import CodegenOptions, generate, write_files
 from fjr_symbolic.defaults import CONTROL_PERIOD, NEWTON_CAP
+from fjr_symbolic.target import Board, build_firmware, format_cost, measure_cost, require_tools
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -9,8 +9,7 @@ from pathlib import Path
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GainSet, load_gains, paper_gains
-from fjr_symbolic.robot import RobotDescription, load_robot
-from fjr_symbolic.robot_urdf import Robot
+from fjr_symbolic.robot import Robot, RobotDescription, load_robot
 from fjr_symbolic.sim import Backend, backend_status
 
 

@@ -2,7 +2,7 @@
 
 Not a subcommand of its own: ``simulate_cmd`` adds the options (:func:`add_pil_args`) and
 hands over to :func:`run_pil_cli` when ``--pil`` is given.  The loop itself is
-:func:`fjr_symbolic.pil.run_pil`.
+:func:`fjr_symbolic.target.pil.run_pil`.
 """
 
 from __future__ import annotations
@@ -13,10 +13,10 @@ import sys
 import warnings
 from pathlib import Path
 
-from fjr_symbolic.codegen import TARGETS, Board, Transport, require_tools
 from fjr_symbolic.gains import GainSet, LawName
-from fjr_symbolic.robot_urdf import Robot
+from fjr_symbolic.robot import Robot
 from fjr_symbolic.sim import Scenario
+from fjr_symbolic.target import TARGETS, Board, Transport, require_tools
 
 
 def add_pil_args(p: argparse.ArgumentParser) -> None:
@@ -39,7 +39,7 @@ def run_pil_cli(args: argparse.Namespace, robot: Robot, gains: GainSet, law: Law
                 scenario: Scenario) -> int:
     """Run, print the indexes and the comparison, write CSV/JSON/plot; 0 if it matches, else 1."""
     from fjr_symbolic.cli.simulate_cmd import format_metrics, metrics_json, write_csv, write_plot
-    from fjr_symbolic.pil import MATCH_TOLERANCE, PIL_LAWS, check_tolerance, run_pil
+    from fjr_symbolic.target.pil import MATCH_TOLERANCE, PIL_LAWS, check_tolerance, run_pil
 
     board = Board(args.pil)
     policy = "clamp" if args.clamp_tolerance else "refuse"
@@ -82,7 +82,7 @@ def compare_pil(args: argparse.Namespace, robot: Robot, gains: GainSet, scenario
 
     Returns ``{case: {law: PILResult.to_dict()}}``.
     """
-    from fjr_symbolic.pil import MATCH_TOLERANCE, PIL_LAWS, check_tolerance, run_pil
+    from fjr_symbolic.target.pil import MATCH_TOLERANCE, PIL_LAWS, check_tolerance, run_pil
 
     board = Board(args.pil)
     policy = "clamp" if args.clamp_tolerance else "refuse"

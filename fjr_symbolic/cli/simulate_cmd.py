@@ -18,7 +18,7 @@ from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import LawName
 from fjr_symbolic.laws.common import ProxyScheme
 from fjr_symbolic.metrics import RunMetrics
-from fjr_symbolic.robot_urdf import Robot
+from fjr_symbolic.robot import Robot
 from fjr_symbolic.sim import Backend, Case, Disturbance, Scenario, SimResult, Simulator
 
 CLI = "<command line>"

@@ -19,34 +19,18 @@ Data flow::
 No C lives in Python strings: the text is in ``c_templates/``; a new generated file is one
 template there plus one ``render.render(name, values)`` call.
 
-On the target (``target``, ``target_measure``, ``target_files``, ``tolerance``): the PIL
-firmware (start-up code, linker script, firmware main from ``c_templates/pil/``) linked with
-the controller for an emulated MPS2 board, a session with it under ``qemu-system-arm``, its
-cost (instructions, stack, flash, RAM), the ``CMakeLists.txt`` of a generated directory
-(``c_templates/cmake/``), and the smallest Newton tolerance a precision can reach.  The
-closed loop with the plant is ``fjr_symbolic.pil`` (above both branches).
+Building and running the C (host harness, the emulated board, PIL, the target cost) is
+the target branch, :mod:`fjr_symbolic.target`, which sits on top of this package.
 
 This package imports only the foundation (robot, gains, model, energy, laws, functions,
 errors, defaults), never ``verify`` or ``sim``.
 """
 
 from fjr_symbolic.codegen.generator import FILES, GeneratedController, generate, write_files
-from fjr_symbolic.codegen.harness import ControllerLib, compile_shared, find_tool
-from fjr_symbolic.codegen.measure import closed_loop, m4_size, measure_controller
+from fjr_symbolic.codegen.layout import ParamLayout, param_layout
 from fjr_symbolic.codegen.options import CodegenOptions, Precision
-from fjr_symbolic.codegen.target import (
-                                         TARGETS,
-                                         Board,
-                                         TargetSession,
-                                         Transport,
-                                         build_firmware,
-                                         missing_tools,
-                                         require_tools,
-)
-from fjr_symbolic.codegen.target_measure import format_cost, measure_cost
+from fjr_symbolic.codegen.render import fill, render, template_text
 from fjr_symbolic.codegen.tolerance import check_newton_tol
 
-__all__ = ["FILES", "TARGETS", "Board", "CodegenOptions", "ControllerLib", "GeneratedController", "Precision",
-           "TargetSession", "Transport", "build_firmware", "check_newton_tol", "closed_loop", "compile_shared",
-           "find_tool", "format_cost", "generate", "m4_size", "measure_controller", "measure_cost", "missing_tools",
-           "require_tools", "write_files"]
+__all__ = ["FILES", "CodegenOptions", "GeneratedController", "ParamLayout", "Precision", "check_newton_tol", "fill",
+           "generate", "param_layout", "render", "template_text", "write_files"]

@@ -16,20 +16,19 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from fjr_symbolic import __version__
+from fjr_symbolic.version import __version__
 from fjr_symbolic.codegen.emit import generate_kernels
 from fjr_symbolic.codegen.layout import ParamLayout, Source, param_layout
 from fjr_symbolic.codegen.options import CodegenOptions
 from fjr_symbolic.codegen.render import render
-from fjr_symbolic.codegen.target_files import cmake_lists
-from fjr_symbolic.codegen.templates import LAW_TITLES, HeaderInfo, banner_values, header
+from fjr_symbolic.codegen.templates import LAW_TITLES, HeaderInfo, banner_values, cmake_lists, header
 from fjr_symbolic.codegen.tolerance import check_newton_tol
 from fjr_symbolic.codegen.wrapper_c import wrapper
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write
 from fjr_symbolic.gains import GainSet, PBCGains, PBCLSEGains
 from fjr_symbolic.model import FJRModel, build_model
-from fjr_symbolic.robot_urdf import Robot
+from fjr_symbolic.robot import Robot
 
 FILES = ("fjr_controller.h", "fjr_controller.c", "Makefile", "README.md", "CMakeLists.txt")
 """The files ``fjr codegen`` writes into its output directory."""

@@ -10,7 +10,7 @@ torque_limit``.  Everything that lists the fields reads this object:
   :func:`c_gain_docs`);
 * ``fjr_controller.c``: ``fjr_check_params`` (:func:`c_checks`) and ``fjr_default_params``
   (:func:`c_defaults`);
-* :mod:`fjr_symbolic.codegen.harness`: ``param_fields`` and the ctypes ``Params`` structure;
+* :mod:`fjr_symbolic.target.host`: ``param_fields`` and the ctypes ``Params`` structure;
 * :func:`fjr_symbolic.codegen.generator.build_info`: where each default comes from (``source``).
 
 The per-field C lines below are the only C text outside ``c_templates/`` (the filler has no

@@ -36,19 +36,19 @@ TEMPLATE_NAME = re.compile(r"[^/]+\.in(\.[A-Za-z0-9]+)?")
 """A template file name: ``<output>.in`` or ``<stem>.in.<ext>`` (the package-data patterns)."""
 
 
-def template_names() -> list[str]:
-    """The template files shipped with the package, sorted."""
-    root = resources.files(TEMPLATE_PACKAGE) / TEMPLATE_DIR
+def template_names(package: str = TEMPLATE_PACKAGE) -> list[str]:
+    """The template files shipped in ``<package>/c_templates/``, sorted."""
+    root = resources.files(package) / TEMPLATE_DIR
     return sorted(p.name for p in root.iterdir() if p.is_file() and TEMPLATE_NAME.fullmatch(p.name))
 
 
-def template_text(name: str) -> str:
-    """The text of the template ``name``: a file in ``c_templates/``, or ``<group>/<file>`` in one of
-    its subdirectories (``pil/``, ``cmake/``: the target-side files)."""
-    path = resources.files(TEMPLATE_PACKAGE).joinpath(TEMPLATE_DIR, *name.split("/"))
+def template_text(name: str, package: str = TEMPLATE_PACKAGE) -> str:
+    """The text of the template ``name``: a file in ``<package>/c_templates/``, or ``<group>/<file>`` in
+    one of its subdirectories (``cmake/`` here; ``pil/`` of :mod:`fjr_symbolic.target`)."""
+    path = resources.files(package).joinpath(TEMPLATE_DIR, *name.split("/"))
     if not path.is_file():
-        raise FileNotFoundError(f"no template {name!r} in {TEMPLATE_PACKAGE}/{TEMPLATE_DIR} "
-                                f"(have: {', '.join(template_names())})")
+        raise FileNotFoundError(f"no template {name!r} in {package}/{TEMPLATE_DIR} "
+                                f"(have: {', '.join(template_names(package))})")
     return path.read_text(encoding="utf-8")
 
 

@@ -80,3 +80,15 @@ def header(info: HeaderInfo) -> str:
         **banner_values(info), "LAW_TITLE": title, "EQ": eq, "NEWTON_CAP": str(info.newton_cap),
         "LAW_UPPER": info.law.upper(), "NA": str(info.n_angles), "GAIN_DOCS": c_gain_docs(layout),
         "PARAM_FIELDS": c_fields(layout)})
+
+
+def cmake_lists(info: HeaderInfo) -> str:
+    """``CMakeLists.txt`` of a generated directory: the static library target ``fjr_controller``
+    (``c_templates/cmake/CMakeLists.txt``)."""
+    return render("cmake/CMakeLists.txt", {"VERSIONS": info.versions, "ROBOT": info.robot_name,
+                                           "LAW": info.law, "CTYPE": info.c_type})
+
+
+def toolchain_file() -> str:
+    """An example CMake toolchain file for ``arm-none-eabi-gcc`` (Cortex-M4F by default)."""
+    return render("cmake/arm-none-eabi-gcc.cmake", {})

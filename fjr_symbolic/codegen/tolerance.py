@@ -24,7 +24,7 @@ import numpy as np
 
 from fjr_symbolic.codegen.options import Precision
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.robot_urdf import Robot
+from fjr_symbolic.robot import Robot
 
 SAFETY = 4.0
 """Units of rounding (ulps of the largest angle) the Newton step may keep at the solution [-]."""

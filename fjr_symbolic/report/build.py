@@ -21,8 +21,7 @@ from fjr_symbolic.report.document import Report, Section, table, write_report
 from fjr_symbolic.report.identification import identification_section
 from fjr_symbolic.report.stages import codegen_section, compare_section, robot_section, verify_section
 from fjr_symbolic.report.tuning import tuning_section
-from fjr_symbolic.robot import RobotDescription
-from fjr_symbolic.robot_urdf import Robot
+from fjr_symbolic.robot import Robot, RobotDescription
 from fjr_symbolic.tune import Study
 
 

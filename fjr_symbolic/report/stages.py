@@ -12,25 +12,13 @@ from pathlib import Path
 
 import numpy as np
 
-from fjr_symbolic.codegen import (
-    Board,
-    CodegenOptions,
-    Precision,
-    build_firmware,
-    find_tool,
-    generate,
-    m4_size,
-    measure_controller,
-    measure_cost,
-    missing_tools,
-    write_files,
-)
+from fjr_symbolic.codegen import CodegenOptions, Precision, generate, write_files
 from fjr_symbolic.energy import energy_functions
 from fjr_symbolic.gains import GainSet
 from fjr_symbolic.metrics import RunMetrics
 from fjr_symbolic.model import FJRModel, build_model
 from fjr_symbolic.report.document import Block, Code, Image, Paragraph, Section, table
-from fjr_symbolic.robot_urdf import Robot, UrdfRobotDescription
+from fjr_symbolic.robot import Robot, UrdfRobotDescription
 from fjr_symbolic.sim import (
     LAW_ORDER,
     PAPER_TABLES,
@@ -41,6 +29,15 @@ from fjr_symbolic.sim import (
     run_ablation,
     run_comparison,
     write_plots,
+)
+from fjr_symbolic.target import (
+    Board,
+    build_firmware,
+    find_tool,
+    m4_size,
+    measure_controller,
+    measure_cost,
+    missing_tools,
 )
 from fjr_symbolic.verify import verify
 

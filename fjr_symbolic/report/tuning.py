@@ -9,7 +9,7 @@ import numpy as np
 
 from fjr_symbolic.gains import GainSet, LawName, save_gains
 from fjr_symbolic.report.document import Block, Image, Paragraph, Section, markdown_blocks, table
-from fjr_symbolic.robot_urdf import Robot
+from fjr_symbolic.robot import Robot
 from fjr_symbolic.tune import Study, TuneOutcome, TuneProblem, outcome_report, plot_steps, study_for_law, tune
 
 LAWS = (LawName.PBC_LSE, LawName.PBC)

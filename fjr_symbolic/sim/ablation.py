@@ -29,7 +29,7 @@ from typing import cast
 
 from fjr_symbolic.gains import GainSet, LawGains, LawName, PBCGains, PBCLSEGains
 from fjr_symbolic.metrics import RunMetrics
-from fjr_symbolic.robot_urdf import Robot
+from fjr_symbolic.robot import Robot
 from fjr_symbolic.sim.modes import Mode, law_modes
 from fjr_symbolic.sim.scenario import Case, Scenario
 from fjr_symbolic.sim.simulator import Simulator

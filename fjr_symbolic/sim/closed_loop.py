@@ -14,7 +14,7 @@ Who builds what:
 
 * the **plant** is :func:`~fjr_symbolic.model.build_model` with ``symbolic=True`` (in the
   identical, faster form of :func:`fjr_symbolic.sim.plant.simulation_plant`): its
-  physical parameters (``model.params``, order :func:`plant_parameter_names`) are an
+  physical parameters (``model.params``, order :func:`~fjr_symbolic.model.parameter_names`) are an
   *input* ``plant`` of the step, so one compiled function simulates every perturbed robot;
 * the **controller** uses the nominal numeric model ``build_model(robot)`` (it knows the
   robot file's parameters, not the perturbed plant's);
@@ -45,18 +45,14 @@ from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.gains import GAIN_CLASSES, LawGains, LawName, law_gain_names
 from fjr_symbolic.laws import LAWS, build_law_function
-from fjr_symbolic.model import FJRModel, build_model, rk4_hold
-from fjr_symbolic.robot_urdf import Robot, UrdfRobotDescription
+from fjr_symbolic.model import FJRModel, build_model, parameter_vector, rk4_hold
+from fjr_symbolic.robot import Robot, UrdfRobotDescription
 from fjr_symbolic.sim.plant import push_torque, simulation_plant
 from fjr_symbolic.sim.scenario import Case, Disturbance, Scenario
 from fjr_symbolic.sim.sensors import encoder, initial_memory
 
 STATE_BLOCKS = ("q", "theta", "dq", "dtheta", "z", "qbar", "q_meas", "theta_meas", "dq_meas", "dtheta_meas")
 """Blocks of the closed-loop state, n entries each, in this order."""
-
-PARAM_FIELDS = ("link_mass", "link_length", "link_com", "link_inertia", "stiffness", "motor_inertia",
-                "motor_viscous", "motor_coulomb", "link_viscous", "link_coulomb")
-"""Per-joint physical parameters of the plant input, after ``gravity`` (as in ``build_model``)."""
 
 TICK_INPUTS = ("xc", "t", "qd", "gains", "plant", "disturbance", "dt", "tau_limit", "resolution", "filter_tc")
 """Inputs of the tick Function, in order."""
@@ -80,29 +76,9 @@ class StateLayout:
         return slice(i * self.n, (i + 1) * self.n)
 
 
-def plant_parameter_names(n: int, robot: Robot | None = None) -> tuple[str, ...]:
-    """Names of the ``plant`` input: ``gravity`` then each field of :data:`PARAM_FIELDS` per joint
-    (for a URDF-backed ``robot``: gravity then its drive fields, :func:`plant_parameters`)."""
-    fields: tuple[str, ...] = PARAM_FIELDS
-    if isinstance(robot, UrdfRobotDescription):
-        from fjr_symbolic.model_urdf import DRIVE_PARAM_FIELDS
-
-        fields = tuple(DRIVE_PARAM_FIELDS)
-    return ("gravity", *(f"{k}_{i + 1}" for k in fields for i in range(n)))
-
-
-def plant_parameters(robot: Robot) -> np.ndarray:
-    """The ``plant`` input of a robot (same order as ``build_model(robot, symbolic=True).params``).
-
-    For a URDF-backed robot: gravity and the drive fields
-    (:data:`fjr_symbolic.model_urdf.DRIVE_PARAM_FIELDS`); M(q) and the gravity direction
-    are fixed by the URDF.
-    """
-    if isinstance(robot, UrdfRobotDescription):
-        from fjr_symbolic.model_urdf import DRIVE_PARAM_FIELDS
-
-        return np.concatenate([[robot.gravity], *(robot.vector(k) for k in DRIVE_PARAM_FIELDS)])
-    return np.concatenate([[robot.gravity], *(robot.vector(k) for k in PARAM_FIELDS)])
+plant_parameters = parameter_vector
+"""The ``plant`` input of a robot: :func:`fjr_symbolic.model.parameter_vector` (names
+:func:`fjr_symbolic.model.parameter_names`, the order of ``build_model(robot, symbolic=True).params``)."""
 
 
 def gain_names(law: LawName | str) -> tuple[str, ...]:
@@ -164,7 +140,7 @@ def plant_step(robot: Robot, plant: FJRModel, law: LawName, scenario: Scenario, 
     disturbance input ``dist`` (:meth:`~fjr_symbolic.sim.scenario.Scenario.disturbance_input`:
     joint torques and a push on the last link, on for the ticks with
     ``start <= t_k < start + duration``): fixed-step RK4 of (1) with the law's substeps.
-    The simulator's tick and the processor-in-the-loop host (:mod:`fjr_symbolic.pil`) both use it."""
+    The simulator's tick and the processor-in-the-loop host (:mod:`fjr_symbolic.target.pil`) both use it."""
     n = robot.n
     tau_m, tau_e = ca.SX.sym("tau_m", n), ca.SX.sym("tau_ext", n)
     force, point = ca.SX.sym("force", 2), ca.SX.sym("point")
@@ -186,7 +162,7 @@ def build_tick(robot: Robot, law: LawName | str, scenario: Scenario,
     """The one-tick closed-loop step as a named SX Function ``fjr_tick_<law>``.
 
     Inputs (:data:`TICK_INPUTS`): ``xc`` (10 n, :class:`StateLayout`), ``t`` [s], ``qd``
-    (n) [rad], ``gains`` (:func:`gain_names`), ``plant`` (:func:`plant_parameter_names`),
+    (n) [rad], ``gains`` (:func:`gain_names`), ``plant`` (:func:`~fjr_symbolic.model.parameter_names`),
     ``disturbance`` (n + 5: per-joint external torque [Nm], start [s], duration [s], push
     F_x, F_y [N] on the last link and its point [fraction of the link], see
     :meth:`~fjr_symbolic.sim.scenario.Scenario.disturbance_input`),

@@ -16,7 +16,7 @@ from types import MappingProxyType
 
 from fjr_symbolic.gains import GainSet, LawName
 from fjr_symbolic.metrics import RunMetrics
-from fjr_symbolic.robot_urdf import Robot
+from fjr_symbolic.robot import Robot
 from fjr_symbolic.sim.scenario import Case, Scenario
 from fjr_symbolic.sim.simulator import SimResult, Simulator
 

@@ -42,9 +42,9 @@ import numpy as np
 from fjr_symbolic.defaults import SIM_NEWTON_CAP
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.gains import LawName
-from fjr_symbolic.model import build_model
-from fjr_symbolic.robot_urdf import Robot
-from fjr_symbolic.sim.closed_loop import StateLayout, active_blocks, build_tick, plant_parameter_names
+from fjr_symbolic.model import build_model, parameter_names
+from fjr_symbolic.robot import Robot
+from fjr_symbolic.sim.closed_loop import StateLayout, active_blocks, build_tick
 from fjr_symbolic.sim.scenario import Scenario
 
 
@@ -69,11 +69,11 @@ def state_blocks(law: LawName | str) -> tuple[str, ...]:
     return active_blocks(law, ideal=True)
 
 
-def without_coulomb(plant: np.ndarray, n: int, robot: Robot | None = None) -> np.ndarray:
-    """Plant parameter vectors (rows, :func:`~fjr_symbolic.sim.closed_loop.plant_parameter_names` order)
+def without_coulomb(plant: np.ndarray, robot: Robot) -> np.ndarray:
+    """Plant parameter vectors (rows, :func:`~fjr_symbolic.model.parameter_names` order)
     with every ``motor_coulomb_i`` and ``link_coulomb_i`` set to 0 [Nm] (a copy)."""
     out = np.array(plant, dtype=float, copy=True)
-    cols = [i for i, name in enumerate(plant_parameter_names(n, robot)) if "_coulomb_" in name]
+    cols = [i for i, name in enumerate(parameter_names(robot)) if "_coulomb_" in name]
     out[..., cols] = 0.0
     return out
 
@@ -156,7 +156,7 @@ class LinearStep:
         The Coulomb levels of ``plant`` are set to zero first (:func:`without_coulomb`, module doc).
         """
         qd, gains, plant = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (qd, gains, plant))
-        plant = without_coulomb(plant, self.n, self.robot)
+        plant = without_coulomb(plant, self.robot)
         N = qd.shape[0]
         lim = np.broadcast_to(np.asarray(tau_limit, dtype=float), (N, self.n))
         lim = np.where(np.isfinite(lim), lim, 1e300)

@@ -25,7 +25,7 @@ from fjr_symbolic.checks import API
 from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import LawGains, LawName
-from fjr_symbolic.robot_urdf import Robot
+from fjr_symbolic.robot import Robot
 from fjr_symbolic.sim.closed_loop import gain_vector, plant_parameters
 from fjr_symbolic.sim.linear import linear_step
 from fjr_symbolic.sim.scenario import Scenario

@@ -27,8 +27,15 @@ import casadi as ca
 import numpy as np
 
 from fjr_symbolic.functions import named_function
-from fjr_symbolic.model import FJRModel, build_model, coriolis_matrix, friction_torque, planar_gravity_coefficients
-from fjr_symbolic.robot_urdf import Robot, UrdfRobotDescription
+from fjr_symbolic.model import (
+    FJRModel,
+    build_model,
+    coriolis_matrix,
+    coriolis_vector,
+    friction_torque,
+    planar_gravity_coefficients,
+)
+from fjr_symbolic.robot import Robot, UrdfRobotDescription
 
 
 def tanh_exp(x: ca.SX) -> ca.SX:
@@ -120,8 +127,6 @@ def simulation_plant(robot: Robot) -> FJRModel:
         return ca.vertcat(*(_param(base, f"{key}_{i + 1}") for i in range(n)))
 
     if isinstance(robot, UrdfRobotDescription):
-        from fjr_symbolic.model_urdf import coriolis_vector
-
         fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
         fields.update(tau_fl=friction_torque(base.dq, vec("link_viscous"), vec("link_coulomb"), spec, tanh_exp),
                       tau_fm=friction_torque(base.dtheta, vec("motor_viscous"), vec("motor_coulomb"), spec, tanh_exp))

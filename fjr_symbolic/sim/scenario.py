@@ -68,7 +68,7 @@ DEFAULT_SUBSTEPS: tuple[tuple[LawName, int], ...] = (
     (LawName.PBC_LSE, 2), (LawName.PBC, 4), (LawName.EGC, 8), (LawName.PID, 8))
 """RK4 substeps per 1 ms control tick by law, chosen so that max |q - q_ref| <= 1e-6 rad over
 the paper's runs with the paper's gains, q_ref from 64 substeps (measured in
-``tests/test_sim_accuracy.py`` and ``benchmarks/bench_sim.py``).  The error is set by the
+``tests/sim/test_sim_accuracy.py`` and ``benchmarks/bench_sim.py``).  The error is set by the
 fast transients right after the step (largest near t = 0.07 s); PBC-LSE's smooth start
 needs the fewest."""
 

@@ -8,7 +8,7 @@ perturbed plant, any set point, initial position, control period, disturbance::
     result = sim.run(gains.pbc_lse)                        # SimResult
     batch = sim.run_batch([g1, g2, ...], [p1, p2, ...])    # BatchResult, one C call
 
-``plant`` vectors are in the order of :func:`~fjr_symbolic.sim.closed_loop.plant_parameter_names`
+``plant`` vectors are in the order of :func:`~fjr_symbolic.model.parameter_names`
 (:func:`~fjr_symbolic.sim.closed_loop.plant_parameters` of a RobotDescription gives one);
 gains may be the law's gain dataclass or a raw vector in the order of
 :func:`~fjr_symbolic.sim.closed_loop.gain_names` (no validation: for optimisers).
@@ -26,8 +26,7 @@ import numpy as np
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GAIN_CLASSES, GainSet, LawGains, LawName
 from fjr_symbolic.metrics import MetricConfig, RunMetrics, index_arrays, run_metrics
-from fjr_symbolic.robot import RobotDescription
-from fjr_symbolic.robot_urdf import Robot, UrdfRobotDescription
+from fjr_symbolic.robot import Robot, RobotDescription, UrdfRobotDescription
 from fjr_symbolic.sim.batch import DEFAULT_THREADS, BufferedCall, mapped
 from fjr_symbolic.sim.closed_loop import (
     HORIZON_INPUTS,

@@ -38,7 +38,7 @@ from fjr_symbolic.tune.cluster import (
 )
 from fjr_symbolic.tune.objective import Evaluation, TuneProblem
 from fjr_symbolic.tune.optimise import OptimResult, SearchSpace, optimise
-from fjr_symbolic.tune.perturb import RobotSets, param_vector, perturb_robot, robot_sets
+from fjr_symbolic.tune.perturb import RobotSets, param_matrix, perturb_robot, robot_sets
 from fjr_symbolic.tune.report import pareto_mask, plot_steps, tradeoffs
 from fjr_symbolic.tune.robustness import (
                                           Limits,
@@ -62,6 +62,6 @@ __all__ = ["Certificate", "Engine", "EngineKind", "Evaluation", "GainBounds", "L
            "limits_lines", "open_engine", "parse_limit", "parse_scheduler", "plot_robustness", "summary_table",
            "write_robustness_json", "Objective", "OptimResult", "OptimiserSettings", "RobotSets",
            "SearchSpace", "Study", "TuneOutcome", "TuneProblem", "Uncertainty", "certify", "default_study_path",
-           "gains_from_vector", "load_study", "optimise", "outcome_report", "param_vector", "pareto_mask",
+           "gains_from_vector", "load_study", "optimise", "outcome_report", "param_matrix", "pareto_mask",
            "parse_study", "perturb_robot", "plot_steps", "robot_sets", "search_bounds", "search_space",
            "set_points", "study_for_law", "tradeoffs", "tune", "vector_from_gains"]

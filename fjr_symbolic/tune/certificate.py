@@ -27,7 +27,7 @@ uncertainty box), with every saturation *inactive* (sat = identity, so no statem
 large errors where the sliding-mode and torque bounds act), for the *viscous* plant (the
 Coulomb terms are removed, :mod:`fjr_symbolic.sim.linear`; they only dissipate), and it is
 *blind to K_H and rho* of (29): the energy terms are third order at the equilibrium, so
-``A`` and the certificate do not change with them (``tests/test_tune_linear.py``).
+``A`` and the certificate do not change with them (``tests/tune/test_tune_linear.py``).
 """
 
 from __future__ import annotations

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fjr_symbolic.gains import LawGains, LawName
-from fjr_symbolic.robot_urdf import Robot
+from fjr_symbolic.robot import Robot
 from fjr_symbolic.sim import (
     BatchResult,
     Scenario,

@@ -17,7 +17,7 @@ The search runs in internal coordinates: ``log10`` of a gain flagged log-scale, 
 itself otherwise (:class:`SearchSpace`).  Every population goes through an
 :class:`Evaluator`: split into ``chunks`` pieces, submitted to a
 ``concurrent.futures.Executor`` (a local process pool by default; a Dask
-``client.get_executor()``, see :mod:`fjr_symbolic.tune.cluster` and ``tests/test_cluster.py``,
+``client.get_executor()``, see :mod:`fjr_symbolic.tune.cluster` and ``tests/tune/test_cluster.py``,
 or any other Executor), gathered in submission order, then
 appended to the checkpoint (``.npz`` written to a temporary file and moved over the
 target with :func:`os.replace`, so a kill leaves the previous complete checkpoint).

@@ -12,7 +12,7 @@ and a spread so wide that A1 keeps failing is refused naming the field.
 The first robot of the tuning set is the unperturbed robot; the held-out set is drawn from
 an independent stream, so growing one set never changes the other.
 
-A URDF-backed robot (:class:`~fjr_symbolic.robot_urdf.UrdfRobotDescription`) has its links
+A URDF-backed robot (:class:`~fjr_symbolic.robot.urdf.UrdfRobotDescription`) has its links
 in the URDF: only its drives (stiffness, motor inertia, friction) and encoders are
 perturbed, a non-zero ``link_mass`` or ``link_inertia`` spread is refused, and A1 is
 checked against the nominal chain's trigonometric bound (the geometry is not perturbed).
@@ -26,14 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.model import build_model
-from fjr_symbolic.robot import SensorSpec
-from fjr_symbolic.robot_urdf import Robot, UrdfJoint, UrdfRobotDescription
+from fjr_symbolic.model import build_model, parameter_vector
+from fjr_symbolic.robot import Robot, SensorSpec, UrdfJoint, UrdfRobotDescription
 from fjr_symbolic.tune.study import Study, Uncertainty
-
-PARAM_FIELDS: tuple[str, ...] = ("link_mass", "link_length", "link_com", "link_inertia", "stiffness",
-                                 "motor_inertia", "motor_viscous", "motor_coulomb", "link_viscous", "link_coulomb")
-"""Per-joint fields in the order of ``build_model(robot, symbolic=True).params`` (after gravity)."""
 
 _FRICTION = ("motor_viscous", "motor_coulomb", "link_viscous", "link_coulomb")
 _MAX_DRAWS = 200
@@ -49,23 +44,9 @@ class RobotSets:
     """Robots used only to report the result (overfitting check)."""
 
 
-def param_vector(robot: Robot) -> np.ndarray:
-    """The robot's physical parameters in the layout of ``build_model(robot, symbolic=True).param_values``.
-
-    ``[gravity, link_mass_1..n, link_length_1..n, ..., link_coulomb_1..n]``, shape
-    ``(1 + 10 n,)``; this is how the simulator takes a perturbed plant.  For a URDF-backed
-    robot ``[gravity, stiffness_1..n, ..., link_coulomb_1..n]`` (``DRIVE_PARAM_FIELDS``).
-    """
-    if isinstance(robot, UrdfRobotDescription):
-        from fjr_symbolic.model_urdf import DRIVE_PARAM_FIELDS
-
-        return np.concatenate([[robot.gravity], *(robot.vector(k) for k in DRIVE_PARAM_FIELDS)])
-    return np.concatenate([[robot.gravity], *(robot.vector(k) for k in PARAM_FIELDS)])
-
-
 def param_matrix(robots: tuple[Robot, ...] | list[Robot]) -> np.ndarray:
-    """:func:`param_vector` of each robot as rows, shape ``(len(robots), 1 + 10 n)``."""
-    return np.stack([param_vector(r) for r in robots])
+    """:func:`~fjr_symbolic.model.parameter_vector` of each robot as rows (the simulator's ``plant`` input)."""
+    return np.stack([parameter_vector(r) for r in robots])
 
 
 def perturb_robot(robot: Robot, unc: Uncertainty, rng: np.random.Generator,

@@ -43,7 +43,7 @@ import numpy as np
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write
 from fjr_symbolic.gains import GAIN_CLASSES, LawGains
-from fjr_symbolic.robot_urdf import Robot
+from fjr_symbolic.robot import Robot
 from fjr_symbolic.sim import gain_vector
 from fjr_symbolic.tune.cluster import Engine, EngineKind, chunk_count
 from fjr_symbolic.tune.objective import PER_JOINT, Evaluation, TuneProblem, score

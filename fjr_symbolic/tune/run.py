@@ -29,7 +29,7 @@ import numpy as np
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GAIN_CLASSES, LawGains, LawName
-from fjr_symbolic.robot_urdf import Robot, UrdfRobotDescription
+from fjr_symbolic.robot import Robot, UrdfRobotDescription
 from fjr_symbolic.sim import modes_table
 from fjr_symbolic.tune.certificate import CERTIFICATE_SCOPE
 from fjr_symbolic.tune.cluster import Engine, SchedulerSpec, chunk_count, external_engine, open_engine

@@ -26,8 +26,7 @@ from typing import Any
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GainSet, LawName, PBCGains, PBCLSEGains, paper_gains
 from fjr_symbolic.model import FJRModel, build_model
-from fjr_symbolic.robot import RobotDescription
-from fjr_symbolic.robot_urdf import Robot, UrdfRobotDescription
+from fjr_symbolic.robot import Robot, RobotDescription, UrdfRobotDescription
 from fjr_symbolic.verify.context import DEFAULT_SAMPLES, DTHETA_MAX, VERIFIED_LAWS, Context, VerifyOptions, load_gainset
 from fjr_symbolic.verify.discrete import DISCRETE_PROXY_NEWTON
 from fjr_symbolic.verify.law_checks import LAW_CHECKS, energy_rate_term_dissipative

@@ -239,7 +239,7 @@ def total_hessian_positive(ctx: Context, done: Done):
         notes.append("zeta_2 is a user-given bound")
     elif m.jg_bound_method == "trig":
         notes.append(f"zeta_2 is the rigorous trigonometric-polynomial bound of the URDF chain "
-                     f"(fjr_symbolic.model_urdf; sampled lower bound {m.jg_sampled:.6g})")
+                     f"(fjr_symbolic.model.urdf; sampled lower bound {m.jg_sampled:.6g})")
     else:
         notes.append(f"zeta_2 was {m.jg_bound_method} (not a certificate)")
     # samples: ||J_g|| <= zeta_2 and lambda_min(J_t) > 0

@@ -1,0 +1,155 @@
+"""What every robot file has, planar or URDF-backed: the elastic drives, the friction law, the encoders.
+
+The fields of a ``[[joint]]`` table that describe the drive (spring, motor, friction, torque
+limit), the friction-model fields and the ``[sensors]`` table mean the same for both kinds of
+robot file; :mod:`fjr_symbolic.robot.planar` adds the links of a planar chain,
+:mod:`fjr_symbolic.robot.urdf` takes them from a URDF.  Nothing here imports CasADi.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from enum import Enum
+from typing import Any
+
+import numpy as np
+
+from fjr_symbolic.checks import enum_value, is_number, number, take
+from fjr_symbolic.errors import FJRInputError
+
+
+@dataclass(frozen=True)
+class DriveSpec:
+    """The elastic drive of one joint: spring, motor, friction, torque bound."""
+
+    stiffness: float
+    """K_i, joint spring stiffness [Nm/rad]."""
+    motor_inertia: float
+    """J_i, motor inertia reflected to the link side [kg m^2]."""
+    motor_viscous: float = 0.0
+    """Motor-side viscous friction coefficient [Nm s/rad]."""
+    motor_coulomb: float = 0.0
+    """Motor-side Coulomb friction level [Nm]."""
+    link_viscous: float = 0.0
+    """Link-side viscous friction coefficient [Nm s/rad]."""
+    link_coulomb: float = 0.0
+    """Link-side Coulomb friction level [Nm]."""
+    torque_limit: float = math.inf
+    """Bound on |tau_m| for this joint [Nm]; ``inf`` means unbounded."""
+
+
+class FrictionModel(str, Enum):
+    """Friction law of every drive (link and motor side), elementwise in the velocity v."""
+
+    COULOMB = "coulomb"
+    """Viscous plus smooth Coulomb: ``b v + F_c tanh(v / w)``."""
+    STRIBECK = "stribeck"
+    """Viscous plus smooth Stribeck: ``b v + F_c (1 + (r_s - 1) exp(-(v / v_s)^2)) tanh(v / w)``, a
+    breakaway (static) torque ``F_s = r_s F_c`` near rest falling to ``F_c`` above ``v_s``."""
+
+
+COULOMB_WIDTH = 0.01
+"""Default velocity width w of the smooth Coulomb term ``tanh(v / w)`` [rad/s]."""
+
+
+@dataclass(frozen=True)
+class FrictionSpec:
+    """How the drives' friction levels (``*_viscous``, ``*_coulomb``) become torques.
+
+    Both models are dissipative (A2, (15)): ``v f(v) = b v^2 + level(v) v tanh(v / w) >= 0``
+    with ``level(v) > 0``.  The width ``w`` only smooths the sign function; the
+    linearisation (:mod:`fjr_symbolic.sim.linear`) removes the Coulomb terms, so the modes
+    and the certificate do not depend on it.
+    """
+
+    model: FrictionModel = FrictionModel.COULOMB
+    """Friction law (robot-file field ``friction_model``)."""
+    coulomb_width: float = COULOMB_WIDTH
+    """Velocity width w of the smooth sign ``tanh(v / w)`` [rad/s] (robot-file field ``coulomb_width``)."""
+    breakaway_ratio: float = 1.5
+    """Stribeck only: breakaway over Coulomb torque ``r_s = F_s / F_c`` [-], >= 1 (field ``breakaway_ratio``)."""
+    stribeck_velocity: float = 0.05
+    """Stribeck only: velocity ``v_s`` over which the breakaway torque falls to F_c [rad/s]
+    (field ``stribeck_velocity``)."""
+    source: str = field(default="<api>", compare=False, repr=False)
+    """Where the values came from, for error messages."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "model", enum_value(FrictionModel, self.model, self.source, "friction_model"))
+        for key, lo, lo_open, hi, unit in (("coulomb_width", 0.0, True, 10.0, "rad/s"),
+                                           ("breakaway_ratio", 1.0, False, 100.0, ""),
+                                           ("stribeck_velocity", 0.0, True, 100.0, "rad/s")):
+            object.__setattr__(self, key, number(getattr(self, key), self.source, key, lo, lo_open, hi, unit))
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    """Encoder resolutions; absent in the file means exact measurement."""
+
+    motor_counts_per_rev: tuple[int, ...]
+    """Motor encoder counts per link-side revolution, one per joint [counts/rev]."""
+    link_counts_per_rev: tuple[int, ...]
+    """Link encoder counts per revolution, one per joint [counts/rev]."""
+    velocity_filter: float = 0.0
+    """Time constant of the firmware's first-order low-pass on the differenced velocities [s]
+    (field ``velocity_filter``, optional, default 0 = raw differences)."""
+
+    def resolution(self) -> tuple[np.ndarray, np.ndarray]:
+        """Quantisation steps (motor, link) [rad/count]."""
+        return (2 * np.pi / np.asarray(self.motor_counts_per_rev, dtype=float),
+                2 * np.pi / np.asarray(self.link_counts_per_rev, dtype=float))
+
+
+MAX_JOINTS = 12
+"""Largest number of joints a robot file may have (the A1 certificate costs 2^n eigenvalue solves)."""
+DRIVE_FIELDS = tuple(f.name for f in fields(DriveSpec))
+"""The drive fields of a ``[[joint]]`` table, in :class:`DriveSpec` order."""
+DRIVE_REQUIRED = ("stiffness", "motor_inertia")
+"""Drive fields a ``[[joint]]`` table must give."""
+_POSITIVE = ("link_mass", "link_length", "link_inertia", "stiffness", "motor_inertia")
+_NONNEGATIVE = ("link_com", "motor_viscous", "motor_coulomb", "link_viscous", "link_coulomb")
+
+
+def validate_sensors(sensors: SensorSpec, n: int, src: str) -> None:
+    """Raise :class:`FJRInputError` unless both count lists have ``n`` positive integers."""
+    for key in ("motor_counts_per_rev", "link_counts_per_rev"):
+        counts = getattr(sensors, key)
+        if len(counts) != n:
+            raise FJRInputError(src, f"sensors.{key}", f"needs one entry per joint ({n}), got {len(counts)}")
+        for c in counts:
+            if isinstance(c, bool) or not isinstance(c, int) or c <= 0:
+                raise FJRInputError(src, f"sensors.{key}", f"entries must be positive integers, got {c!r}")
+
+
+def validate_drive(drive: DriveSpec, source: str, prefix: str) -> None:
+    """Raise :class:`FJRInputError` (field ``prefix + name``) for an invalid drive value."""
+    check_values({k: getattr(drive, k) for k in DRIVE_FIELDS}, source, prefix)
+
+
+def check_values(values: dict[str, Any], src: str, prefix: str) -> None:
+    for key, value in values.items():
+        where = prefix + key
+        if not is_number(value) or math.isnan(value):
+            raise FJRInputError(src, where, f"must be a number, got {value!r}")
+        if key != "torque_limit" and not math.isfinite(value):
+            raise FJRInputError(src, where, f"must be finite, got {value!r}")
+        if key in _POSITIVE and value <= 0:
+            raise FJRInputError(src, where, f"must be > 0, got {value!r}")
+        if key in _NONNEGATIVE and value < 0:
+            raise FJRInputError(src, where, f"must be >= 0, got {value!r}")
+        if key == "torque_limit" and value <= 0:
+            raise FJRInputError(src, where, f"must be > 0 (or omitted for unbounded), got {value!r}")
+
+
+def parse_sensors(value: object, source: str) -> SensorSpec:
+    """The ``[sensors]`` table of a robot file (counts are checked by the description)."""
+    if not isinstance(value, dict):
+        raise FJRInputError(source, "sensors", "must be a table")
+    keys = ("motor_counts_per_rev", "link_counts_per_rev")
+    raw = take(value, (*keys, "velocity_filter"), keys, source, "sensors.", word="field")
+    for key in keys:
+        if not isinstance(raw[key], list):
+            raise FJRInputError(source, f"sensors.{key}", "must be a list of integers")
+    tf = number(raw.get("velocity_filter", 0.0), source, "sensors.velocity_filter", 0.0, hi=1.0, unit="s")
+    return SensorSpec(tuple(raw[keys[0]]), tuple(raw[keys[1]]), tf)

@@ -1,0 +1,211 @@
+"""Processor in the loop: the generated controller on an emulated Cortex-M, the plant on the host.
+
+Data flow (this module sits on top of two branches, like ``cli/`` and ``report/``; neither
+``sim`` nor ``codegen`` imports it, and they do not import each other)::
+
+    robot, gains, Scenario --> codegen.generate (single precision, the scenario's q_d and dt
+                               as defaults) --> codegen.target.build_firmware --> TargetSession
+                                                                                   |  frames (semihosting / UART)
+    sim.plant_step (the simulator's own plant (1), RK4 and disturbance, joint or  |
+    push) + sim.sensors.encoder (quantisation, differences) <-------------------------+
+          |  each tick: measure on the host -> fjr_step on the target -> tau -> plant
+          v
+    PILResult: the PIL trajectory (a sim.SimResult) beside the host simulation (sim.Simulator)
+
+Each tick t_k the host measures the plant state (the encoder model of the simulator, or the
+exact state with ``--ideal``), rounds it to ``fjr_real`` and sends it; the target runs
+``fjr_step`` and returns the (saturated) torque, held over [t_k, t_k + dt) while the host
+integrates the plant with the simulator's RK4 substeps and disturbance.  The comparison
+is with :class:`~fjr_symbolic.sim.Simulator` on the same scenario (double precision, its
+own Newton cap), so the difference measures the target's arithmetic and code, not the model.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from fjr_symbolic.codegen import CodegenOptions, Precision, check_newton_tol, generate, write_files
+from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.functions import named_function
+from fjr_symbolic.gains import GainSet, LawName
+from fjr_symbolic.robot import Robot
+from fjr_symbolic.sim import (
+    Scenario,
+    SimResult,
+    Simulator,
+    encoder,
+    plant_parameters,
+    plant_step,
+    resolution_vector,
+    simulation_plant,
+    uses_ideal_sensors,
+    velocity_filter,
+)
+from fjr_symbolic.target.firmware import Board, Transport, build_firmware
+from fjr_symbolic.target.session import TargetSession
+
+PIL_LAWS = (LawName.PBC_LSE, LawName.PBC)
+"""Laws the C generator (and so the PIL target) supports."""
+
+MATCH_TOLERANCE = 1e-3
+"""Largest |q_PIL - q_host| on any joint and tick for a PIL run to count as matching [rad]."""
+
+
+@dataclass(frozen=True, eq=False)
+class PILResult:
+    """A PIL run beside the host simulation of the same scenario."""
+
+    board: Board
+    """The emulated board."""
+    precision: Precision
+    """``fjr_real`` of the controller on the target."""
+    target: SimResult
+    """The closed loop with the controller on the target (true plant states, applied torque)."""
+    host: SimResult
+    """The host simulation (:class:`~fjr_symbolic.sim.Simulator`)."""
+    codes: np.ndarray
+    """``fjr_step``'s return code at each tick, shape (T,) [-]."""
+    newton_iterations: np.ndarray
+    """Newton iterations of each ``fjr_step`` on the target, shape (T,) [-]."""
+
+    @property
+    def max_q_difference(self) -> np.ndarray:
+        """max over ticks of |q_PIL - q_host| per joint [rad] (NaN if either run is non-finite)."""
+        diff = np.abs(self.target.q - self.host.q)
+        return np.where(np.isfinite(diff).all(axis=1), diff.max(axis=1, initial=0.0), np.nan)
+
+    def matches(self, tolerance: float = MATCH_TOLERANCE) -> bool:
+        """Whether every joint stayed within ``tolerance`` [rad] of the host simulation."""
+        d = self.max_q_difference
+        return bool(np.all(np.isfinite(d)) and np.all(d <= tolerance))
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready summary of the comparison."""
+        codes, counts = np.unique(self.codes, return_counts=True)
+        return {"board": self.board.value, "precision": self.precision.value,
+                "max_abs_q_difference": [float(x) for x in self.max_q_difference],
+                "tolerance": MATCH_TOLERANCE, "matches": self.matches(),
+                "return_codes": {int(c): int(k) for c, k in zip(codes, counts)},
+                "mean_newton_iterations": float(self.newton_iterations.mean())}
+
+
+def _plant_step(robot: Robot, scenario: Scenario, law: LawName) -> ca.Function:
+    """x(t_k + dt) from x(t_k), the held torque and t_k: the simulator's own plant step
+    (:func:`fjr_symbolic.sim.plant_step`: RK4, joint torque or push disturbance)."""
+    n = robot.n
+    x, tau, t = ca.SX.sym("x", 4 * n), ca.SX.sym("tau", n), ca.SX.sym("t")
+    x_next = plant_step(robot, simulation_plant(robot), law, scenario, x, tau, t,
+                        ca.DM(scenario.disturbance_input()), scenario.dt, ca.DM(plant_parameters(robot)))
+    return named_function("fjr_pil_plant", {"x": x, "tau": tau, "t": t}, {"x_next": x_next})
+
+
+def _sensor(robot: Robot, scenario: Scenario) -> ca.Function:
+    """The simulator's encoder model: (x, memory) -> (measured q, theta, dq, dtheta; memory)."""
+    n = robot.n
+    x, mem = ca.SX.sym("x", 4 * n), ca.SX.sym("mem", 4 * n)
+    res = ca.DM(resolution_vector(robot))
+    dt, tc = scenario.dt, velocity_filter(robot, scenario)
+    link = encoder(x[:n], res[n:], mem[:n], mem[2 * n:3 * n], dt, tc)
+    motor = encoder(x[n:2 * n], res[:n], mem[n:2 * n], mem[3 * n:], dt, tc)
+    meas = ca.vertcat(link.position, motor.position, link.velocity, motor.velocity)
+    mem_next = ca.vertcat(link.memory_position, motor.memory_position, link.memory_velocity, motor.memory_velocity)
+    return named_function("fjr_pil_sensor", {"x": x, "mem": mem}, {"meas": meas, "mem_next": mem_next})
+
+
+def check_tolerance(robot: Robot, gains: GainSet, law: LawName, precision: Precision | str,
+                    policy: str) -> float:
+    """The ``newton_tol`` the target runs for ``law`` (:func:`~fjr_symbolic.codegen.check_newton_tol`:
+    refused, or clamped with a warning, when ``precision`` cannot reach it)."""
+    g = gains.for_proxy_law(law, robot.n)
+    return check_newton_tol(robot, g.newton_tol, precision, policy, g.source)
+
+
+def run_pil(robot: Robot, gains: GainSet, law: LawName | str, scenario: Scenario,
+            board: Board | str = Board.CORTEX_M4, precision: Precision | str = Precision.SINGLE,
+            target_gains: GainSet | None = None, work: str | Path | None = None,
+            tolerance_policy: str = "refuse", transport: Transport | str = Transport.SEMIHOSTING) -> PILResult:
+    """Run ``scenario`` with the generated controller on the emulated ``board`` and on the host.
+
+    Parameters
+    ----------
+    robot, gains, law, scenario
+        As for :class:`~fjr_symbolic.sim.Simulator`; ``law`` must be PBC-LSE (29) or PBC (28).
+    board : Board
+        ``cortex-m4`` (MPS2-AN386, FPU) or ``cortex-m3`` (MPS2-AN385, soft float).
+    precision : Precision
+        ``fjr_real`` of the generated controller (single: the Cortex-M4F's FPU type).
+    target_gains : GainSet, optional
+        Gains compiled into the target instead of ``gains`` (the host simulation keeps
+        ``gains``): a deliberately wrong target, for checking that the comparison sees it.
+    work : path, optional
+        Build directory (default: a temporary one, removed afterwards).
+    tolerance_policy : {"refuse", "clamp"}
+        For a ``newton_tol`` below what ``precision`` reaches (as ``fjr codegen``).
+    transport : Transport
+        Semihosting console (default; one call per frame) or the board's UART (byte-wise).
+
+    Raises
+    ------
+    FJRInputError
+        For a law without C generation, a Newton tolerance the precision cannot reach
+        (:func:`~fjr_symbolic.codegen.tolerance.check_newton_tol`), or missing tools.
+    """
+    law, board, precision = LawName(law), Board(board), Precision(precision)
+    if law not in PIL_LAWS:
+        raise FJRInputError(scenario.source, "--law", f"--pil runs the generated C, which exists for "
+                            f"{' and '.join(x.value for x in PIL_LAWS)}, not {law.value}")
+    compiled = target_gains if target_gains is not None else gains
+    check_tolerance(robot, compiled, law, precision, tolerance_policy)
+    host = Simulator(robot, law, scenario).run(gains.for_law(law, robot.n))
+    with tempfile.TemporaryDirectory(prefix="fjr_pil_") as tmp:
+        base = Path(work) if work is not None else Path(tmp)
+        options = CodegenOptions(precision=precision, law="pbc_lse" if law is LawName.PBC_LSE else "pbc",
+                                 qd=tuple(scenario.qd), dt=scenario.dt, tolerance_policy=tolerance_policy,
+                                 source=scenario.source)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # check_newton_tol above has warned once
+            generated = generate(robot, compiled, options)
+        write_files(generated, base / "controller")
+        firmware = build_firmware(base / "controller", base / "firmware", board, transport)
+        with TargetSession(firmware) as target:
+            run = _closed_loop(robot, law, scenario, target)
+    traj, tau, codes, iters = run
+    n, T = robot.n, scenario.ticks
+    sat = np.abs(tau) >= robot.vector("torque_limit")[:, None]
+    result = SimResult(law, scenario, np.arange(T) * scenario.dt, traj[:n], traj[n:2 * n], traj[2 * n:3 * n],
+                       traj[3 * n:], tau, sat, np.asarray(scenario.qd, dtype=float), scenario.q0_array())
+    return PILResult(board, precision, result, host, codes, iters)
+
+
+def _closed_loop(robot: Robot, law: LawName, scenario: Scenario, target: TargetSession
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    n, T = robot.n, scenario.ticks
+    plant, sensor = _plant_step(robot, scenario, law), _sensor(robot, scenario)
+    ideal = uses_ideal_sensors(robot, scenario)
+    q0 = scenario.q0_array()
+    x = np.concatenate([q0, q0, np.zeros(2 * n)])
+    res = resolution_vector(robot)
+    mem = np.concatenate([res[n:] * np.floor(q0 / res[n:] + 0.5), res[:n] * np.floor(q0 / res[:n] + 0.5),
+                          np.zeros(2 * n)])
+    traj, tau = np.zeros((4 * n, T)), np.zeros((n, T))
+    codes, iters = np.zeros(T, dtype=int), np.zeros(T, dtype=int)
+    first = x if ideal else mem
+    rc = target.reset(first[:n], first[n:2 * n])
+    if rc not in (0, 4):
+        raise FJRInputError(scenario.source, "q0", f"fjr_reset on the target returned {rc}")
+    for k in range(T):
+        traj[:, k] = x
+        if ideal:
+            meas = x
+        else:
+            out = sensor(x=x, mem=mem)
+            meas, mem = np.asarray(out["meas"]).ravel(), np.asarray(out["mem_next"]).ravel()
+        codes[k], iters[k], tau[:, k] = target.step(meas[:n], meas[n:2 * n], meas[2 * n:3 * n], meas[3 * n:])
+        x = np.asarray(plant(x=x, tau=tau[:, k], t=k * scenario.dt)["x_next"]).ravel()
+    return traj, tau, codes, iters
