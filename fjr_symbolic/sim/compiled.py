@@ -40,8 +40,8 @@ from fjr_symbolic.errors import FJRInputError
 CFLAGS = ("-O3", "-shared", "-fPIC")
 """Compiler flags of the horizon library (others change the speed by <= 5 %)."""
 
-_SOURCE_DIRS = ("sim", "laws")
-_SOURCE_FILES = ("model.py", "energy.py", "functions.py", "gains.py", "robot.py")
+_SOURCE_DIRS = ("sim", "laws", "model", "robot")
+_SOURCE_FILES = ("energy.py", "functions.py", "gains.py")
 
 
 class Backend(str, Enum):
@@ -93,7 +93,7 @@ def source_fingerprint() -> str:
     for d in _SOURCE_DIRS:
         paths += sorted((root / d).glob("*.py"))
     for p in paths:
-        digest.update(p.name.encode())
+        digest.update(str(p.relative_to(root)).encode())
         digest.update(p.read_bytes())
     return digest.hexdigest()
 
