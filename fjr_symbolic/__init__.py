@@ -1,36 +1,43 @@
 """fjr-workbench: symbolic design, verification, simulation, tuning and C generation for
 proxy-based position control of flexible-joint robots (Sun et al. 2019, PBC-LSE (29)).
 
-Data flows one way::
+Data flows one way (imports flow down; branches never import each other; no cycle, not
+even through an import inside a function -- ``tests/test_layering.py``)::
 
-    experiment logs (CSV) + prior --> identify/ (uses robot, model) --> a robot file
-                               |
-                               v
-    robot file (TOML) --> robot.RobotDescription          gains file --> gains.GainSet
-       (or a URDF-backed one: robot_urdf, model_urdf)                         |
-                               |                                              |
-                               v                                              |
-                     model.FJRModel  (plant (1): M, C, g, U_g, J_g, friction) |
-                               |                                              |
-                               v                                              |
-            energy (q_bar (11), J_qbar (14), H (30), V (35), theta_d (51))     |
-                               |                                              |
-                               v                                              v
-            laws (PBC-LSE (29), PBC (28), EGC (52), PID (53)) as named casadi.Functions
-                               |
-          +--------------------+-----------------------------+
-          v                    v                             v
-    verify/ (proof        sim/: Scenario -> closed loop    codegen/ (C from template
-    obligations)          at 1 kHz; linear -> modes;       files, one fjr_params
-                          metrics -> tune/ (study, space,  layout; target: PIL
-                          objective, LMI certificate)      firmware, QEMU)
-                               |                             |
-                               +-------> pil.py <------------+   (sim's plant + the emulated target)
+    experiment logs (CSV) + a prior robot file --> identify/ --> a robot file
+                                                     |
+    robot file (TOML, planar or URDF-backed) --> robot/  (drives, planar, urdf; Robot, load_robot)
+                                                     |
+                                                     v
+                                     model/  plant (1): FJRModel (planar, URDF, expressions)
+                                                     |
+                                                     v
+            energy  q_bar (11), J_qbar (14), H (30), V (35), theta_d (51)      gains file --> gains
+                                                     |                              |
+                                                     v                              v
+            laws/   PBC-LSE (29), PBC (28), EGC (52), PID (53) as named casadi.Functions
+                                                     |
+                                 linearisation of the closed loop at its equilibrium
+                                                     |
+          +-------------------------+----------------+----------------------+
+          v                         v                                       v
+    verify/ (proof         sim/: Scenario -> closed loop at 1 kHz       codegen/ (C text only:
+    obligations,           -> SimResult; modes; metrics                 templates, one fjr_params
+    sampled-data loop)            |                                     layout, kernels)
+                                  v                                         |
+                           tune/: study, space, objective, LMI              |
+                           certificate, optimiser, cluster, robustness      |
+                                  |                                         |
+                                  +-----------> target/ <-------------------+
+                                                (host harness, firmware, QEMU session,
+                                                 target cost, PIL: sim's plant + the board)
 
-``checks`` (every input check) and ``defaults`` (the named default numbers) serve every
-stage.  The three branches never import each other; ``pil`` (processor in the loop, which
-needs both the simulator's plant and the target), ``cli``, ``report`` and ``interactive``
-(the notebook panel) sit on top and reach the branches through their package faces.
+    on top: cli/ (the fjr command), report/ (fjr report), interactive/ (the notebook panel)
+
+``checks`` (every input check), ``defaults`` (the named default numbers), ``errors``,
+``fileio``, ``functions`` (named casadi.Functions) and ``version`` are the ground floor and
+serve every stage.  Callers outside a package import from its face (``fjr_symbolic.sim``,
+``fjr_symbolic.target``, ...), never from a sibling's files.
 """
 
 from fjr_symbolic.errors import FJRInputError
