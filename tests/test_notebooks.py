@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from repo_paths import NOTEBOOKS
 import json
 import os
-from pathlib import Path
 
 import pytest
+from repo_paths import NOTEBOOKS
 
 NOTEBOOKS = sorted(NOTEBOOKS.glob("*.ipynb"))
 

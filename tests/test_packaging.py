@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from repo_paths import REPO
 import os
 import subprocess
 import sys
@@ -10,11 +9,10 @@ import sysconfig
 from pathlib import Path
 
 import pytest
+from repo_paths import REPO
 
 from fjr_symbolic.cli import main
 from fjr_symbolic.tune import default_study_path, load_study
-
-REPO = REPO
 
 
 def test_shipped_study_is_the_tuning_copy() -> None:

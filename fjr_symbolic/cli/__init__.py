@@ -13,8 +13,8 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-from fjr_symbolic.version import __version__
 from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.version import __version__
 
 SUBCOMMANDS: tuple[str, ...] = ("model", "verify", "simulate", "compare", "tune", "robustness", "codegen", "excitation",
                                 "identify", "report")

@@ -16,7 +16,6 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from fjr_symbolic.version import __version__
 from fjr_symbolic.codegen.emit import generate_kernels
 from fjr_symbolic.codegen.layout import ParamLayout, Source, param_layout
 from fjr_symbolic.codegen.options import CodegenOptions
@@ -29,6 +28,7 @@ from fjr_symbolic.fileio import atomic_write
 from fjr_symbolic.gains import GainSet, PBCGains, PBCLSEGains
 from fjr_symbolic.model import FJRModel, build_model
 from fjr_symbolic.robot import Robot
+from fjr_symbolic.version import __version__
 
 FILES = ("fjr_controller.h", "fjr_controller.c", "Makefile", "README.md", "CMakeLists.txt")
 """The files ``fjr codegen`` writes into its output directory."""

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from repo_paths import DATA, TUNING
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
+from repo_paths import DATA, TUNING
 
 import fjr_symbolic.cli as cli
 from fjr_symbolic.identify import lumped_parameters

@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-from repo_paths import TUNING
 import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
+from repo_paths import TUNING
 
 from fjr_symbolic.cli import main
 from fjr_symbolic.gains import load_gains, paper_gains
 
-TUNING = TUNING
 TINY = str(TUNING / "tiny_2dof.toml")
 
 

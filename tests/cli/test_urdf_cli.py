@@ -6,12 +6,11 @@ budget) on its first 3 joints; it takes about a minute with the C compiles.
 
 from __future__ import annotations
 
-from repo_paths import DATA
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
+from repo_paths import DATA
 from urdf_helpers import write_panda_robot, write_planar_urdf_robot, write_so100_robot
 
 from fjr_symbolic.cli import main

@@ -2,21 +2,19 @@
 
 from __future__ import annotations
 
-from repo_paths import DATA
 import json
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from repo_paths import DATA
 
 from fjr_symbolic.cli import main, verify_cmd
 from fjr_symbolic.laws.common import LawOutput
 from fjr_symbolic.laws.pbc_lse import pbc_lse
 from fjr_symbolic.robot import builtin_robot_path
 from fjr_symbolic.verify import obligation_names
-
-DATA = DATA
 
 
 def test_cli_table_and_json(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:

@@ -3,14 +3,13 @@ the committed output, the command line.  (Compiled checks: test_codegen_c.py.)""
 
 from __future__ import annotations
 
-from repo_paths import DATA, REPO
 import argparse
 import re
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
+from repo_paths import DATA, REPO
 
 from fjr_symbolic.cli import codegen_cmd
 from fjr_symbolic.codegen import FILES, CodegenOptions, Precision, generate, write_files

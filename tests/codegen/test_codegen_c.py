@@ -11,13 +11,13 @@ worst case 0.55 of that), on the >99 % of states where float and double Newton s
 
 from __future__ import annotations
 
-from repo_paths import DATA, REPO
 import dataclasses
 import re
 from pathlib import Path
 
 import numpy as np
 import pytest
+from repo_paths import DATA, REPO
 
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files
 from fjr_symbolic.defaults import NEWTON_CAP

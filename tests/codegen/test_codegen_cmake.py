@@ -2,20 +2,19 @@
 
 from __future__ import annotations
 
-from repo_paths import REPO
 import json
 import shutil
 import subprocess
 from pathlib import Path
 
 import pytest
+from repo_paths import REPO
 
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files
 from fjr_symbolic.codegen.templates import toolchain_file
 
 pytestmark = [pytest.mark.needs_cmake, pytest.mark.needs_cc]
 
-REPO = REPO
 
 
 def _cmake(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:

@@ -12,7 +12,6 @@
 
 from __future__ import annotations
 
-from repo_paths import REPO
 import argparse
 import ast
 import ctypes
@@ -21,9 +20,9 @@ import fnmatch
 import hashlib
 import re
 import tomllib
-from pathlib import Path
 
 import pytest
+from repo_paths import REPO
 
 from fjr_symbolic.cli import codegen_cmd, main
 from fjr_symbolic.codegen import CodegenOptions, generate
@@ -98,7 +97,7 @@ def test_unknown_template_is_named():
 
 def test_every_template_ships_as_package_data_and_is_used():
     """The template directory holds only templates that pyproject.toml's package-data patterns
-    ship, and every one of them is rendered by the generator or the benchmark driver."""
+    ship, and every one of them is rendered by the generator or the benchmark driver (target/host_measure.py)."""
     patterns = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"][
         "fjr_symbolic"]
     names = template_names()
@@ -106,7 +105,7 @@ def test_every_template_ships_as_package_data_and_is_used():
                      "fjr_controller.in.h"]
     for name in names:
         assert any(fnmatch.fnmatch(f"codegen/c_templates/{name}", p) for p in patterns), name
-    src = "".join(p.read_text() for p in (ROOT / "fjr_symbolic" / "codegen").glob("*.py"))
+    src = "".join(p.read_text() for d in ("codegen", "target") for p in (ROOT / "fjr_symbolic" / d).glob("*.py"))
     for name in names:
         assert f'"{name}"' in src, f"{name} is not rendered anywhere"
 

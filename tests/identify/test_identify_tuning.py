@@ -3,11 +3,9 @@ of gains tuned on the true robot (the study's objective, tuning/tiny_2dof.toml).
 
 from __future__ import annotations
 
-from repo_paths import TUNING
-from pathlib import Path
-
 import pytest
 from identify_helpers import DATA, excitation_log
+from repo_paths import TUNING
 
 from fjr_symbolic.gains import paper_gains
 from fjr_symbolic.identify import identify
@@ -15,8 +13,6 @@ from fjr_symbolic.robot import load_robot
 from fjr_symbolic.tune import load_study, vector_from_gains
 from fjr_symbolic.tune.objective import TuneProblem
 from fjr_symbolic.tune.run import tune
-
-TUNING = TUNING
 
 
 @pytest.mark.slow

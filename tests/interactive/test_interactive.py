@@ -3,7 +3,6 @@ and `fjr codegen`; the slider ranges against the study; the buttons."""
 
 from __future__ import annotations
 
-from repo_paths import REPO
 import dataclasses
 import json
 import math
@@ -12,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from repo_paths import REPO
 
 pytest.importorskip("ipywidgets")
 
@@ -21,7 +21,6 @@ from fjr_symbolic.interactive import TuningPanel, gains_with, shipped_tuned_gain
 from fjr_symbolic.sim import law_modes
 from fjr_symbolic.tune import default_study_path, load_study
 
-REPO = REPO
 RTOL_CSV = 1e-9      # the CSV has 10 significant digits
 RTOL_JSON = 1e-12    # the JSON has Python's shortest repr of each index: the same run, the same numbers
 

@@ -4,7 +4,6 @@ live kernel, and the screenshot must show the figure and the sliders."""
 
 from __future__ import annotations
 
-from repo_paths import NOTEBOOKS, REPO
 import base64
 import json
 import os
@@ -20,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from repo_paths import NOTEBOOKS, REPO
 
 from fjr_symbolic.gains import paper_gains
 

@@ -3,7 +3,6 @@ and a headless-Chromium screenshot showing that the page renders and its figures
 
 from __future__ import annotations
 
-from repo_paths import REPO
 import re
 import shutil
 import subprocess
@@ -11,10 +10,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from repo_paths import REPO
 
 from fjr_symbolic.cli import main
 
-REPO = REPO
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 

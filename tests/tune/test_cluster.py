@@ -4,7 +4,6 @@ stopped mid-run ends ``fjr tune`` with one line and ``--resume`` finishes to the
 
 from __future__ import annotations
 
-from repo_paths import REPO
 import contextlib
 import json
 import os
@@ -19,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from repo_paths import REPO
 
 from fjr_symbolic.cli import main
 from fjr_symbolic.errors import FJRInputError

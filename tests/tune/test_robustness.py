@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from repo_paths import TUNING
 import dataclasses
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
+from repo_paths import TUNING
 
 from fjr_symbolic.cli import main
 from fjr_symbolic.errors import FJRInputError
@@ -29,7 +29,6 @@ from fjr_symbolic.tune import (
 from fjr_symbolic.tune.robustness import QUANTILES
 from fjr_symbolic.tune.run import HELD_OUT_CERTIFIED, outcome_summary, tune
 
-TUNING = TUNING
 TINY = TUNING / "tiny_2dof.toml"
 
 

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-from repo_paths import TUNING
 import dataclasses
 from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 
 import numpy as np
 import pytest
+from repo_paths import TUNING
 
 from fjr_symbolic.gains import paper_gains
 from fjr_symbolic.robot import RobotDescription
@@ -19,8 +18,6 @@ from fjr_symbolic.tune.perturb import robot_sets
 from fjr_symbolic.tune.space import vector_from_gains
 from fjr_symbolic.tune.study import Study
 from fjr_symbolic.tune.study_file import load_study
-
-TUNING = TUNING
 
 
 @pytest.fixture(scope="module")

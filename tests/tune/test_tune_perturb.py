@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from repo_paths import TUNING
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
+from repo_paths import TUNING
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.model import build_model
@@ -16,8 +15,6 @@ from fjr_symbolic.robot import RobotDescription
 from fjr_symbolic.tune.perturb import param_matrix, perturb_robot, robot_sets
 from fjr_symbolic.tune.study import Uncertainty
 from fjr_symbolic.tune.study_file import load_study
-
-TUNING = TUNING
 
 
 def test_param_vector_matches_symbolic_model_layout(any_robot: RobotDescription) -> None:

@@ -2,20 +2,18 @@
 
 from __future__ import annotations
 
-from repo_paths import TUNING
 import copy
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
+from repo_paths import TUNING
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import LawName, paper_gains
 from fjr_symbolic.sim import Case, Scenario
 from fjr_symbolic.tune import gains_from_vector, load_study, parse_study, search_bounds, vector_from_gains
-
-TUNING = TUNING
 
 
 @pytest.fixture(scope="module")

@@ -3,13 +3,13 @@ the report, its JSON form and the pytest helper."""
 
 from __future__ import annotations
 
-from repo_paths import DATA
 import json
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 import pytest
+from repo_paths import DATA
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import paper_gains
@@ -18,8 +18,6 @@ from fjr_symbolic.laws.pbc_lse import pbc_lse
 from fjr_symbolic.model import build_model_from_expressions
 from fjr_symbolic.robot import DriveSpec, builtin_robot_path, load_robot
 from fjr_symbolic.verify import Method, VerificationReport, VerifyOptions, assert_verified, obligation_names, verify
-
-DATA = DATA
 
 EXPECTED_METHOD = {
     "gravity_gradient": "exact", "spring_gradient": "exact", "gravity_hessian": "exact",

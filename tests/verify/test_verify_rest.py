@@ -6,14 +6,13 @@ proxy, finite differences of the plant's right-hand side, a numpy Newton, numpy 
 
 from __future__ import annotations
 
-from repo_paths import DATA
 import math
 from dataclasses import replace
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 import pytest
+from repo_paths import DATA
 
 from fjr_symbolic.defaults import CONTROL_PERIOD, NEWTON_TOL
 from fjr_symbolic.gains import LawName, load_gains, paper_gains
@@ -26,7 +25,6 @@ from fjr_symbolic.verify.discrete import guaranteed_speed, needed_cap, newton_bo
 from fjr_symbolic.verify.precision import run_float32
 from fjr_symbolic.verify.sampled import exact_zoh, linearise
 
-DATA = DATA
 NEW = ("lyapunov_positive", "bounded_signals", "invariant_set_rest", "rest_balance", "sat_zero", "proxy_rest",
        "lasalle_equilibrium", "proxy_discretisation", "newton_cap", "sampled_data_stable", "single_precision")
 ONLY_DISCRETE = tuple(c.obligation for c in DISCRETE_CHECKS)
