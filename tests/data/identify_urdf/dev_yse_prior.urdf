@@ -1,0 +1,12 @@
+<?xml version="1.0"?>
+<robot name="dev_yse-prior">
+  <link name="base"><inertial><origin xyz="0.0 0.0 0.0" rpy="0 0 0"/><mass value="2.0"/><inertia ixx="0.01" ixy="0.0" ixz="0.0" iyy="0.01" iyz="0.0" izz="0.01"/></inertial><visual><geometry><cylinder radius="0.06" length="0.05"/></geometry></visual></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="link1"/><origin xyz="0.0 0.0 0.05" rpy="0 0 0"/><axis xyz="0.0 0.0 1.0"/><limit lower="-2.614981531917454" upper="2.6487309055966684" velocity="4.296195850057229" effort="5.0"/></joint>
+  <link name="link1"><inertial><origin xyz="0.0 0.0 0.044953172394286416" rpy="0 0 0"/><mass value="1.613129775350971"/><inertia ixx="0.0010996367786006934" ixy="0.0" ixz="0.0" iyy="0.0010996367786006934" iyz="0.0" izz="1.3039171287755257e-05"/></inertial><visual><origin xyz="0.0 0.0 0.044953172394286416"/><geometry><box size="0.04 0.04 0.04"/></geometry></visual></link>
+  <joint name="j2" type="revolute"><parent link="link1"/><child link="link2"/><origin xyz="0.0 0.031619053197870436 0.08990634478857283" rpy="0 0 0"/><axis xyz="0.0 1.0 0.0"/><limit lower="-2.657078729773161" upper="2.949500509817371" velocity="4.4494562088051" effort="26.0"/></joint>
+  <link name="link2"><inertial><origin xyz="0.09274439686276685 0.0 0.0" rpy="0 0 0"/><mass value="1.142440840060221"/><inertia ixx="3.9306925330567364e-05" ixy="0.0" ixz="0.0" iyy="0.003314884036211181" iyz="0.0" izz="0.003314884036211181"/></inertial><visual><origin xyz="0.09274439686276685 0.0 0.0"/><geometry><box size="0.04 0.04 0.04"/></geometry></visual></link>
+  <joint name="j3" type="revolute"><parent link="link2"/><child link="link3"/><origin xyz="0.1854887937255337 0.031135389911392593 0.0" rpy="0 0 0"/><axis xyz="0.0 1.0 0.0"/><limit lower="-2.6687955993089822" upper="2.981773769566603" velocity="4.509328237954536" effort="10.0"/></joint>
+  <link name="link3"><inertial><origin xyz="0.1650586170935443 0.0 0.0" rpy="0 0 0"/><mass value="1.4867595136400955"/><inertia ixx="0.0001620231688375784" ixy="0.0" ixz="0.0" iyy="0.013663953905302444" iyz="0.0" izz="0.013663953905302444"/></inertial><visual><origin xyz="0.1650586170935443 0.0 0.0"/><geometry><box size="0.04 0.04 0.04"/></geometry></visual></link>
+  <joint name="tip_joint" type="fixed"><parent link="link3"/><child link="tip"/><origin xyz="0.3301172341870886 0.0 0.0" rpy="0 0 0"/></joint>
+  <link name="tip"/>
+</robot>

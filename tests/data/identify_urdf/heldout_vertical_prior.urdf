@@ -1,0 +1,12 @@
+<?xml version="1.0"?>
+<robot name="heldout_vertical-prior">
+  <link name="base"><inertial><origin xyz="0.0 0.0 0.0" rpy="0 0 0"/><mass value="2.0"/><inertia ixx="0.01" ixy="0.0" ixz="0.0" iyy="0.01" iyz="0.0" izz="0.01"/></inertial><visual><geometry><cylinder radius="0.06" length="0.05"/></geometry></visual></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="link1"/><origin xyz="0.0 0.0 0.05" rpy="0 0 0"/><axis xyz="0.0 0.0 1.0"/><limit lower="-2.9090987346151467" upper="2.944593954302227" velocity="4.727861561108782" effort="4.0"/></joint>
+  <link name="link1"><inertial><origin xyz="0.0 0.0 0.05151920563120772" rpy="0 0 0"/><mass value="2.3360563767407356"/><inertia ixx="0.0020916108857465423" ixy="0.0" ixz="0.0" iyy="0.0020916108857465423" iyz="0.0" izz="2.4801710107666515e-05"/></inertial><visual><origin xyz="0.0 0.0 0.05151920563120772"/><geometry><box size="0.04 0.04 0.04"/></geometry></visual></link>
+  <joint name="j2" type="revolute"><parent link="link1"/><child link="link2"/><origin xyz="0.0 -0.03569035706597956 0.10303841126241545" rpy="0 0 0"/><axis xyz="0.0 1.0 0.0"/><limit lower="-2.7530862429467593" upper="2.7772746523482588" velocity="3.3257542774895894" effort="21.0"/></joint>
+  <link name="link2"><inertial><origin xyz="0.16776722002388694 0.0 0.0" rpy="0 0 0"/><mass value="0.9370215883531109"/><inertia ixx="0.00010549303923864825" ixy="0.0" ixz="0.0" iyy="0.008896579642459336" iyz="0.0" izz="0.008896579642459336"/></inertial><visual><origin xyz="0.16776722002388694 0.0 0.0"/><geometry><box size="0.04 0.04 0.04"/></geometry></visual></link>
+  <joint name="j3" type="revolute"><parent link="link2"/><child link="link3"/><origin xyz="0.3355344400477739 -0.012728965439779999 0.0" rpy="0 0 0"/><axis xyz="0.0 1.0 0.0"/><limit lower="-2.842271821289269" upper="2.954744806493446" velocity="4.734683181826043" effort="4.0"/></joint>
+  <link name="link3"><inertial><origin xyz="0.10964448429263436 0.0 0.0" rpy="0 0 0"/><mass value="0.677547557137189"/><inertia ixx="3.258167096706293e-05" ixy="0.0" ixz="0.0" iyy="0.002747720918222307" iyz="0.0" izz="0.002747720918222307"/></inertial><visual><origin xyz="0.10964448429263436 0.0 0.0"/><geometry><box size="0.04 0.04 0.04"/></geometry></visual></link>
+  <joint name="tip_joint" type="fixed"><parent link="link3"/><child link="tip"/><origin xyz="0.21928896858526872 0.0 0.0" rpy="0 0 0"/></joint>
+  <link name="tip"/>
+</robot>
