@@ -101,7 +101,7 @@ def _inertial(mass: float, com: np.ndarray, inertia: np.ndarray) -> str:
 
 
 def urdf(name: str, arm: dict, limits: list[tuple[float, float, float, float]]) -> str:
-    parts = [f'<?xml version="1.0"?>', f'<robot name="{name}">',
+    parts = ['<?xml version="1.0"?>', f'<robot name="{name}">',
              '  <link name="base">' + _inertial(2.0, np.zeros(3), np.eye(3) * 0.01)
              + '<visual><geometry><cylinder radius="0.06" length="0.05"/></geometry></visual></link>']
     for k, ((xyz, axis), link) in enumerate(zip(arm["joints"], arm["links"]), start=1):
