@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from fjr_symbolic.cli.common import parse_vector, require_planar
+from fjr_symbolic.cli.common import parse_vector
 from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write
@@ -23,8 +23,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("excitation", help="design an excitation trajectory for identification",
                        description="A finite Fourier series per joint (Swevers et al. 1997) whose coefficients are "
                                    "optimised (scipy SLSQP) for the condition number of the identification "
-                                   "regressor within joint-angle, velocity and torque limits, predicted on the "
-                                   "prior robot; writes the motor-position reference t, theta_ref_i.")
+                                   "regressor within joint-angle, velocity and torque limits (and a URDF's joint "
+                                   "limits), predicted on the prior robot; writes the motor-position reference t, "
+                                   "theta_ref_i.")
     p.add_argument("--robot", metavar="PRIOR", required=True, help="prior robot file (TOML)")
     p.add_argument("--duration", type=float, default=30.0, help="length of the experiment [s] (default 30)")
     p.add_argument("--out", metavar="FILE", required=True, help="reference CSV to write (t, theta_ref_i)")
@@ -43,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Design, print the predicted condition number and limits, write the reference."""
-    prior = require_planar(load_robot(args.robot), "excitation")
+    prior = load_robot(args.robot)
     for flag, value in (("--duration", args.duration), ("--dt", args.dt), ("--base-frequency", args.base_frequency)):
         if not (math.isfinite(value) and value > 0):
             raise FJRInputError(CLI, flag, f"must be a finite number > 0, got {value!r}")
@@ -67,9 +68,12 @@ def run(args: argparse.Namespace) -> int:
           f"{args.duration:g} s at dt = {args.dt:g} s -> {args.out}")
     print(f"predicted condition number of the base regressor: {design.condition:.4g} "
           f"(start {design.initial_condition:.4g}; {base.r} base parameters)")
+    b = design.bounds
+    assert b is not None  # design_excitation records its bounds
     for i in range(prior.n):
-        print(f"  joint {i + 1}: max |q| {design.max_q[i]:.3f} rad, max |dq| {design.max_dq[i]:.3f} rad/s, "
-              f"max |tau| {design.max_tau[i]:.3f} Nm (limit {prior.joints[i].drive.torque_limit:g})")
+        print(f"  joint {i + 1}: max |q| {design.max_q[i]:.3f} rad (within [{b.q_lower[i]:.3g}, {b.q_upper[i]:.3g}]), "
+              f"max |dq| {design.max_dq[i]:.3f} rad/s (<= {b.dq_max[i]:.3g}), max |tau| {design.max_tau[i]:.3f} Nm "
+              f"(<= {b.tau_max[i]:.3g})")
     return 0
 
 
@@ -89,7 +93,7 @@ def add_reference_args(p: argparse.ArgumentParser) -> None:
 
 def run_reference(args: argparse.Namespace) -> int:
     """``fjr simulate --reference``: rehearse the experiment and write its log."""
-    robot = require_planar(load_robot(args.robot), "simulate --reference")
+    robot = load_robot(args.robot)
     if not (math.isfinite(args.torque_noise) and args.torque_noise >= 0):
         raise FJRInputError(CLI, "--torque-noise", f"must be >= 0, got {args.torque_noise!r}")
     default = PDGains.default(robot)

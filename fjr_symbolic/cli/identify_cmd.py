@@ -5,14 +5,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import tomllib
+from pathlib import Path
 
-from fjr_symbolic.cli.common import require_planar, writable_output
+from fjr_symbolic.cli.common import writable_output
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write
-from fjr_symbolic.identify import Bound, IdentifyOptions, build_regressor, identify, parameter_names, read_log, validate
-from fjr_symbolic.identify.report import report_data, report_text, robot_toml, write_torque_plot
-from fjr_symbolic.robot import load_robot, parse_robot
+from fjr_symbolic.identify import Bound, IdentifyOptions, build_regressor, identify, read_log, validate
+from fjr_symbolic.identify.report import report_data, report_text, write_torque_plot
+from fjr_symbolic.identify.robot_file import check_files, identified_files
+from fjr_symbolic.robot import UrdfRobotDescription, load_robot
 
 CLI = "<command line>"
 
@@ -20,14 +21,18 @@ CLI = "<command line>"
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``identify`` subcommand."""
     p = sub.add_parser("identify", help="identify the arm's parameters from logged experiments",
-                       description="Estimates each link's mass, first moment and inertia, the stiffnesses, motor "
-                                   "inertias and frictions from logs (t, q_i, theta_i, [dq_i, dtheta_i,] tau_i) by "
-                                   "weighted least squares on the base parameters with physical consistency as "
-                                   "constraints (cvxpy); the prior supplies gravity, link lengths, torque limits "
-                                   "and sensors. Writes a validated robot file.")
+                       description="Estimates each link's inertial parameters (planar: mass, first moment, "
+                                   "inertia; URDF: mass, first moments, inertia tensor of each moving body), the "
+                                   "stiffnesses, motor inertias and frictions from logs (t, q_i, theta_i, [dq_i, "
+                                   "dtheta_i,] tau_i) by weighted least squares on the base parameters with "
+                                   "physical consistency as constraints (cvxpy); the prior supplies gravity, link "
+                                   "lengths or the URDF's geometry, torque limits and sensors. Writes a validated "
+                                   "robot file (and, for a URDF prior, a copy of its URDF with the identified "
+                                   "inertials beside it).")
     p.add_argument("--robot", metavar="PRIOR", required=True, help="prior robot file (TOML)")
     p.add_argument("--log", metavar="FILE", action="append", required=True, help="a fitting log (repeatable)")
-    p.add_argument("--out", metavar="FILE", required=True, help="identified robot file to write (TOML)")
+    p.add_argument("--out", metavar="FILE", required=True,
+                   help="identified robot file to write (TOML; a URDF prior also writes FILE's name with .urdf)")
     p.add_argument("--json", metavar="FILE", help="write the report as JSON")
     p.add_argument("--plot", metavar="FILE", help="plot measured vs predicted torques (PNG, PDF or SVG)")
     p.add_argument("--validate", metavar="FILE", action="append", default=[],
@@ -36,7 +41,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--max-condition", type=float, default=IdentifyOptions.max_condition,
                    help="largest accepted condition number of the normalised base regressor (default 50)")
     p.add_argument("--bound", metavar="NAME=LO:HI", action="append", default=[],
-                   help="extra bound on a lumped parameter, e.g. link_mass_2=0.5:1.5 (either side may be empty)")
+                   help="extra bound on a lumped parameter, e.g. link_mass_2=0.5:1.5 (either side may be empty; "
+                        "the names are in the report)")
     p.add_argument("--name", help="name of the identified robot (default: PRIOR's name + '-identified')")
     p.set_defaults(func=run)
 
@@ -56,37 +62,46 @@ def parse_bound(text: str) -> Bound:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Identify, print the report, write the robot file (and JSON, plot); nothing is written on an error."""
+    """Identify, print the report, write the robot file(s) (and JSON, plot); nothing is written on an error."""
     for path, flag in ((args.out, "--out"), (args.json, "--json"), (args.plot, "--plot")):
         writable_output(path, flag)
-    prior = require_planar(load_robot(args.robot), "identify")
+    prior = load_robot(args.robot)
     if args.cutoff is not None and not (math.isfinite(args.cutoff) and args.cutoff > 0):
         raise FJRInputError(CLI, "--cutoff", f"must be a finite number > 0 Hz, got {args.cutoff!r}")
     if not (math.isfinite(args.max_condition) and args.max_condition > 1):
         raise FJRInputError(CLI, "--max-condition", f"must be > 1, got {args.max_condition!r}")
     bounds = tuple(parse_bound(b) for b in args.bound)
-    for b in bounds:
-        if b.name not in parameter_names(prior.n):
-            raise FJRInputError(CLI, "--bound",
-                                f"unknown parameter {b.name!r} (one of {', '.join(parameter_names(prior.n))})")
-    options = IdentifyOptions(cutoff=args.cutoff, max_condition=args.max_condition, bounds=bounds, name=args.name)
     logs = [read_log(path, prior.n) for path in args.log]
     checks = [read_log(path, prior.n) for path in args.validate]
     reg = build_regressor(prior)
+    for b in bounds:
+        if b.name not in reg.names:
+            raise FJRInputError(CLI, "--bound", f"unknown parameter {b.name!r} (one of {', '.join(reg.names)})")
+    options = IdentifyOptions(cutoff=args.cutoff, max_condition=args.max_condition, bounds=bounds, name=args.name)
     result = identify(prior, logs, options, reg)
     validation = validate(result, checks, options, reg) if checks else ()
     text = report_text(result, validation)
     header = (f"identified by fjr identify from {', '.join(args.log)} with the prior {args.robot}\n"
               + "\n".join(text.splitlines()[:1]))
-    toml = robot_toml(result.robot, header)
-    # the file must reload to the same robot (validation, A1 included) before anything is written
-    parse_robot(tomllib.loads(toml), args.out)
-    atomic_write(args.out, toml, "--out")
+    files = identified_files(result, args.out, validation, args.robot, header)
+    prior_files = {Path(args.robot).resolve()}
+    if isinstance(prior, UrdfRobotDescription):
+        prior_files.add(Path(prior.urdf).resolve())
+    for path, _ in files:
+        writable_output(str(path), "--out")
+        if path.resolve() in prior_files:
+            raise FJRInputError(CLI, "--out", f"{path} is a file of the prior; write the identified robot elsewhere")
+    # the files must reload to the same robot (validation, A1 included) before anything is written
+    err = check_files(result, files)
+    if not err <= 1e-10:
+        raise RuntimeError(f"the written robot file reproduces the identified base parameters only to {err:.3g}")
+    for path, content in files:
+        atomic_write(path, content, "--out")
     if args.json:
         atomic_write(args.json, json.dumps(report_data(result, validation), indent=2) + "\n", "--json")
     if args.plot:
         write_torque_plot(list(result.fit_traces) + list(validation), args.plot,
                           ["fit"] * len(result.fit_traces) + ["validation"] * len(validation))
     print(text)
-    print(f"robot file written: {args.out}")
+    print("robot file written: " + ", ".join(str(path) for path, _ in reversed(files)))
     return 0

@@ -1,21 +1,31 @@
 """Base (identifiable) parameters of the regressor by QR with column pivoting (Gautier).
 
-For a planar chain some columns of the regressor Y of :mod:`fjr_symbolic.identify.regressor`
-are zero or linear combinations of others *for every motion* (e.g. the mass of link 1
-never enters (1); the mass of an outer link enters only through ``l_k`` times it, lumped
-with the first moments and inertias of the inner links).  These structural dependencies
-are found once from Y at seeded random states (not from the data):
+Some columns of the regressor Y (:mod:`fjr_symbolic.identify.parameters`) are zero or linear
+combinations of others *for every motion*: for a planar chain the mass of link 1 never
+enters (1), and the mass of an outer link enters only through ``l_k`` times it, lumped with the
+first moments and inertias of the inner links; for a spatial chain also e.g. every parameter
+of a link about a vertical first axis but its inertia about that axis.  These structural
+dependencies are found once from Y at 200 seeded random states (not from the data):
 
-* columns with a norm below ``zero_tol`` times the largest are *unidentifiable*;
-* the others are scaled to unit norm and orthogonalised one by one (Gram-Schmidt, i.e. the
-  QR factorisation ``Y P = Q R`` with the column order P fixed: every non-mass column in
-  the order of pi, then the link masses from the outermost in): a column whose residual is
-  below ``sqrt(rank_tol)`` is dependent, and the dependent columns satisfy exactly
-  ``Y_d = Y_b K_d`` (``K_d = R_11^{-1} R_12``, computed by least squares).
+* each column is scaled by its parameter's typical size (the regressor's ``scale``, from
+  the prior), so that it is the torque that parameter contributes [Nm];
+* a column whose norm is below ``rank_tol`` (1e-5) times the largest is *unidentifiable*;
+* the rest are factorised by QR with column pivoting, ``S P = Q R`` (LAPACK's ``geqp3``,
+  ``scipy.linalg.qr(pivoting=True)``), in two priority classes, so that the dependent columns
+  are the link masses where there is a choice and the base parameters the textbook ones
+  (``h_k + l_k sum_{j>k} m_j``, ...): first every non-mass column, then the masses (outermost
+  first) projected on the orthogonal complement of the columns already chosen.  A pivot
+  whose ``|R_ii|`` is below ``rank_tol`` times the largest column norm is dependent: it changes
+  the torques by less than 1e-5 of the largest parameter's contribution (exact dependencies
+  give 1e-16; a URDF that writes pi/2 as 1.57079 leaves the SO-100's shoulder offsets at
+  1e-7, the smallest real contribution there is 5e-3);
+* the dependent columns satisfy ``Y_d = Y_b K_d`` (least squares; exact for structural
+  dependencies), and a coefficient through which a dependent parameter at its typical size
+  moves the torques by less than the same threshold is set to 0.
 
 The base parameters are ``beta = pi_b + K_d pi_d = E pi`` and ``Y pi = Y_b beta`` for every
-pi: only beta can be estimated from data; each dependent pi_d is lumped into the
-independent parameters it has a nonzero coefficient for.
+pi (to ``neglected``, the largest contribution dropped): only beta can be estimated from data;
+each dependent pi_d is lumped into the independent parameters it has a nonzero coefficient for.
 """
 
 from __future__ import annotations
@@ -25,7 +35,11 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from fjr_symbolic.identify.regressor import Regressor, random_states
+from fjr_symbolic.identify.parameters import AnyRegressor
+from fjr_symbolic.identify.regressor import random_states
+
+RANK_TOL = 1e-5
+"""Contributions (relative to the largest column of the scaled regressor) treated as zero [-]."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -42,6 +56,8 @@ class BaseParameters:
     """Indices of the columns that are structurally zero (never identifiable)."""
     E: np.ndarray
     """(r, p) map from pi to beta (columns of ``zero`` are 0)."""
+    neglected: float = 0.0
+    """Largest torque contribution the reduction drops, relative to the largest column [-]."""
 
     @property
     def r(self) -> int:
@@ -73,43 +89,54 @@ class BaseParameters:
         return scipy.linalg.null_space(self.E)
 
 
-def base_parameters(reg: Regressor, samples: int = 200, seed: int = 0, zero_tol: float = 1e-10,
-                    rank_tol: float = 1e-8) -> BaseParameters:
+def _pivoted(S: np.ndarray, threshold: float) -> list[int]:
+    """Columns of ``S`` chosen by QR with column pivoting while ``|R_ii| > threshold`` (in pivot order)."""
+    if S.shape[1] == 0:
+        return []
+    _, R, P = scipy.linalg.qr(S, mode="economic", pivoting=True)
+    diag = np.abs(np.diag(R))
+    rank = int(np.count_nonzero(diag > threshold))
+    return [int(j) for j in P[:rank]]
+
+
+def base_parameters(reg: AnyRegressor, samples: int = 200, seed: int = 0, rank_tol: float = RANK_TOL
+                    ) -> BaseParameters:
     """The structural base parameters of ``reg`` (module docstring).
 
     Parameters
     ----------
-    reg : Regressor
+    reg : Regressor or UrdfRegressor
     samples, seed : int
         Seeded random states at which Y is evaluated (generic motion).
-    zero_tol, rank_tol : float
-        Relative thresholds for zero columns and for the numerical rank of the QR.
+    rank_tol : float
+        Relative threshold of the zero columns and of the pivots' ``|R_ii|`` (module docstring).
     """
     Y = reg.evaluate(*random_states(reg.n, samples, np.random.default_rng(seed))).reshape(-1, reg.p)
-    norms = np.linalg.norm(Y, axis=0)
-    zero = np.flatnonzero(norms <= zero_tol * norms.max())
-    live = np.flatnonzero(norms > zero_tol * norms.max())
-    Yn = Y / np.where(norms > 0, norms, 1.0)
-    # greedy rank-revealing pass in a fixed priority order (masses last, outer links first),
-    # so that the dependent columns are the link masses and the base parameters are the
-    # textbook ones (h_k + l_k sum_{j>k} m_j, Izz_k + l_k^2 sum_{j>k} m_j, ...)
-    masses = [j for j in live if reg.names[j].startswith("link_mass_")]
-    order = [j for j in live if j not in masses] + sorted(masses, reverse=True)
-    ind_list: list[int] = []
-    basis = np.zeros((Yn.shape[0], 0))
-    for j in order:
-        col = Yn[:, j]
-        resid = col - basis @ (basis.T @ col) if basis.shape[1] else col
-        if np.linalg.norm(resid) > rank_tol ** 0.5:
-            ind_list.append(int(j))
-            basis = np.column_stack([basis, resid / np.linalg.norm(resid)])
-    r = len(ind_list)
-    ind = np.sort(np.array(ind_list, dtype=int))
-    dep = np.array(sorted(set(live.tolist()) - set(ind_list)), dtype=int)
+    S = Y * reg.scale
+    norms = np.linalg.norm(S, axis=0)
+    threshold = rank_tol * float(norms.max())
+    zero = np.flatnonzero(norms <= threshold)
+    live = np.flatnonzero(norms > threshold)
+    masses = sorted((j for j in live if reg.names[j].startswith("link_mass_")), reverse=True)
+    primary = [int(j) for j in live if j not in masses]
+    chosen = [primary[j] for j in _pivoted(S[:, primary], threshold)]
+    Q = scipy.linalg.orth(S[:, chosen]) if chosen else np.zeros((S.shape[0], 0))
+    rest = S[:, masses] - Q @ (Q.T @ S[:, masses])
+    chosen += [int(masses[j]) for j in _pivoted(rest, threshold)]
+    ind = np.array(sorted(chosen), dtype=int)
+    dep = np.array(sorted(set(live.tolist()) - set(chosen)), dtype=int)
     Kd, *_ = np.linalg.lstsq(Y[:, ind], Y[:, dep], rcond=None)
-    Kd[np.abs(Kd) < 1e-9 * max(1.0, np.abs(Kd).max())] = 0.0
+    # a coefficient through which the dependent parameter, at its typical size, moves the torques
+    # (through that base parameter's column) by less than the threshold is rounding, or the
+    # least-squares noise of a near-dependency: zero
+    through = np.abs(Kd) * reg.scale[dep][None, :] / reg.scale[ind][:, None] * norms[ind][:, None]
+    Kd[through <= threshold] = 0.0
+    dropped = np.linalg.norm(S[:, dep] - (Y[:, ind] @ Kd) * reg.scale[dep], axis=0) if dep.size else np.zeros(0)
+    neglected = float(max(np.max(norms[zero], initial=0.0), np.max(dropped, initial=0.0)) / norms.max())
+    r = ind.size
     E = np.zeros((r, reg.p))
     E[np.arange(r), ind] = 1.0
     E[:, dep] = Kd
     return BaseParameters(names=reg.names, independent=tuple(int(i) for i in ind),
-                          dependent=tuple(int(i) for i in dep), zero=tuple(int(i) for i in zero), E=E)
+                          dependent=tuple(int(i) for i in dep), zero=tuple(int(i) for i in zero), E=E,
+                          neglected=neglected)

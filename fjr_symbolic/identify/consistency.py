@@ -1,7 +1,7 @@
 """Physical consistency as convex constraints, and the constrained weighted least squares (cvxpy).
 
-For a link moving in the plane with its centre of mass on the link axis, the inertial
-parameters (m, h = m lc, Izz = I_c + m lc^2) are those of a real body iff ``m > 0`` and
+Planar chain.  For a link moving in the plane with its centre of mass on the link axis, the
+inertial parameters (m, h = m lc, Izz = I_c + m lc^2) are those of a real body iff ``m > 0`` and
 ``I_c = Izz - h^2 / m >= 0``; with the robot file's strict inequalities (``I_c >= delta``)
 this is the linear matrix inequality
 
@@ -18,6 +18,26 @@ is the largest of the spectral norms of ``sum_k s_k c_k u_k u_k^T`` over the ``2
 vertices (:mod:`fjr_symbolic.robot`), each affine in (m, h), so ``min_i K_i > zeta_2`` is
 ``-(t - delta_A1) I <= A_s <= (t - delta_A1) I`` for every vertex with ``t <= K_i``.
 
+URDF chain.  Each body's ten parameters (m, h = m c, I about the joint's origin) are those of a
+real body (positive mass, inertia about the centre of mass positive definite and obeying the
+triangle inequalities) iff its pseudo-inertia is positive definite (Wensing, Kim, Slotine 2017):
+
+.. math::
+
+    \\mathcal{J} = \\begin{pmatrix} \\tfrac12 \\mathrm{tr}(I)\\,\\mathbf 1 - I & h \\\\ h^T & m \\end{pmatrix}
+    \\succeq \\delta\\,\\mathrm{diag}(s_I, s_I, s_I, s_m),
+
+a 4 x 4 LMI affine in the parameters (delta = :data:`MARGIN`, s the parameter scales).  A1 is
+convex as well, with the model's own bound (:func:`fjr_symbolic.model.trig_bound`): the
+coefficients of U_g as a trigonometric polynomial are linear in pi, ``d = D pi``
+(:meth:`~fjr_symbolic.identify.urdf_regressor.UrdfRegressor.potential_coefficients`), the bound is
+``lambda_max(B)`` with ``B = sum_a |d_a| |a| |a|^T`` (entrywise non-negative), and lambda_max is
+convex and increasing in the entries of a non-negative symmetric matrix; so ``s_a >= |d_a|``
+(second-order cones), ``(t - delta_A1) 1 - sum_a s_a |a| |a|^T >= 0`` and ``t <= K_i`` is exactly
+``min K > zeta_2`` (the model's rounding pad, 1e-12 of sum |d_a|, is inside the margin).  For
+more than :data:`A1_FIT_MAX_JOINTS` joints (3^n cones) A1 is left to the check of the
+identified robot (:func:`fjr_symbolic.model.build_model` refuses it, naming the softest joint).
+
 The solver is Clarabel (an interior-point conic solver shipped with cvxpy; SCS as a
 fallback if Clarabel fails).
 """
@@ -31,14 +51,18 @@ import cvxpy as cp
 import numpy as np
 
 from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.identify.parameters import AnyRegressor
 from fjr_symbolic.identify.regressor import KINDS
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.identify.urdf_regressor import URDF_KINDS, UrdfRegressor, body_columns
+from fjr_symbolic.robot import Robot, RobotDescription
 
 SOLVERS = ("CLARABEL", "SCS")
 """cvxpy solvers tried in order."""
 
 MARGIN = 1e-6
 """Strictness margins delta, relative to the scale of each parameter [-]."""
+A1_FIT_MAX_JOINTS = 7
+"""Largest URDF chain whose A1 bound (3^n cones) is a constraint of the fit."""
 
 
 @dataclass(frozen=True)
@@ -56,9 +80,9 @@ class Bound:
         return f"{self.name} in [{self.lower:g}, {self.upper:g}]"
 
 
-def _constraints(pi: cp.Expression, prior: RobotDescription, scale: np.ndarray, margin: float,
-                 bounds: tuple[Bound, ...], names: tuple[str, ...]) -> list[tuple[str, list]]:
-    """The constraint groups (label, constraints) on the lumped vector ``pi``."""
+def _planar_constraints(pi: cp.Expression, prior: RobotDescription, scale: np.ndarray, margin: float,
+                        names: tuple[str, ...]) -> list[tuple[str, list]]:
+    """The constraint groups (label, constraints) of a planar chain on the lumped vector ``pi``."""
     n = prior.n
     idx = {k: [KINDS.index(k) * n + i for i in range(n)] for k in KINDS}
     groups: list[tuple[str, list]] = []
@@ -70,12 +94,7 @@ def _constraints(pi: cp.Expression, prior: RobotDescription, scale: np.ndarray, 
         groups.append((f"link {i + 1}: inertia about the centre of mass > 0 (LMI)",
                        [cp.bmat([[izz - di, h], [h, m]]) >> 0]))
         groups.append((f"link {i + 1}: centre of mass on the link segment [0, {ll:g} m]", [h >= 0, h <= m * ll]))
-        for kind in ("stiffness", "motor_inertia"):
-            j = idx[kind][i]
-            groups.append((f"{names[j]} > 0", [pi[j] >= margin * scale[j]]))
-        for kind in ("motor_viscous", "motor_coulomb", "link_viscous", "link_coulomb"):
-            j = idx[kind][i]
-            groups.append((f"{names[j]} >= 0", [pi[j] >= 0]))
+    groups += _drive_constraints(pi, n, KINDS, scale, margin, names)
     # A1 (7): zeta_2 < min K
     t = cp.Variable()
     mass = [pi[j] for j in idx["link_mass"]]
@@ -89,6 +108,69 @@ def _constraints(pi: cp.Expression, prior: RobotDescription, scale: np.ndarray, 
         band = (t - margin * kscale) * np.eye(n)
         a1 += [band - A >> 0, band + A >> 0]
     groups.append(("assumption A1 (7): min K_i > max_q ||J_g(q)||", a1))
+    return groups
+
+
+def _drive_constraints(pi: cp.Expression, n: int, kinds: tuple[str, ...], scale: np.ndarray, margin: float,
+                       names: tuple[str, ...]) -> list[tuple[str, list]]:
+    """K > 0, J > 0 (strictly, by ``margin`` of their scale) and every friction >= 0."""
+    groups: list[tuple[str, list]] = []
+    for i in range(n):
+        for kind in ("stiffness", "motor_inertia"):
+            j = kinds.index(kind) * n + i
+            groups.append((f"{names[j]} > 0", [pi[j] >= margin * scale[j]]))
+        for kind in ("motor_viscous", "motor_coulomb", "link_viscous", "link_coulomb"):
+            j = kinds.index(kind) * n + i
+            groups.append((f"{names[j]} >= 0", [pi[j] >= 0]))
+    return groups
+
+
+def pseudo_inertia(params: cp.Expression | np.ndarray) -> cp.Expression:
+    """The 4 x 4 pseudo-inertia of a body from its ten parameters (m, h, I about the frame origin; Pinocchio's
+    order ``m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz``): ``[[tr(I)/2 1 - I, h], [h^T, m]]``."""
+    m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = (params[k] for k in range(10))
+    half = (ixx + iyy + izz) / 2
+    return cp.bmat([[half - ixx, -ixy, -ixz, hx], [-ixy, half - iyy, -iyz, hy], [-ixz, -iyz, half - izz, hz],
+                    [hx, hy, hz, m]])
+
+
+def _urdf_constraints(pi: cp.Expression, reg: UrdfRegressor, margin: float) -> list[tuple[str, list]]:
+    """The constraint groups of a URDF chain (module docstring)."""
+    n, scale, names = reg.n, reg.scale, reg.names
+    groups: list[tuple[str, list]] = []
+    for k in range(n):
+        cols = body_columns(n, k)
+        s_m, s_i = scale[cols[0]], scale[cols[4]]
+        floor = margin * np.diag([s_i, s_i, s_i, s_m])
+        groups.append((f"body of joint {k + 1} ({reg.robot.joint_names[k]}): pseudo-inertia positive definite "
+                       "(LMI)", [pseudo_inertia(pi[cols]) - floor >> 0]))
+    groups += _drive_constraints(pi, n, URDF_KINDS, scale, margin, names)
+    if n <= A1_FIT_MAX_JOINTS:
+        D, A = reg.potential_coefficients()
+        live = np.flatnonzero(np.abs(A).sum(axis=0) > 0)          # the constant term has no curvature
+        D, absA = D[live], np.abs(A[:, live])
+        s_a = cp.Variable(live.size)
+        t = cp.Variable()
+        outer = np.einsum("ia,ja->aij", absA, absA).reshape(live.size, n * n)
+        B = cp.reshape(outer.T @ s_a, (n, n), order="C")
+        kscale = float(np.max(scale[URDF_KINDS.index("stiffness") * n:(URDF_KINDS.index("stiffness") + 1) * n]))
+        a1 = [cp.norm(cp.vstack([D.real @ pi, D.imag @ pi]), 2, axis=0) <= s_a,
+              (t - margin * kscale) * np.eye(n) - (B + B.T) / 2 >> 0]
+        a1 += [t <= pi[URDF_KINDS.index("stiffness") * n + i] for i in range(n)]
+        groups.append(("assumption A1 (7): min K_i above the trigonometric bound on max_q ||J_g(q)||", a1))
+    return groups
+
+
+def _constraints(pi: cp.Expression, prior: Robot, reg: AnyRegressor, margin: float,
+                 bounds: tuple[Bound, ...]) -> list[tuple[str, list]]:
+    """The constraint groups (label, constraints) on the lumped vector ``pi``: physical consistency
+    of the prior's kind, then the user bounds."""
+    names = reg.names
+    if isinstance(reg, UrdfRegressor):
+        groups = _urdf_constraints(pi, reg, margin)
+    else:
+        assert isinstance(prior, RobotDescription)  # a planar regressor is built from a planar prior
+        groups = _planar_constraints(pi, prior, reg.scale, margin, names)
     for b in bounds:
         j = names.index(b.name)
         cons = []
@@ -113,8 +195,8 @@ def _solve(problem: cp.Problem) -> str:
     return status
 
 
-def constrained_fit(R: np.ndarray, beta_ls: np.ndarray, E: np.ndarray, prior: RobotDescription, scale: np.ndarray,
-                    names: tuple[str, ...], bounds: tuple[Bound, ...] = (), source: str = "<api>") -> np.ndarray:
+def constrained_fit(R: np.ndarray, beta_ls: np.ndarray, E: np.ndarray, prior: Robot, reg: AnyRegressor,
+                    bounds: tuple[Bound, ...] = (), source: str = "<api>") -> np.ndarray:
     """Lumped pi minimising ``||R (E pi - beta_ls)||^2`` under the consistency constraints (module docstring).
 
     ``R`` (r x r) is the triangular factor of the weighted base regressor and ``beta_ls`` its
@@ -127,35 +209,35 @@ def constrained_fit(R: np.ndarray, beta_ls: np.ndarray, E: np.ndarray, prior: Ro
     FJRInputError
         If the constraint set is infeasible, naming the bound whose removal makes it feasible.
     """
-    x = cp.Variable(len(names))
+    scale = reg.scale
+    x = cp.Variable(reg.p)
     pi = cp.multiply(scale, x)
-    groups = _constraints(pi, prior, scale, MARGIN, bounds, names)
+    groups = _constraints(pi, prior, reg, MARGIN, bounds)
     objective = cp.Minimize(cp.sum_squares((R @ E) @ pi - R @ beta_ls))
     problem = cp.Problem(objective, [con for _, group in groups for con in group])
     status = _solve(problem)
     if status == cp.INFEASIBLE:
-        raise FJRInputError(source, _infeasible_bound(prior, scale, names, bounds), "the physical-consistency "
+        raise FJRInputError(source, _infeasible_bound(prior, reg, bounds), "the physical-consistency "
                             "constraints are infeasible; relax or remove this bound")
     if x.value is None:
         raise FJRInputError(source, "<solver>", f"cvxpy ({'/'.join(SOLVERS)}) failed: status {status}")
     return scale * np.asarray(x.value).ravel()
 
 
-def _infeasible_bound(prior: RobotDescription, scale: np.ndarray, names: tuple[str, ...],
-                      bounds: tuple[Bound, ...]) -> str:
+def _infeasible_bound(prior: Robot, reg: AnyRegressor, bounds: tuple[Bound, ...]) -> str:
     """The first user bound whose removal restores feasibility (or every constraint's label)."""
     for k, b in enumerate(bounds):
-        x = cp.Variable(len(names))
+        x = cp.Variable(reg.p)
         rest = bounds[:k] + bounds[k + 1:]
-        groups = _constraints(cp.multiply(scale, x), prior, scale, MARGIN, rest, names)
+        groups = _constraints(cp.multiply(reg.scale, x), prior, reg, MARGIN, rest)
         prob = cp.Problem(cp.Minimize(0), [con for _, g in groups for con in g])
         if _solve(prob) in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
             return f"bound {b}"
     return "bounds " + "; ".join(str(b) for b in bounds) if bounds else "<constraints>"
 
 
-def nearest_in_null_space(pi_fit: np.ndarray, null: np.ndarray, target: np.ndarray, prior: RobotDescription,
-                          scale: np.ndarray, names: tuple[str, ...], bounds: tuple[Bound, ...] = ()) -> np.ndarray:
+def nearest_in_null_space(pi_fit: np.ndarray, null: np.ndarray, target: np.ndarray, prior: Robot,
+                          reg: AnyRegressor, bounds: tuple[Bound, ...] = ()) -> np.ndarray:
     """``pi_fit + N z`` closest (scaled) to ``target`` under the constraints.
 
     Moving along the null space N of the base map leaves the base parameters exactly as they
@@ -166,8 +248,8 @@ def nearest_in_null_space(pi_fit: np.ndarray, null: np.ndarray, target: np.ndarr
         return pi_fit.copy()
     z = cp.Variable(null.shape[1])
     pi = pi_fit + null @ z
-    groups = _constraints(pi, prior, scale, MARGIN / 2, bounds, names)
-    problem = cp.Problem(cp.Minimize(cp.sum_squares(cp.multiply(1 / scale, pi - target))),
+    groups = _constraints(pi, prior, reg, MARGIN / 2, bounds)
+    problem = cp.Problem(cp.Minimize(cp.sum_squares(cp.multiply(1 / reg.scale, pi - target))),
                          [con for _, g in groups for con in g])
     _solve(problem)
     if z.value is None:

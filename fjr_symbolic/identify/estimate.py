@@ -4,13 +4,14 @@
 
     logs --read_log--> ExperimentLog --estimate_derivatives--> Derivatives (zero-phase filter)
                                                                |
-    prior --build_regressor--> Regressor (CasADi, model (1))   |
+    prior --build_regressor--> Regressor (planar: CasADi, model (1);   |
+              |                URDF: Pinocchio + the model's drives)  |
               |                                                v
               +--base_parameters--> BaseParameters ----> stacked Y_b beta = (0 | tau)
                                                                |
                      checks (samples, excitation) <------------+
                      OLS -> per-equation noise -> weighted LS (beta_hat, standard errors)
-                     constrained weighted LS (cvxpy, consistency.py) -> pi -> RobotDescription
+                     constrained weighted LS (cvxpy, consistency.py) -> pi -> Robot (planar or URDF)
 
 Weights.  The 2 n equations have different noise (the link rows carry the errors of the
 estimated accelerations, the motor rows the torque noise): an ordinary LS fit gives each
@@ -46,8 +47,9 @@ from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.identify.base import BaseParameters, base_parameters
 from fjr_symbolic.identify.consistency import Bound, constrained_fit, nearest_in_null_space
 from fjr_symbolic.identify.log import Derivatives, ExperimentLog, estimate_derivatives
-from fjr_symbolic.identify.regressor import Regressor, build_regressor, lumped_parameters, robot_from_lumped
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.identify.parameters import AnyRegressor, build_regressor, lumped_parameters, robot_from_lumped
+from fjr_symbolic.model import build_model
+from fjr_symbolic.robot import Robot, UrdfRobotDescription
 
 
 @dataclass(frozen=True)
@@ -91,27 +93,35 @@ class Stacked:
 
 
 def condition_number(Y: np.ndarray) -> float:
-    """Condition number of ``Y`` (rows x columns) with its columns scaled to unit norm (inf if a column is 0)."""
+    """Condition number of ``Y`` (rows x columns) with its columns scaled to unit norm (inf if a column is 0).
+
+    Computed as ``sqrt(lambda_max / lambda_min)`` of the Gram matrix ``Yn^T Yn`` formed by ``einsum``
+    (no multithreaded BLAS: on a loaded 2-core machine OpenBLAS's threads made the SVD of a
+    1200 x 33 block 50 times slower, 0.1 s, and the excitation design makes hundreds of them);
+    accurate while the condition number is far below 1e8.
+    """
     Y = np.asarray(Y, dtype=float).reshape(-1, np.asarray(Y).shape[-1])
-    norms = np.linalg.norm(Y, axis=0)
+    norms = np.sqrt(np.einsum("ki,ki->i", Y, Y))
     if np.any(norms <= 1e-12 * max(norms.max(), 1e-300)):
         return math.inf
-    s = np.linalg.svd(Y / norms, compute_uv=False)
-    return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
+    Yn = Y / norms
+    ev = np.linalg.eigvalsh(np.einsum("ki,kj->ij", Yn, Yn))
+    return float(math.sqrt(ev[-1] / ev[0])) if ev[0] > 1e-16 * ev[-1] else math.inf
 
 
-def filtered_regressor(reg: Regressor, d: Derivatives) -> np.ndarray:
-    """Y on a log's filtered motion at its kept samples, (N, 2 n, p); the Coulomb columns are
+def filtered_regressor(reg: AnyRegressor, d: Derivatives) -> np.ndarray:
+    """Y on a log's motion at its kept samples, (N, 2 n, p): computed from the wide-band signals and
     filtered like the torque (parallel filtering, :mod:`fjr_symbolic.identify.log`)."""
-    Y = reg.evaluate(*d.states())
-    q, _, ddq, th, _, ddth = d.states()
-    Yc = reg.evaluate(q, d.dq_wide, ddq, th, d.dtheta_wide, ddth, coulomb_only=True)
-    for k, j in enumerate(reg.coulomb):
-        Y[:, :, j] = d.lowpass(Yc[:, :, k].T).T
-    return Y[d.keep]
+    Y = reg.evaluate(*d.wide)
+    N, rows, p = Y.shape
+    out = np.zeros((len(range(N)[d.keep]), rows, p))
+    live = np.flatnonzero(np.any(Y != 0, axis=(0, 1)))  # structurally zero columns stay zero
+    for block in np.array_split(live, max(1, live.size // 8)):  # a few columns at a time: bounded memory
+        out[:, :, block] = np.moveaxis(d.lowpass(np.moveaxis(Y[:, :, block], 0, -1)), -1, 0)[d.keep]
+    return out
 
 
-def stack(reg: Regressor, derivatives: Sequence[Derivatives]) -> Stacked:
+def stack(reg: AnyRegressor, derivatives: Sequence[Derivatives]) -> Stacked:
     """Evaluate the regressor on each log's filtered signals and stack them."""
     Ys, bs, taus, spans = [], [], [], []
     row, ratios = 0, []
@@ -169,6 +179,10 @@ class TorqueTrace:
     describes (a position loop's chatter on quantised encoders lies above it)."""
     predicted: np.ndarray
     """Torque the identified model predicts on the log's filtered motion (n, N) [Nm]."""
+    sha256: str = ""
+    """SHA-256 of the log file's bytes (:attr:`~fjr_symbolic.identify.log.ExperimentLog.sha256`)."""
+    cutoff: float = math.nan
+    """Cut-off of the log's derivative filter [Hz]."""
 
     @property
     def nrmse(self) -> np.ndarray:
@@ -180,10 +194,11 @@ class TorqueTrace:
 class Identification:
     """The result of :func:`identify`."""
 
-    prior: RobotDescription
+    prior: Robot
     """The prior (measured fields)."""
-    robot: RobotDescription
-    """The identified, validated robot description."""
+    robot: Robot
+    """The identified, validated robot description (a URDF robot holds its identified URDF in
+    ``urdf_text`` until :mod:`fjr_symbolic.identify.robot_file` writes it)."""
     base: BaseParameters
     """The structural base parameters."""
     pi: np.ndarray
@@ -220,7 +235,7 @@ class Identification:
         return out
 
 
-def torque_prediction(reg: Regressor, pi: np.ndarray, d: Derivatives) -> np.ndarray:
+def torque_prediction(reg: AnyRegressor, pi: np.ndarray, d: Derivatives) -> np.ndarray:
     """Motor torque the model with ``pi`` predicts on a log's filtered motion at the kept samples, (n, N) [Nm]."""
     Y = filtered_regressor(reg, d)
     return (Y[:, reg.n:] @ pi).T
@@ -231,15 +246,17 @@ def nrmse(measured: np.ndarray, predicted: np.ndarray) -> np.ndarray:
     return np.sqrt(np.mean((measured - predicted) ** 2, axis=1) / np.mean(measured ** 2, axis=1))
 
 
-def identify(prior: RobotDescription, logs: Sequence[ExperimentLog], options: IdentifyOptions = IdentifyOptions(),
-             regressor: Regressor | None = None) -> Identification:
+def identify(prior: Robot, logs: Sequence[ExperimentLog], options: IdentifyOptions = IdentifyOptions(),
+             regressor: AnyRegressor | None = None) -> Identification:
     """Identify the robot of ``prior`` from logged experiments (module docstring).
 
     Raises
     ------
     FJRInputError
         A log whose joint count disagrees, fewer samples than parameters, too little
-        excitation (naming the parameters), an infeasible bound (naming it).
+        excitation (naming the parameters), an infeasible bound (naming it), an identified
+        URDF arm that fails A1 (more than :data:`~fjr_symbolic.identify.consistency.A1_FIT_MAX_JOINTS`
+        joints, where A1 is not a constraint of the fit).
     """
     if not logs:
         raise FJRInputError("<api>", "logs", "at least one log is needed")
@@ -281,14 +298,16 @@ def identify(prior: RobotDescription, logs: Sequence[ExperimentLog], options: Id
     beta_se = np.sqrt(s2 * data.bandwidth_ratio * np.sum(Rinv ** 2, axis=1))
     # constrained fit over the lumped parameters, then the unidentifiable directions nearest the prior
     pi_prior = lumped_parameters(prior)
-    scale = np.maximum(np.abs(pi_prior), 1e-3 * np.max(np.abs(pi_prior)))
     R_se = R / math.sqrt(s2) if s2 > 0 else R  # cost in units of the standard errors
-    pi_fit = constrained_fit(R_se, beta_wls, base.E, prior, scale, reg.names, options.bounds, sources)
-    pi = nearest_in_null_space(pi_fit, base.null_space(), pi_prior, prior, scale, reg.names, options.bounds)
+    pi_fit = constrained_fit(R_se, beta_wls, base.E, prior, reg, options.bounds, sources)
+    pi = nearest_in_null_space(pi_fit, base.null_space(), pi_prior, prior, reg, options.bounds)
     robot = robot_from_lumped(prior, pi, options.name or f"{prior.name}-identified", source="<identified>")
+    if isinstance(robot, UrdfRobotDescription):
+        build_model(robot)  # M(q) positive definite, A1 against the trigonometric bound of the identified chain
     pi_written = lumped_parameters(robot)
-    traces = tuple(TorqueTrace(d.source, d.t[d.keep], d.tau[:, d.keep], (data.Y[a:b, prior.n:] @ pi_written).T)
-                   for d, (_, a, b) in zip(derivs, data.spans))
+    traces = tuple(TorqueTrace(d.source, d.t[d.keep], d.tau[:, d.keep], (data.Y[a:b, prior.n:] @ pi_written).T,
+                               log.sha256, d.cutoff)
+                   for log, d, (_, a, b) in zip(logs, derivs, data.spans))
     return Identification(prior=prior, robot=robot, base=base, pi=pi_written, beta=base.beta(pi_written),
                           beta_wls=beta_wls, beta_se=beta_se, condition=cond, sigma=sigma,
                           cutoffs=tuple((d.source, d.cutoff, d.chosen_from_log) for d in derivs),
@@ -296,7 +315,7 @@ def identify(prior: RobotDescription, logs: Sequence[ExperimentLog], options: Id
 
 
 def validate(result: Identification, logs: Sequence[ExperimentLog], options: IdentifyOptions = IdentifyOptions(),
-             regressor: Regressor | None = None) -> tuple[TorqueTrace, ...]:
+             regressor: AnyRegressor | None = None) -> tuple[TorqueTrace, ...]:
     """Measured and predicted torques of the identified robot on other logs (``.nrmse`` per joint)."""
     reg = regressor or build_regressor(result.prior)
     out = []
@@ -305,5 +324,6 @@ def validate(result: Identification, logs: Sequence[ExperimentLog], options: Ide
             raise FJRInputError(log.source, f"q_{log.n}",
                                 f"the log has {log.n} joints, the prior robot {result.prior.n}")
         d = estimate_derivatives(log, options.cutoff, options.snr_db)
-        out.append(TorqueTrace(log.source, d.t[d.keep], d.tau[:, d.keep], torque_prediction(reg, result.pi, d)))
+        out.append(TorqueTrace(log.source, d.t[d.keep], d.tau[:, d.keep], torque_prediction(reg, result.pi, d),
+                               log.sha256, d.cutoff))
     return tuple(out)

@@ -17,7 +17,9 @@ parameters), so ``theta = q + tau_c / K`` and ``tau_m = J theta'' + tau_fm + tau
 coefficients minimise ``log cond`` of the column-normalised base regressor
 (:func:`fjr_symbolic.identify.estimate.condition_number`) over one period, subject to
 ``|q| <= q_max``, ``|dq| <= dq_max`` and ``|tau_m| <= torque_fraction * torque_limit``
-(scipy SLSQP, seeded random start).  The reference written for the position loop is
+(scipy SLSQP, seeded random start); for a URDF chain also within each joint's URDF
+``<limit>``: ``lower <= q <= upper``, ``|dq| <= velocity``, ``|tau_m| <= torque_fraction * effort``
+(:func:`excitation_bounds`).  The reference written for the position loop is
 ``theta_ref = theta``.
 """
 
@@ -33,8 +35,8 @@ import scipy.optimize
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.identify.base import BaseParameters
 from fjr_symbolic.identify.estimate import condition_number
-from fjr_symbolic.identify.regressor import Regressor, lumped_parameters
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.identify.parameters import AnyRegressor, lumped_parameters
+from fjr_symbolic.robot import Robot, UrdfRobotDescription, chain_joint_limits
 
 
 @dataclass(frozen=True)
@@ -55,6 +57,43 @@ class ExcitationLimits:
                 raise FJRInputError("<api>", name, f"must be a finite number > 0, got {v!r}")
         if self.torque_fraction > 1:
             raise FJRInputError("<api>", "torque_fraction", f"must be <= 1, got {self.torque_fraction}")
+
+
+@dataclass(frozen=True, eq=False)
+class ExcitationBounds:
+    """The per-joint bounds a designed motion respects (:func:`excitation_bounds`)."""
+
+    q_lower: np.ndarray
+    """Lowest q_i [rad] (< 0)."""
+    q_upper: np.ndarray
+    """Highest q_i [rad] (> 0)."""
+    dq_max: np.ndarray
+    """Largest |dq_i| [rad/s]."""
+    tau_max: np.ndarray
+    """Largest predicted |tau_m,i| [Nm] (inf: unbounded)."""
+
+
+def excitation_bounds(prior: Robot, limits: ExcitationLimits = ExcitationLimits()) -> ExcitationBounds:
+    """The bounds of the design: ``limits`` and the robot file's torque limits, within a URDF's joint limits.
+
+    Raises
+    ------
+    FJRInputError
+        If q = 0 (where every period starts and ends) is outside a joint's URDF limits.
+    """
+    n = prior.n
+    lo, hi = np.full(n, -limits.q_max), np.full(n, limits.q_max)
+    dq = np.full(n, limits.dq_max)
+    tau = limits.torque_fraction * prior.vector("torque_limit")
+    if isinstance(prior, UrdfRobotDescription):
+        for i, (name, lim) in enumerate(zip(prior.joint_names, chain_joint_limits(prior))):
+            if not lim.lower < 0 < lim.upper:
+                raise FJRInputError(prior.source, f"joint[{i + 1}].name", f"URDF joint {name!r}: the excitation "
+                                    f"starts and ends at q = 0, outside its limits [{lim.lower:g}, {lim.upper:g}] rad")
+            lo[i], hi[i] = max(lo[i], lim.lower), min(hi[i], lim.upper)
+            dq[i] = min(dq[i], lim.velocity)
+            tau[i] = min(tau[i], limits.torque_fraction * lim.effort)
+    return ExcitationBounds(lo, hi, dq, tau)
 
 
 @dataclass(frozen=True, eq=False)
@@ -112,16 +151,19 @@ class ExcitationDesign:
     """Predicted max |dq_i| [rad/s]."""
     max_tau: np.ndarray
     """Predicted max |tau_m,i| [Nm]."""
+    bounds: ExcitationBounds | None = None
+    """The bounds the design respected."""
 
 
-def predict(series: FourierExcitation, reg: Regressor, prior: RobotDescription, t: np.ndarray
-            ) -> tuple[np.ndarray, ...]:
+def predict(series: FourierExcitation, reg: AnyRegressor, prior: Robot, t: np.ndarray,
+            pi: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
     """Predicted q, dq, ddq, theta, dtheta, ddtheta, tau_m (each (n, T)) and Y on the prior (module docstring).
 
-    ``theta''`` is the second central difference of theta on the grid ``t`` (evenly spaced).
+    ``theta''`` is the second central difference of theta on the grid ``t`` (evenly spaced); ``pi`` is the
+    prior's lumped vector (computed when not given).
     """
     n = prior.n
-    pi = lumped_parameters(prior)
+    pi = lumped_parameters(prior) if pi is None else pi
     q, dq, ddq = series.evaluate(t)
     zero = np.zeros_like(q)
     Y = reg.evaluate(q, dq, ddq, q, zero, zero)  # theta = q: the spring term vanishes
@@ -135,7 +177,7 @@ def predict(series: FourierExcitation, reg: Regressor, prior: RobotDescription, 
     return q, dq, ddq, theta, dtheta, ddtheta, tau.T, Ym
 
 
-def reference(series: FourierExcitation, reg: Regressor, prior: RobotDescription, duration: float,
+def reference(series: FourierExcitation, reg: AnyRegressor, prior: Robot, duration: float,
               dt: float) -> tuple[np.ndarray, np.ndarray]:
     """The motor-position reference ``(t, theta_ref)`` on the control grid, shape (T,), (n, T)."""
     ticks = round(duration / dt) + 1
@@ -144,7 +186,7 @@ def reference(series: FourierExcitation, reg: Regressor, prior: RobotDescription
     return t, theta
 
 
-def design_excitation(prior: RobotDescription, reg: Regressor, base: BaseParameters, *,
+def design_excitation(prior: Robot, reg: AnyRegressor, base: BaseParameters, *,
                       base_frequency: float = 0.1, harmonics: int = 5,
                       limits: ExcitationLimits = ExcitationLimits(), samples_per_period: int = 200,
                       max_iter: int = 60, seed: int = 0) -> ExcitationDesign:
@@ -152,8 +194,8 @@ def design_excitation(prior: RobotDescription, reg: Regressor, base: BaseParamet
 
     Parameters
     ----------
-    prior : RobotDescription
-        The prior (torque limits; its other values predict theta and tau_m).
+    prior : RobotDescription or UrdfRobotDescription
+        The prior (torque and joint limits; its other values predict theta and tau_m).
     reg, base
         The regressor and its structural base parameters.
     base_frequency : float
@@ -173,11 +215,14 @@ def design_excitation(prior: RobotDescription, reg: Regressor, base: BaseParamet
         raise FJRInputError("<api>", "base_frequency", f"must be > 0 Hz, got {base_frequency!r}")
     n = prior.n
     t = np.arange(samples_per_period) / (samples_per_period * base_frequency)
-    tau_max = limits.torque_fraction * prior.vector("torque_limit")
+    bounds = excitation_bounds(prior, limits)
+    tau_max = bounds.tau_max
     cols = list(base.independent)
 
+    pi = lumped_parameters(prior)
+
     def parts(x: np.ndarray) -> tuple[np.ndarray, ...]:
-        return predict(FourierExcitation.from_free(base_frequency, x, n, harmonics), reg, prior, t)
+        return predict(FourierExcitation.from_free(base_frequency, x, n, harmonics), reg, prior, t, pi)
 
     cache: dict[bytes, tuple[float, np.ndarray]] = {}
     best: dict[str, Any] = {"f": math.inf, "x": None}
@@ -189,8 +234,9 @@ def design_excitation(prior: RobotDescription, reg: Regressor, base: BaseParamet
             cond = condition_number(Y.reshape(-1, reg.p)[:, cols])
             finite_tau = np.where(np.isfinite(tau_max[:, None]), tau_max[:, None], np.inf)
             slack = np.concatenate([
-                1 - np.max(np.abs(q), axis=1) / limits.q_max,
-                1 - np.max(np.abs(dq), axis=1) / limits.dq_max,
+                1 - np.max(q, axis=1) / bounds.q_upper,
+                1 - np.max(-q, axis=1) / -bounds.q_lower,
+                1 - np.max(np.abs(dq), axis=1) / bounds.dq_max,
                 np.where(np.isfinite(tau_max), 1 - np.max(np.abs(tau) / finite_tau, axis=1), 1.0)])
             f = math.log(cond) if np.isfinite(cond) else 50.0
             cache[key] = (f, slack)
@@ -221,4 +267,4 @@ def design_excitation(prior: RobotDescription, reg: Regressor, base: BaseParamet
     q, dq, _, _, _, _, tau, _ = parts(x)
     return ExcitationDesign(series=series, condition=math.exp(evaluate(x)[0]), initial_condition=math.exp(start),
                             max_q=np.max(np.abs(q), axis=1), max_dq=np.max(np.abs(dq), axis=1),
-                            max_tau=np.max(np.abs(tau), axis=1))
+                            max_tau=np.max(np.abs(tau), axis=1), bounds=bounds)

@@ -9,7 +9,7 @@ them), velocities [rad/s] optional (all n of a kind or none), ``tau`` the motor 
 [Nm]; joints count from 1, columns may come in any order, other columns are refused.
 
 Derivatives (:func:`estimate_derivatives`).  Every position channel (and the torque, so that
-both sides of (1) see the same filter) is low-passed by a zero-phase filter: a 4th-order
+both sides of (1) see the same filter, below) is low-passed by a zero-phase filter: a 4th-order
 Butterworth run forward and backward (``scipy.signal.filtfilt``, no phase lag), then
 differentiated by central differences (velocities, when logged, are filtered and
 differentiated once).  The logged torque of tick k is the one held over ``[t_k, t_k + dt)``
@@ -24,18 +24,24 @@ cut-off, clipped to [0.5 Hz, fs / 10].  The first and last ``2 fs / f_c`` sample
 edge transients) are dropped, and the rest is decimated to about 20 samples per cut-off
 period (the signals carry nothing above f_c).
 
-Coulomb columns.  The torque carries ``F_c tanh(v / w)`` of the *true* velocity, which switches
-within w = 0.01 rad/s at each reversal; filtered, it is not ``tanh`` of the filtered velocity.
-Its velocity is computed with a wider filter (``FRICTION_BANDWIDTH`` = 4 times the cut-off,
-at most fs / 4: the fast transients at a reversal are kept), and the Coulomb column
-``tanh(v_wide / w)`` then goes through the same zero-phase filter as the torque before the
-regression (parallel filtering).  Measured on the shipped robots (planar_3dof and
-nankai_2dof with the issue's encoders): with ``tanh`` of the filtered velocity the motor
-inertias came out 1.5-2.5 % high, with this 0.0-0.2 %.
+Regressor columns (parallel filtering).  Equation (1) is nonlinear in the motion
+(``M(q) q''``, ``C(q, q') q'``, ``F_c tanh(v / w)``), so the low-passed torque equals the
+low-passed *regressor columns* times pi, not the regressor of the low-passed motion.  The
+columns are therefore computed from positions, velocities and accelerations filtered at a
+wider band (``REGRESSOR_BANDWIDTH`` = 4 times the cut-off, at most fs / 4: the products of the
+motion and the fast switching of ``tanh(v / w)`` at a reversal are kept) and then go through the
+same zero-phase filter as the torque before the regression.  Measured: on the shipped planar
+robots (planar_3dof and nankai_2dof with the issue's encoders), with ``tanh`` of the filtered
+velocity the motor inertias came out 1.5-2.5 % high, with the Coulomb columns filtered this way
+0.0-0.2 %; on the spatial development arm (tests/data/identify_urdf/dev_yse, exact positions, a
+log with joint oscillations up to about 10 Hz) the regressor of the motion filtered at the
+10 Hz cut-off put the smallest products of inertia 45-335 % off, the filtered columns 2 %.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import math
 import re
 from dataclasses import dataclass
@@ -69,6 +75,8 @@ class ExperimentLog:
     """Logged link velocities (n, N) [rad/s], if any."""
     dtheta: np.ndarray | None = None
     """Logged motor velocities (n, N) [rad/s], if any."""
+    sha256: str = ""
+    """SHA-256 of the file's bytes (hex; empty for a log not read from a file), for provenance."""
 
     @property
     def n(self) -> int:
@@ -96,9 +104,8 @@ def read_log(path: str | Path, n: int | None = None) -> ExperimentLog:
     """
     src = str(path)
     try:
-        with open(path, encoding="utf-8") as fh:
-            header = fh.readline()
-            body = fh.read()
+        raw = Path(path).read_bytes()
+        header, _, body = raw.decode("utf-8").partition("\n")
     except OSError as exc:
         raise FJRInputError(src, "<file>", f"cannot be read: {exc.strerror}") from None
     except UnicodeDecodeError:
@@ -106,7 +113,8 @@ def read_log(path: str | Path, n: int | None = None) -> ExperimentLog:
     names = [c.strip() for c in header.strip().split(",")]
     if not names or names == [""]:
         raise FJRInputError(src, "<header>", "the file is empty (expected a header t, q_i, theta_i, tau_i)")
-    return parse_log(names, body, src, n)
+    log = parse_log(names, body, src, n)
+    return dataclasses.replace(log, sha256=hashlib.sha256(raw).hexdigest())
 
 
 def parse_log(names: list[str], body: str, src: str, n: int | None = None) -> ExperimentLog:
@@ -208,10 +216,9 @@ class Derivatives:
     """True if the cut-off was chosen from the log."""
     keep: slice
     """The samples the regression uses."""
-    dq_wide: np.ndarray
-    """Link velocity through a filter of ``FRICTION_BANDWIDTH`` times the cut-off (n, N) [rad/s]."""
-    dtheta_wide: np.ndarray
-    """Motor velocity likewise (n, N) [rad/s]."""
+    wide: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+    """``(q, dq, ddq, theta, dtheta, ddtheta)`` through the filter at ``REGRESSOR_BANDWIDTH`` times the
+    cut-off, each (n, N): the signals the regressor columns are computed from."""
 
     def states(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The regressor inputs ``(q, dq, ddq, theta, dtheta, ddtheta)`` at every sample."""
@@ -232,8 +239,8 @@ class Derivatives:
         return _lowpass(x, self.cutoff, self.fs)
 
 
-FRICTION_BANDWIDTH = 4.0
-"""The velocities inside the Coulomb columns are filtered at this multiple of the cut-off [-]."""
+REGRESSOR_BANDWIDTH = 4.0
+"""The signals inside the regressor columns are filtered at this multiple of the cut-off [-]."""
 
 FILTER_ORDER = 4
 """Order of the Butterworth low-pass (run forward and backward: effective order 8, zero phase)."""
@@ -296,17 +303,17 @@ def estimate_derivatives(log: ExperimentLog, cutoff: float | None = None, snr_db
     def diff(x: np.ndarray) -> np.ndarray:
         return np.gradient(x, h, axis=1)
 
-    q, th = _lowpass(log.q, fc, fs), _lowpass(log.theta, fc, fs)
-    dq = _lowpass(log.dq, fc, fs) if log.dq is not None else diff(q)
-    dth = _lowpass(log.dtheta, fc, fs) if log.dtheta is not None else diff(th)
-    ddq, ddth = diff(dq), diff(dth)
+    def band(f: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        q, th = _lowpass(log.q, f, fs), _lowpass(log.theta, f, fs)
+        dq = _lowpass(log.dq, f, fs) if log.dq is not None else diff(q)
+        dth = _lowpass(log.dtheta, f, fs) if log.dtheta is not None else diff(th)
+        return q, dq, diff(dq), th, dth, diff(dth)
+
+    q, dq, ddq, th, dth, ddth = band(fc)
     # the torque of tick k is held over [t_k, t_k + dt): centred at t_k it is the mean of ticks k-1 and k
     held = np.concatenate([log.tau[:, :1], 0.5 * (log.tau[:, 1:] + log.tau[:, :-1])], axis=1)
     tau = _lowpass(held, fc, fs)
     keep = slice(edge_samples(fc, fs), len(log) - edge_samples(fc, fs), decimation(fc, fs))
-    fw = min(FRICTION_BANDWIDTH * fc, fs / 4)
-    dq_w = _lowpass(log.dq, fw, fs) if log.dq is not None else diff(_lowpass(log.q, fw, fs))
-    dth_w = _lowpass(log.dtheta, fw, fs) if log.dtheta is not None else diff(_lowpass(log.theta, fw, fs))
     return Derivatives(source=log.source, t=log.t, q=q, dq=dq, ddq=ddq, theta=th, dtheta=dth, ddtheta=ddth, tau=tau,
-                       tau_measured=log.tau, cutoff=fc, chosen_from_log=chosen, keep=keep, dq_wide=dq_w,
-                       dtheta_wide=dth_w)
+                       tau_measured=log.tau, cutoff=fc, chosen_from_log=chosen, keep=keep,
+                       wide=band(min(REGRESSOR_BANDWIDTH * fc, fs / 4)))

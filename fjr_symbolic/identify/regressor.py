@@ -1,4 +1,4 @@
-"""The identification regressor of the plant (1), built from the workbench's own CasADi model.
+"""The identification regressor of a planar chain, built from the workbench's own CasADi model.
 
 The model of :func:`fjr_symbolic.model.build_model` (``symbolic=True``) is not linear in the
 robot file's fields (``link_com`` enters as ``m lc`` and ``m lc^2``), but it is linear in
@@ -10,7 +10,7 @@ the standard lumped parameters of each link and drive (``k = 1..n``)::
     stiffness_k, motor_inertia_k, motor_viscous_k, motor_coulomb_k, link_viscous_k, link_coulomb_k
 
 once the link lengths and gravity (which the user measures, the prior supplies them) are
-numbers.  :func:`build_regressor` substitutes ``link_com = h / m`` and
+numbers.  :func:`build_planar_regressor` substitutes ``link_com = h / m`` and
 ``link_inertia = Izz - h^2 / m`` into the model's symbolic M, C, g and friction, stacks the
 two lines of (1) as residuals
 
@@ -23,7 +23,8 @@ and differentiates them with respect to the lumped vector: ``Y = d e / d pi``.  
 (``e(pi) = Y pi`` for every pi, ``Y`` independent of pi) is checked numerically by
 :func:`linearity_residual` (tested).  Coulomb friction ``F_c tanh(v / w)`` is linear in F_c
 only because the width w is fixed (the model's ``coulomb_width``, 0.01 rad/s): its column is
-``tanh(v / w)``; w is not identified.
+``tanh(v / w)``; w is not identified.  A URDF chain has its own regressor
+(:mod:`fjr_symbolic.identify.urdf_regressor`); :mod:`fjr_symbolic.identify.parameters` picks one.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from fjr_symbolic.functions import named_function
+from fjr_symbolic.functions import BufferedCall, named_function
 from fjr_symbolic.model import build_model
 from fjr_symbolic.robot import DriveSpec, JointSpec, RobotDescription
 
@@ -55,18 +56,25 @@ def parameter_names(n: int) -> tuple[str, ...]:
     return tuple(f"{k}_{i + 1}" for k in KINDS for i in range(n))
 
 
-def lumped_parameters(robot: RobotDescription) -> np.ndarray:
-    """The lumped vector pi of a robot description (order :func:`parameter_names`)."""
+def planar_lumped_parameters(robot: RobotDescription) -> np.ndarray:
+    """The lumped vector pi of a planar robot description (order :func:`parameter_names`)."""
     m, lc, inertia = robot.vector("link_mass"), robot.vector("link_com"), robot.vector("link_inertia")
     parts = {"link_mass": m, "link_first_moment": m * lc, "link_joint_inertia": inertia + m * lc ** 2}
     return np.concatenate([parts[k] if k in parts else robot.vector(k) for k in KINDS])
 
 
-def robot_from_lumped(prior: RobotDescription, pi: np.ndarray, name: str | None = None,
-                      source: str = "<identified>") -> RobotDescription:
-    """The robot description with the lumped parameters ``pi`` and the prior's measured fields.
+def planar_parameter_scale(robot: RobotDescription) -> np.ndarray:
+    """A typical size of every lumped parameter of the prior, for scaling: ``|pi|`` with a floor of 1e-3
+    of the largest (mixed units: only the order of magnitude matters)."""
+    pi = planar_lumped_parameters(robot)
+    return np.maximum(np.abs(pi), 1e-3 * np.max(np.abs(pi)))
 
-    The prior supplies gravity, link lengths, torque limits and sensors; ``pi`` everything
+
+def planar_robot_from_lumped(prior: RobotDescription, pi: np.ndarray, name: str | None = None,
+                             source: str = "<identified>") -> RobotDescription:
+    """The planar robot description with the lumped parameters ``pi`` and the prior's measured fields.
+
+    The prior supplies gravity, link lengths, torque limits, sensors and friction law; ``pi`` everything
     else (``link_com = h / m``, ``link_inertia = Izz - h^2 / m``).  The description is
     validated (A1 included) when built.
 
@@ -89,7 +97,7 @@ def robot_from_lumped(prior: RobotDescription, pi: np.ndarray, name: str | None 
         joints.append(JointSpec(link_mass=float(m), link_length=joint.link_length, link_com=float(lc),
                                 link_inertia=float(izz - h * lc) if m > 0 else float("nan"), drive=drive))
     return RobotDescription(name=name or prior.name, gravity=prior.gravity, joints=tuple(joints),
-                            sensors=prior.sensors, source=source)
+                            sensors=prior.sensors, friction=prior.friction, source=source)
 
 
 @dataclass(frozen=True, eq=False)
@@ -105,6 +113,8 @@ class Regressor:
     """Number of joints."""
     names: tuple[str, ...]
     """Names of the p lumped parameters (:func:`parameter_names`)."""
+    scale: np.ndarray
+    """A typical size of each parameter (:func:`planar_parameter_scale` of the prior)."""
     fn: ca.Function
     """``fjr_regressor(q, dq, ddq, theta, dtheta, ddtheta) -> Y`` (2 n x p)."""
     residual: ca.Function
@@ -114,7 +124,7 @@ class Regressor:
     coulomb_fn: ca.Function | None = None
     """``fjr_regressor_coulomb(q, ..., ddtheta) -> Yc``: those columns only (2 n x len(coulomb))."""
     _maps: dict = field(default_factory=dict, repr=False)
-    """Cache of ``fn.map(N)`` by N (building a map costs more than evaluating a short one)."""
+    """Cache of the buffered ``fn.map(N)`` by N (:func:`evaluate_samples`)."""
 
     @property
     def p(self) -> int:
@@ -124,19 +134,32 @@ class Regressor:
     def evaluate(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, theta: np.ndarray,
                  dtheta: np.ndarray, ddtheta: np.ndarray, coulomb_only: bool = False) -> np.ndarray:
         """Y at N samples (inputs shaped (n, N)) as an array (N, 2 n, p) (or only the Coulomb columns)."""
-        N = np.asarray(q).shape[1]
         fn = self.coulomb_fn if coulomb_only else self.fn
         assert fn is not None  # built with the regressor
-        key = (N, coulomb_only)
-        if key not in self._maps:
-            self._maps[key] = fn.map(N, "thread", 2)
-        cols = fn.size_out(0)[1]
-        Y = np.array(self._maps[key](q, dq, ddq, theta, dtheta, ddtheta))  # (2n, cols N), sample-major blocks
-        return Y.reshape(2 * self.n, N, cols).transpose(1, 0, 2)
+        return evaluate_samples(fn, (q, dq, ddq, theta, dtheta, ddtheta), self._maps)
 
 
-def build_regressor(prior: RobotDescription) -> Regressor:
-    """The regressor of ``prior``'s arm from ``build_model(prior, symbolic=True)`` (module docstring).
+def evaluate_samples(fn: ca.Function, inputs: tuple[np.ndarray, ...], cache: dict) -> np.ndarray:
+    """``fn`` (inputs (n, 1) each, one output (rows, cols)) at N samples (inputs (n, N)): an array (N, rows, cols).
+
+    The ``fn.map(N)`` is evaluated through a :class:`~fjr_symbolic.functions.BufferedCall` kept in
+    ``cache`` by (name, N): building a map costs more than evaluating a short one, and converting a
+    large DM output costs more than the evaluation.
+    """
+    N = np.asarray(inputs[0]).shape[1]
+    key = (fn.name(), N)
+    if key not in cache:
+        cache[key] = BufferedCall(fn.map(N))
+    call = cache[key]
+    for name, x in zip(fn.name_in(), inputs):
+        call.set(name, x)
+    call()
+    rows, cols = fn.size_out(0)
+    return np.array(call.get(fn.name_out(0)).reshape(rows, N, cols).transpose(1, 0, 2))  # sample-major blocks
+
+
+def build_planar_regressor(prior: RobotDescription) -> Regressor:
+    """The regressor of ``prior``'s planar arm from ``build_model(prior, symbolic=True)`` (module docstring).
 
     Only the prior's gravity and link lengths enter (as numbers); its other values are
     replaced by the lumped symbols.
@@ -174,7 +197,8 @@ def build_regressor(prior: RobotDescription) -> Regressor:
     residual = named_function("fjr_residual", {**inputs, "pi": pi}, {"e": e})
     coulomb = tuple(j for j, name in enumerate(names) if "_coulomb_" in name)
     coulomb_fn = named_function("fjr_regressor_coulomb", inputs, {"Yc": ca.densify(Y[:, list(coulomb)])}, cse=True)
-    return Regressor(n=n, names=names, fn=fn, residual=residual, coulomb=coulomb, coulomb_fn=coulomb_fn)
+    return Regressor(n=n, names=names, scale=planar_parameter_scale(prior), fn=fn, residual=residual, coulomb=coulomb,
+                     coulomb_fn=coulomb_fn)
 
 
 def random_states(n: int, samples: int, rng: np.random.Generator

@@ -1,66 +1,26 @@
-"""What an identification reports: the robot file, a text summary, JSON, a torque plot."""
+"""What an identification reports: a text summary, JSON, a torque plot (the robot file: :mod:`.robot_file`)."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from fjr_symbolic.identify.estimate import Identification, TorqueTrace
-from fjr_symbolic.identify.regressor import UNITS
-from fjr_symbolic.robot import RobotDescription
-
-_JOINT_KEYS = ("link_mass", "link_length", "link_com", "link_inertia")
-_DRIVE_KEYS = ("stiffness", "motor_inertia", "motor_viscous", "motor_coulomb", "link_viscous", "link_coulomb",
-               "torque_limit")
-
-
-def robot_toml(robot: RobotDescription, header: str = "") -> str:
-    """The robot file of a description (``repr`` of every float: it reloads to the same numbers)."""
-    lines = [f"# {line}" for line in header.splitlines()]
-    lines += [f"name = {_quote(robot.name)}", f"gravity = {float(robot.gravity)!r}", ""]
-    for joint in robot.joints:
-        lines.append("[[joint]]")
-        for key in _JOINT_KEYS:
-            lines.append(f"{key} = {float(getattr(joint, key))!r}")
-        for key in _DRIVE_KEYS:
-            value = float(getattr(joint.drive, key))
-            if key == "torque_limit" and math.isinf(value):
-                continue
-            lines.append(f"{key} = {value!r}")
-        lines.append("")
-    if robot.sensors is not None:
-        lines += ["[sensors]", f"motor_counts_per_rev = {list(robot.sensors.motor_counts_per_rev)}",
-    f"link_counts_per_rev = {list(robot.sensors.link_counts_per_rev)}", ""]
-    return "\n".join(lines)
-
-
-def _quote(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
-
-
-def _unit(name: str) -> str:
-    return UNITS[name.rsplit("_", 1)[0]]
+from fjr_symbolic.identify.parameters import lumped_parameters, parameter_unit
+from fjr_symbolic.identify.robot_file import Mark, field_marks
+from fjr_symbolic.robot import Robot
 
 
 def file_fields_not_identifiable(result: Identification) -> tuple[str, ...]:
-    """Robot-file fields (``joint[k].link_mass`` ...) the data cannot fix on their own.
+    """Robot-file fields (``joint[k].link_mass``, ``link.<name>.inertia`` ...) the data cannot fix on their own.
 
-    ``link_mass_k`` needs the lumped mass, ``link_com_k = h_k / m_k`` and
-    ``link_inertia_k = Izz_k - h_k^2 / m_k`` need the mass and the first moment (and Izz).
+    Planar: ``link_mass_k`` needs the lumped mass, ``link_com_k = h_k / m_k`` and
+    ``link_inertia_k = Izz_k - h_k^2 / m_k`` need the mass and the first moment (and Izz); URDF:
+    a link's mass, centre of mass and inertia need its body's mass, first moments and inertias
+    (:func:`~fjr_symbolic.identify.robot_file.field_marks`).
     """
-    sep = result.separately_identified()
-    out = []
-    for k in range(1, result.prior.n + 1):
-        m, h, izz = (f"{kind}_{k}" in sep for kind in ("link_mass", "link_first_moment", "link_joint_inertia"))
-        if not m:
-            out.append(f"joint[{k}].link_mass")
-        if not (m and h):
-            out.append(f"joint[{k}].link_com")
-        if not (m and h and izz):
-            out.append(f"joint[{k}].link_inertia")
-    return tuple(out)
+    return tuple(key for key, mark in field_marks(result).items() if mark is Mark.NOT_SEPARATELY_IDENTIFIABLE)
 
 
 def report_data(result: Identification, validation: Sequence[TorqueTrace] = ()) -> dict[str, Any]:
@@ -70,17 +30,20 @@ def report_data(result: Identification, validation: Sequence[TorqueTrace] = ()) 
     return {
         "robot": result.robot.name,
         "base_parameters": [
-            {"name": base.names[j], "combination": desc, "unit": _unit(base.names[j]), "value": float(result.beta[k]),
-             "wls_value": float(result.beta_wls[k]), "standard_error": float(result.beta_se[k])}
+            {"name": base.names[j], "combination": desc, "unit": parameter_unit(base.names[j]),
+             "value": float(result.beta[k]), "wls_value": float(result.beta_wls[k]),
+             "standard_error": float(result.beta_se[k])}
             for k, (j, desc) in enumerate(zip(base.independent, base.descriptions()))],
         "parameters": [
-            {"name": name, "unit": _unit(name), "value": float(result.pi[j]),
+            {"name": name, "unit": parameter_unit(name), "value": float(result.pi[j]),
              "standard_error": separately[name][1] if name in separately else None,
              "identifiable": name in separately}
             for j, name in enumerate(base.names)],
         "not_separately_identifiable": list(base.not_separately_identifiable()),
         "file_fields_not_separately_identifiable": list(file_fields_not_identifiable(result)),
+        "field_marks": {key: mark.value for key, mark in field_marks(result).items()},
         "unidentifiable": [base.names[j] for j in base.zero],
+        "structural_reduction_neglects": base.neglected,
         "condition_number": result.condition,
         "samples": result.samples,
         "equation_rms": [float(s) for s in result.sigma],
@@ -100,6 +63,8 @@ def report_text(result: Identification, validation: Sequence[TorqueTrace] = ()) 
     out.append("base parameters (value, standard error of the weighted LS):")
     for bp in data["base_parameters"]:
         out.append(f"  {bp['combination']:58s} {bp['value']:12.6g} +- {bp['standard_error']:.2g} {bp['unit']}")
+    out.append("never enter the model (1) (kept at the prior's value, within the constraints): "
+               + (", ".join(data["unidentifiable"]) or "none"))
     out.append("not separately identifiable (set to the value nearest the prior that keeps the base parameters): "
                + ", ".join(data["not_separately_identifiable"]))
     out.append("robot-file fields that follow from those (M(q) and g(q) are determined, these fields are not): "
@@ -142,10 +107,8 @@ def parameters_table(result: Identification) -> list[tuple[str, float, float | N
             for j, name in enumerate(result.base.names)]
 
 
-def relative_errors(result: Identification, true: RobotDescription) -> dict[str, float]:
+def relative_errors(result: Identification, true: Robot) -> dict[str, float]:
     """Relative error of each separately identified lumped parameter against a known robot [-]."""
-    from fjr_symbolic.identify.regressor import lumped_parameters
-
     pt = lumped_parameters(true)
     sep = result.separately_identified()
     return {name: float((result.pi[j] - pt[j]) / pt[j]) for j, name in enumerate(result.base.names)
@@ -153,4 +116,4 @@ def relative_errors(result: Identification, true: RobotDescription) -> dict[str,
 
 
 __all__ = ["file_fields_not_identifiable", "parameters_table", "relative_errors", "report_data", "report_text",
-           "robot_toml", "write_torque_plot"]
+           "write_torque_plot"]

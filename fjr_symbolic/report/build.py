@@ -15,13 +15,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GainSet
 from fjr_symbolic.report.document import Report, Section, table, write_report
 from fjr_symbolic.report.identification import identification_section
 from fjr_symbolic.report.stages import codegen_section, compare_section, robot_section, verify_section
 from fjr_symbolic.report.tuning import tuning_section
-from fjr_symbolic.robot import Robot, RobotDescription
+from fjr_symbolic.robot import Robot
 from fjr_symbolic.tune import Study
 
 
@@ -62,9 +61,7 @@ def build_report(inputs: ReportInputs, log: Callable[[str], None] | None = None)
     if inputs.logs:
         say("[0] identify ...")
         t0 = time.perf_counter()
-        if not isinstance(robot, RobotDescription):
-            raise FJRInputError(robot.source, "urdf", "fjr report --log supports planar-chain robot files only")
-        section, robot = identification_section(robot, inputs.logs, inputs.validation_logs)
+        section, robot = identification_section(robot, inputs.logs, inputs.validation_logs, inputs.out_dir)
         seconds = time.perf_counter() - t0
         say(f"[0] identify done in {seconds:.1f} s")
         sections.append(Section(section.title, section.blocks, seconds))

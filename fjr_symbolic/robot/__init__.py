@@ -26,9 +26,16 @@ from fjr_symbolic.robot.drives import (
 )
 from fjr_symbolic.robot.files import Robot, builtin_robot_path, load_robot
 from fjr_symbolic.robot.planar import JointSpec, RobotDescription, gravity_hessian_bound, parse_robot
-from fjr_symbolic.robot.urdf import UrdfJoint, UrdfRobotDescription, load_urdf_robot, parse_urdf_robot
+from fjr_symbolic.robot.urdf import (
+    JointLimits,
+    UrdfJoint,
+    UrdfRobotDescription,
+    chain_joint_limits,
+    load_urdf_robot,
+    parse_urdf_robot,
+)
 
-__all__ = ["COULOMB_WIDTH", "DRIVE_FIELDS", "MAX_JOINTS", "DriveSpec", "FrictionModel", "FrictionSpec", "JointSpec",
-           "Robot", "RobotDescription", "SensorSpec", "UrdfJoint", "UrdfRobotDescription", "builtin_robot_path",
-           "gravity_hessian_bound", "load_robot", "load_urdf_robot", "parse_robot", "parse_sensors",
-           "parse_urdf_robot", "validate_drive", "validate_sensors"]
+__all__ = ["COULOMB_WIDTH", "DRIVE_FIELDS", "MAX_JOINTS", "DriveSpec", "FrictionModel", "FrictionSpec", "JointLimits",
+           "JointSpec", "Robot", "RobotDescription", "SensorSpec", "UrdfJoint", "UrdfRobotDescription",
+           "builtin_robot_path", "chain_joint_limits", "gravity_hessian_bound", "load_robot", "load_urdf_robot",
+           "parse_robot", "parse_sensors", "parse_urdf_robot", "validate_drive", "validate_sensors"]

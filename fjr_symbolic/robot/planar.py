@@ -186,8 +186,9 @@ def parse_robot(data: dict[str, Any], source: str = API) -> RobotDescription:
     FJRInputError
         Naming the source, the field and the reason.
     """
-    top = take(data, ("name", "gravity", "joint", "sensors", *_FRICTION_KEYS), ("name", "gravity", "joint"),
-               source, "", word="field")
+    # ``identification`` (the provenance table ``fjr identify`` writes) is accepted and ignored
+    top = take(data, ("name", "gravity", "joint", "sensors", "identification", *_FRICTION_KEYS),
+               ("name", "gravity", "joint"), source, "", word="field")
     if not isinstance(top["joint"], list) or not all(isinstance(j, dict) for j in top["joint"]):
         raise FJRInputError(source, "joint", "must be an array of tables ([[joint]])")
     joints = []

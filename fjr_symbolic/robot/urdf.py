@@ -91,6 +91,9 @@ class UrdfRobotDescription:
     """Encoder resolutions, or ``None`` for exact measurement."""
     source: str = field(default=API, compare=False)
     """Where the description came from (file path or ``"<api>"``), used in error messages."""
+    urdf_text: str | None = field(default=None, compare=False, repr=False)
+    """The URDF's text when it is not read from :attr:`urdf` (an identified arm before its files are
+    written, :mod:`fjr_symbolic.identify`); ``None`` reads the file."""
     chain_urdf: str = field(default="", init=False, compare=False, repr=False)
     """The reduced URDF text given to the dynamics library (set when built)."""
     locked_joints: tuple[str, ...] = field(default=(), init=False, compare=False)
@@ -112,7 +115,7 @@ class UrdfRobotDescription:
         if self.sensors is not None:
             validate_sensors(self.sensors, self.n, src)
         text, locked = reduced_chain_urdf(Path(self.urdf), self.base_link, self.tip_link,
-                                          tuple(j.name for j in self.joints), src)
+                                          tuple(j.name for j in self.joints), src, self.urdf_text)
         object.__setattr__(self, "chain_urdf", text)
         object.__setattr__(self, "locked_joints", locked)
         object.__setattr__(self, "digest", hashlib.sha256(text.encode()).hexdigest()[:16])
@@ -137,6 +140,12 @@ class UrdfRobotDescription:
         """URDF names of the actuated joints, base to tip."""
         return tuple(j.name for j in self.joints)
 
+    def urdf_source(self) -> str:
+        """The URDF's text (:attr:`urdf_text`, or the file's content)."""
+        if self.urdf_text is not None:
+            return self.urdf_text
+        return Path(self.urdf).read_text(encoding="utf-8")
+
     def vector(self, name: str) -> np.ndarray:
         """Per-joint values of a :class:`~fjr_symbolic.robot.DriveSpec` field, shape (n,).
 
@@ -149,6 +158,44 @@ class UrdfRobotDescription:
             raise FJRInputError(self.source, name, "a URDF-backed robot has no such per-joint field "
                                 "(its links come from the URDF)")
         return np.array([getattr(j.drive, name) for j in self.joints], dtype=float)
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """The ``<limit>`` of one chain joint in the URDF (``inf`` where the URDF gives none)."""
+
+    lower: float
+    """Lowest joint angle [rad] (``-inf`` for a continuous joint or none given)."""
+    upper: float
+    """Highest joint angle [rad] (``inf`` likewise)."""
+    velocity: float
+    """Largest |dq| [rad/s] (``inf`` when absent or 0)."""
+    effort: float
+    """Largest |tau| [Nm] (``inf`` when absent or 0)."""
+
+
+def chain_joint_limits(robot: UrdfRobotDescription) -> tuple[JointLimits, ...]:
+    """The URDF ``<limit>`` of each actuated joint, base to tip (the chain URDF drops them)."""
+    root = ET.fromstring(robot.urdf_source().encode("utf-8"))
+    by_name = {str(j.get("name")): j for j in root.findall("joint")}
+    out = []
+    for i, name in enumerate(robot.joint_names, start=1):
+        joint = by_name[name]
+        limit = joint.find("limit")
+        where = f"joint {name!r} limit"
+
+        def value(key: str, default: float, limit: ET.Element | None = limit, where: str = where) -> float:
+            text = None if limit is None else limit.get(key)
+            return default if text is None else _floats(text, 1, (default,), robot.source, f"{where} {key}")[0]
+
+        lower, upper = (-math.inf, math.inf) if joint.get("type") == "continuous" else (
+            value("lower", -math.inf), value("upper", math.inf))
+        if not lower < upper:
+            raise FJRInputError(robot.source, f"joint[{i}].name", f"URDF joint {name!r} has lower limit {lower:g} "
+                                f"not below its upper limit {upper:g}")
+        vel, eff = value("velocity", math.inf), value("effort", math.inf)
+        out.append(JointLimits(lower, upper, vel if vel > 0 else math.inf, eff if eff > 0 else math.inf))
+    return tuple(out)
 
 
 def gravity_vector(value: object, src: str) -> tuple[float, float, float]:
@@ -205,7 +252,7 @@ def _check_inertial(link: ET.Element, src: str) -> None:
 
 
 def reduced_chain_urdf(path: Path, base_link: str, tip_link: str, joint_names: tuple[str, ...],
-                       src: str) -> tuple[str, tuple[str, ...]]:
+                       src: str, text: str | None = None) -> tuple[str, tuple[str, ...]]:
     """Check the chain ``base_link`` .. ``tip_link`` and write the URDF of the subtree of ``base_link``.
 
     Parameters
@@ -218,6 +265,8 @@ def reduced_chain_urdf(path: Path, base_link: str, tip_link: str, joint_names: t
         The actuated joints as given in the robot file (``[[joint]] name``).
     src : str
         The robot file, for messages.
+    text : str, optional
+        The URDF's content (then ``path`` is not read).
 
     Returns
     -------
@@ -226,7 +275,7 @@ def reduced_chain_urdf(path: Path, base_link: str, tip_link: str, joint_names: t
         fixed, other movable joints turned fixed) and the names of those locked joints.
     """
     try:
-        root = ET.fromstring(path.read_bytes())
+        root = ET.fromstring(path.read_bytes() if text is None else text.encode("utf-8"))
     except OSError as exc:
         raise FJRInputError(src, "urdf", f"cannot read {path}: {exc.strerror or exc}") from None
     except ET.ParseError as exc:
@@ -320,7 +369,9 @@ def reduced_chain_urdf(path: Path, base_link: str, tip_link: str, joint_names: t
 
 
 # --------------------------------------------------------------------------- robot file
-_TOP_FIELDS = ("name", "urdf", "base_link", "tip_link", "gravity", "joint", "sensors")
+_TOP_FIELDS = ("name", "urdf", "base_link", "tip_link", "gravity", "joint", "sensors", "identification")
+"""Top-level fields of a URDF-backed robot file (``identification``, the provenance table that
+``fjr identify`` writes, is accepted and ignored)."""
 
 
 def parse_urdf_robot(data: dict[str, Any], source: str = API, base_dir: Path | None = None) -> UrdfRobotDescription:

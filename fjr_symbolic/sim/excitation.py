@@ -29,7 +29,7 @@ import numpy as np
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.model import rk4_hold
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot import Robot, UrdfRobotDescription
 from fjr_symbolic.sim.batch import BufferedCall
 from fjr_symbolic.sim.closed_loop import plant_parameters, resolution_vector
 from fjr_symbolic.sim.compiled import Backend, obtain
@@ -60,7 +60,7 @@ class PDGains:
                 raise FJRInputError("<api>", "kd", f"entries must be finite and >= 0, got {v!r}")
 
     @staticmethod
-    def default(robot: RobotDescription, bandwidth_hz: float = 5.0, damping: float = 1.0) -> PDGains:
+    def default(robot: Robot, bandwidth_hz: float = 5.0, damping: float = 1.0) -> PDGains:
         """``k_p = J w^2``, ``k_d = 2 zeta J w`` (w = 2 pi ``bandwidth_hz``) from the robot's motor inertias."""
         w = 2 * np.pi * bandwidth_hz
         J = robot.vector("motor_inertia")
@@ -107,7 +107,7 @@ class Rehearsal:
         return header, np.column_stack([self.t, *(v.T for _, v in blocks)])
 
 
-def _build_horizon(robot: RobotDescription, ticks: int, ideal: bool) -> ca.Function:
+def _build_horizon(robot: Robot, ticks: int, ideal: bool) -> ca.Function:
     n = robot.n
     plant = simulation_plant(robot)
     x = ca.SX.sym("x", 4 * n)
@@ -144,14 +144,14 @@ def _build_horizon(robot: RobotDescription, ticks: int, ideal: bool) -> ca.Funct
                           {"traj": out["y"]})
 
 
-def rehearse(robot: RobotDescription, t: np.ndarray, theta_ref: np.ndarray, gains: PDGains | None = None,
+def rehearse(robot: Robot, t: np.ndarray, theta_ref: np.ndarray, gains: PDGains | None = None,
              torque_noise: float = 0.0, seed: int = 0, backend: Backend | str = Backend.AUTO,
              source: str = "<api>") -> Rehearsal:
     """Run the motor-side PD along ``theta_ref`` on ``robot`` (module docstring).
 
     Parameters
     ----------
-    robot : RobotDescription
+    robot : RobotDescription or UrdfRobotDescription
         The simulated arm (its sensors table sets the encoder quantisation).
     t : (T,) array
         Evenly spaced reference times starting at 0 [s]; the control period is their step.
@@ -184,8 +184,12 @@ def rehearse(robot: RobotDescription, t: np.ndarray, theta_ref: np.ndarray, gain
         raise FJRInputError(source, "kp", f"needs {n} entries, got {len(gains.kp)}")
     ideal = robot.sensors is None
     ticks = t.size
-    description = {"kind": "pd_rehearsal", "n": n, "ticks": ticks, "ideal": ideal,
-                   "substeps": REHEARSAL_SUBSTEPS, "robot": [repr(j) for j in robot.joints]}
+    description: dict[str, object] = {"kind": "pd_rehearsal", "n": n, "ticks": ticks, "ideal": ideal,
+                                      "substeps": REHEARSAL_SUBSTEPS, "robot": [repr(j) for j in robot.joints],
+                                      "friction": repr(robot.friction)}
+    if isinstance(robot, UrdfRobotDescription):  # the chain's geometry is compiled into the plant
+        description["urdf"] = {"digest": robot.digest, "joints": list(robot.joint_names),
+                               "gravity": list(robot.gravity_vector)}
     fn, _ = obtain("fjr_pd_horizon", description, lambda: _build_horizon(robot, ticks, ideal), Backend(backend))
     call = BufferedCall(fn)
     x0 = np.concatenate([ref[:, 0], ref[:, 0], np.zeros(2 * n)])  # at rest, link and motor at the first reference

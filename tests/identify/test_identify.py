@@ -25,7 +25,8 @@ from fjr_symbolic.identify import (
 )
 from fjr_symbolic.identify.estimate import condition_number
 from fjr_symbolic.identify.regressor import random_states
-from fjr_symbolic.identify.report import report_data, robot_toml
+from fjr_symbolic.identify.report import report_data
+from fjr_symbolic.identify.robot_file import robot_toml
 from fjr_symbolic.robot import SensorSpec, parse_robot
 
 
@@ -301,8 +302,7 @@ def test_constraints_correct_an_inconsistent_estimate(arm2):
     rows = {reg.names[j]: k for k, j in enumerate(base.independent)}
     beta_bad[rows["motor_viscous_1"]] = -0.05
     beta_bad[rows["link_joint_inertia_2"]] = -1e-3
-    scale = np.maximum(np.abs(pi_true), 1e-3)
-    pi = constrained_fit(np.eye(base.r), beta_bad, base.E, arm2, scale, reg.names)
+    pi = constrained_fit(np.eye(base.r), beta_bad, base.E, arm2, reg)
     beta = base.beta(pi)
     assert -1e-9 <= beta[rows["motor_viscous_1"]] < 1e-5  # on its bound, to the solver tolerance
     assert beta[rows["link_joint_inertia_2"]] > 0
