@@ -98,16 +98,49 @@ def write_panda_robot(folder: Path, stiffness: tuple[float, ...] = (3000.0,) * 4
 SO100_JOINTS = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll")
 
 
-def write_so100_robot(folder: Path, stiffness: float = 20.0, motor_inertia: float = 0.01, joints: int = 5) -> Path:
+def write_so100_robot(folder: Path, stiffness: float = 20.0, motor_inertia: float = 0.01, joints: int = 5,
+                      sensors: bool = False, urdf: Path | None = None, name: str | None = None,
+                      drive_factors: tuple[float, ...] = (1.0,) * 6) -> Path:
     """A series-elastic SO-100 from example-robot-data: 5 revolute joints base .. gripper (the jaw
-    locked), or the first ``joints`` of them (the links beyond locked at 0)."""
+    locked), or the first ``joints`` of them (the links beyond locked at 0).
+
+    ``sensors`` adds the identification issue's encoders (1.6e6 motor / 65,536 link counts per
+    revolution); ``urdf`` another URDF of the same arm (a prior's); ``drive_factors`` scale the six
+    drive values (stiffness, motor inertia, motor viscous and Coulomb, link viscous and Coulomb)."""
     tip = ("shoulder", "upper_arm", "lower_arm", "wrist", "gripper")[joints - 1]
-    lines = [f'name = "so100-sea-{joints}"', f'urdf = "{package_urdf(SO100_URDF)}"', 'base_link = "base"',
+    name = name or f"so100-sea-{joints}"
+    lines = [f'name = "{name}"', f'urdf = "{urdf or package_urdf(SO100_URDF)}"', 'base_link = "base"',
              f'tip_link = "{tip}"', ""]
-    for name in SO100_JOINTS[:joints]:
-        lines += ["[[joint]]", f'name = "{name}"', f"stiffness = {stiffness!r}", f"motor_inertia = {motor_inertia!r}",
-                  "motor_viscous = 0.02", "motor_coulomb = 0.01", "link_viscous = 0.002", "link_coulomb = 0.002",
-                  "torque_limit = 3.0", ""]
-    path = folder / f"so100_sea_{joints}.toml"
+    k, j, bm, fm, bl, fl = (f * v for f, v in zip(drive_factors, (stiffness, motor_inertia, 0.02, 0.01, 0.002, 0.002)))
+    for joint in SO100_JOINTS[:joints]:
+        lines += ["[[joint]]", f'name = "{joint}"', f"stiffness = {k!r}", f"motor_inertia = {j!r}",
+                  f"motor_viscous = {bm!r}", f"motor_coulomb = {fm!r}", f"link_viscous = {bl!r}",
+                  f"link_coulomb = {fl!r}", "torque_limit = 3.0", ""]
+    if sensors:
+        lines += ["[sensors]", f"motor_counts_per_rev = {[1_600_000] * joints}",
+                  f"link_counts_per_rev = {[65536] * joints}", ""]
+    path = folder / f"{name.replace('-', '_')}.toml"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def write_so100_prior(folder: Path, joints: int = 3) -> Path:
+    """A prior of the SO-100 for identification: its URDF with every link's mass and inertia scaled by
+    a fixed factor between 0.7 and 1.4 (centres of mass kept), drives guessed 0.7-1.4 times off, the
+    issue's encoders."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(package_urdf(SO100_URDF)).getroot()
+    factors = (1.3, 0.75, 1.4, 0.7, 1.2, 0.8, 1.1)
+    for link, f in zip(root.findall("link"), factors * 4):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        mass = inertial.find("mass")
+        mass.set("value", repr(f * float(mass.get("value"))))  # type: ignore[union-attr]
+        inertia = inertial.find("inertia")
+        for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+            inertia.set(key, repr(f * float(inertia.get(key, "0"))))  # type: ignore[union-attr]
+    (folder / "so100_prior.urdf").write_text(ET.tostring(root, encoding="unicode"))
+    return write_so100_robot(folder, joints=joints, sensors=True, urdf=folder / "so100_prior.urdf",
+                             name="so100-prior", drive_factors=(1.3, 0.75, 1.4, 0.7, 1.3, 0.8))

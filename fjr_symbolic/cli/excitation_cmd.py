@@ -68,11 +68,12 @@ def run(args: argparse.Namespace) -> int:
           f"{args.duration:g} s at dt = {args.dt:g} s -> {args.out}")
     print(f"predicted condition number of the base regressor: {design.condition:.4g} "
           f"(start {design.initial_condition:.4g}; {base.r} base parameters)")
-    b = design.bounds
-    assert b is not None  # design_excitation records its bounds
+    b, qr = design.bounds, design.q_range
+    assert b is not None and qr is not None  # design_excitation records them
     for i in range(prior.n):
-        print(f"  joint {i + 1}: max |q| {design.max_q[i]:.3f} rad (within [{b.q_lower[i]:.3g}, {b.q_upper[i]:.3g}]), "
-              f"max |dq| {design.max_dq[i]:.3f} rad/s (<= {b.dq_max[i]:.3g}), max |tau| {design.max_tau[i]:.3f} Nm "
+        print(f"  joint {i + 1}: q in [{qr[i, 0]:.3f}, {qr[i, 1]:.3f}] rad (bounds [{b.q_lower[i]:.3g}, "
+              f"{b.q_upper[i]:.3g}], periods start and end at {b.center[i]:.3g}), max |dq| "
+              f"{design.max_dq[i]:.3f} rad/s (<= {b.dq_max[i]:.3g}), max |tau| {design.max_tau[i]:.3f} Nm "
               f"(<= {b.tau_max[i]:.3g})")
     return 0
 

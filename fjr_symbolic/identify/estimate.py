@@ -48,6 +48,7 @@ from fjr_symbolic.identify.base import BaseParameters, base_parameters
 from fjr_symbolic.identify.consistency import Bound, constrained_fit, nearest_in_null_space
 from fjr_symbolic.identify.log import Derivatives, ExperimentLog, estimate_derivatives
 from fjr_symbolic.identify.parameters import AnyRegressor, build_regressor, lumped_parameters, robot_from_lumped
+from fjr_symbolic.identify.urdf_regressor import joint_axes
 from fjr_symbolic.model import build_model
 from fjr_symbolic.robot import Robot, UrdfRobotDescription
 
@@ -66,6 +67,9 @@ class IdentifyOptions:
     """Extra bounds on lumped parameters."""
     name: str | None = None
     """Name of the identified robot (default: the prior's name + ``-identified``)."""
+    max_link_nrmse: float = 0.2
+    """Largest fraction of a joint's link-side torque the identified model may leave unexplained on a
+    fitting log (:meth:`TorqueTrace.link_nrmse`; good fits leave below 1 %) [-]."""
 
     def __post_init__(self) -> None:
         if self.cutoff is not None and not (math.isfinite(self.cutoff) and self.cutoff > 0):
@@ -74,6 +78,8 @@ class IdentifyOptions:
             raise FJRInputError("<api>", "snr_db", f"must be > 0 dB, got {self.snr_db!r}")
         if not (math.isfinite(self.max_condition) and self.max_condition > 1):
             raise FJRInputError("<api>", "max_condition", f"must be > 1, got {self.max_condition!r}")
+        if not (math.isfinite(self.max_link_nrmse) and self.max_link_nrmse > 0):
+            raise FJRInputError("<api>", "max_link_nrmse", f"must be a finite number > 0, got {self.max_link_nrmse!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -183,11 +189,36 @@ class TorqueTrace:
     """SHA-256 of the log file's bytes (:attr:`~fjr_symbolic.identify.log.ExperimentLog.sha256`)."""
     cutoff: float = math.nan
     """Cut-off of the log's derivative filter [Hz]."""
+    spring: np.ndarray | None = None
+    """The spring torque ``K (theta - q)`` of the identified K on the log's motion (n, N) [Nm]: what the
+    link side of (1) must balance."""
+    link_residual: np.ndarray | None = None
+    """The identified model's link equations ``M q'' + C q' + g + tau_fl - K (theta - q)`` on the log's
+    motion (n, N) [Nm] (0 for a perfect model)."""
 
     @property
     def nrmse(self) -> np.ndarray:
         """Per-joint ``rms(measured - predicted) / rms(measured)`` [-]."""
         return nrmse(self.measured, self.predicted)
+
+    @property
+    def link_nrmse(self) -> np.ndarray:
+        """Per-joint ``rms(link residual) / rms(spring torque)`` [-]: how much of the torque the links
+        receive the identified M, C, g and link friction leave unexplained (the motor torque's NRMSE
+        does not see the link side)."""
+        if self.spring is None or self.link_residual is None:
+            return np.full(self.measured.shape[0], math.nan)
+        return nrmse(self.spring, self.spring - self.link_residual)
+
+
+def torque_trace(reg: AnyRegressor, pi: np.ndarray, log: ExperimentLog, d: Derivatives, Y: np.ndarray
+                 ) -> TorqueTrace:
+    """The measured and predicted torques of one log from its filtered regressor ``Y`` (N, 2 n, p)."""
+    n = reg.n
+    cols = [reg.names.index(f"stiffness_{i + 1}") for i in range(n)]
+    spring = np.stack([-Y[:, i, cols[i]] * pi[cols[i]] for i in range(n)])   # the link rows carry -(theta - q)
+    return TorqueTrace(log.source, d.t[d.keep], d.tau[:, d.keep], (Y[:, n:] @ pi).T, log.sha256, d.cutoff,
+                       spring=spring, link_residual=(Y[:, :n] @ pi).T)
 
 
 @dataclass(frozen=True, eq=False)
@@ -233,12 +264,6 @@ class Identification:
             if nz.size == 1:
                 out[self.base.names[nz[0]]] = (float(self.pi[nz[0]]), float(self.beta_se[k]))
         return out
-
-
-def torque_prediction(reg: AnyRegressor, pi: np.ndarray, d: Derivatives) -> np.ndarray:
-    """Motor torque the model with ``pi`` predicts on a log's filtered motion at the kept samples, (n, N) [Nm]."""
-    Y = filtered_regressor(reg, d)
-    return (Y[:, reg.n:] @ pi).T
 
 
 def nrmse(measured: np.ndarray, predicted: np.ndarray) -> np.ndarray:
@@ -305,9 +330,10 @@ def identify(prior: Robot, logs: Sequence[ExperimentLog], options: IdentifyOptio
     if isinstance(robot, UrdfRobotDescription):
         build_model(robot)  # M(q) positive definite, A1 against the trigonometric bound of the identified chain
     pi_written = lumped_parameters(robot)
-    traces = tuple(TorqueTrace(d.source, d.t[d.keep], d.tau[:, d.keep], (data.Y[a:b, prior.n:] @ pi_written).T,
-                               log.sha256, d.cutoff)
+    traces = tuple(torque_trace(reg, pi_written, log, d, data.Y[a:b])
                    for log, d, (_, a, b) in zip(logs, derivs, data.spans))
+    for tr in traces:
+        check_link_fit(tr, prior, base, options.max_link_nrmse)
     return Identification(prior=prior, robot=robot, base=base, pi=pi_written, beta=base.beta(pi_written),
                           beta_wls=beta_wls, beta_se=beta_se, condition=cond, sigma=sigma,
                           cutoffs=tuple((d.source, d.cutoff, d.chosen_from_log) for d in derivs),
@@ -324,6 +350,43 @@ def validate(result: Identification, logs: Sequence[ExperimentLog], options: Ide
             raise FJRInputError(log.source, f"q_{log.n}",
                                 f"the log has {log.n} joints, the prior robot {result.prior.n}")
         d = estimate_derivatives(log, options.cutoff, options.snr_db)
-        out.append(TorqueTrace(log.source, d.t[d.keep], d.tau[:, d.keep], torque_prediction(reg, result.pi, d),
-                               log.sha256, d.cutoff))
+        out.append(torque_trace(reg, result.pi, log, d, filtered_regressor(reg, d)))
     return tuple(out)
+
+
+def check_link_fit(trace: TorqueTrace, prior: Robot, base: BaseParameters, limit: float) -> None:
+    """Refuse a fit that leaves more than ``limit`` of a joint's link-side torque unexplained.
+
+    The logs then contradict the prior's geometry (a URDF joint's axis or origin, a planar link
+    length, a sign convention of the log).  For a URDF prior the message gives the axes of the
+    joints that misfit and names the parameters of their bodies that those axes keep out of (1)
+    (e.g. every gravity parameter, for an axis parallel to gravity): a torque the logs show and
+    the prior's chain cannot produce is often theirs.
+
+    Raises
+    ------
+    FJRInputError
+        Naming the prior file and the joints.
+    """
+    values = trace.link_nrmse
+    bad = [i for i in range(values.size) if values[i] > limit]
+    if not bad:
+        return
+    joints = ", ".join(str(i + 1) for i in bad)
+    field = ", ".join(f"joint[{i + 1}]" for i in bad)
+    what = (f"the identified model leaves {', '.join(f'{100 * values[i]:.0f} %' for i in bad)} of the link-side "
+            f"torque of joint(s) {joints} in {trace.source} unexplained (limit {100 * limit:.0f} %): the logs "
+            "contradict the prior")
+    if not isinstance(prior, UrdfRobotDescription):
+        raise FJRInputError(prior.source, field, f"{what}; check its link lengths and the log's sign conventions")
+    axes = joint_axes(prior)
+    axis_text = ", ".join("(" + ", ".join(f"{x:.3g}" for x in axes[i]) + ")" for i in bad)
+    never = [base.names[j] for j in base.zero if base.names[j].startswith("link_")
+             and int(base.names[j].rsplit("_", 1)[1]) - 1 in bad]
+    down = np.asarray(prior.gravity_vector) / max(prior.gravity, 1e-300)
+    vertical = [str(i + 1) for i in bad if abs(abs(float(axes[i] @ down)) - 1) < 1e-6]
+    keeps = f"; with the axes {axis_text} (base frame, q = 0" + (f"; joint(s) {', '.join(vertical)} turning about "
+                                                                 "the vertical" if vertical else "") + ")"
+    keeps += f" the prior keeps {', '.join(never)} out of (1)" if never else ""
+    raise FJRInputError(prior.source, field, f"{what}{keeps}: check the joints' axes and origins in the URDF "
+                        "(and the log's sign conventions)")

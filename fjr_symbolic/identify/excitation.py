@@ -4,19 +4,22 @@ Swevers et al. (1997): each link angle follows
 
 .. math::
 
-    q_i(t) = q_{0,i} + \\sum_{l=1}^{H} \\frac{a_{il}}{\\omega_f l}\\sin(\\omega_f l t)
+    q_i(t) = c_i + q_{0,i} + \\sum_{l=1}^{H} \\frac{a_{il}}{\\omega_f l}\\sin(\\omega_f l t)
              - \\frac{b_{il}}{\\omega_f l}\\cos(\\omega_f l t),
 
 periodic with period ``2 pi / omega_f``.  The offsets and the first harmonic are eliminated so
-that every period starts and ends at rest in the hanging position (``q = dq = ddq = 0``):
+that every period starts and ends at rest at the centre ``c`` (``q = c``, ``dq = ddq = 0``):
 ``a_i1 = -sum_{l>1} a_il``, ``b_i1 = -sum_{l>1} l b_il``, ``q_0i = sum_l b_il / (omega_f l)``.
+The centre is 0 (for a planar chain the hanging position), or for a URDF joint whose
+``<limit>`` leaves less than ``min(q_max, range / 4)`` on a side of 0, the middle of its range
+(:func:`excitation_bounds`).
 
 The design predicts the experiment with the prior robot: the link follows ``q(t)``, the spring
 carries ``tau_c = M q'' + C q' + g + tau_fl`` (inverse dynamics, the regressor times the prior's
 parameters), so ``theta = q + tau_c / K`` and ``tau_m = J theta'' + tau_fm + tau_c``.  The free
 coefficients minimise ``log cond`` of the column-normalised base regressor
 (:func:`fjr_symbolic.identify.estimate.condition_number`) over one period, subject to
-``|q| <= q_max``, ``|dq| <= dq_max`` and ``|tau_m| <= torque_fraction * torque_limit``
+``|q - c| <= q_max``, ``|dq| <= dq_max`` and ``|tau_m| <= torque_fraction * torque_limit``
 (scipy SLSQP, seeded random start); for a URDF chain also within each joint's URDF
 ``<limit>``: ``lower <= q <= upper``, ``|dq| <= velocity``, ``|tau_m| <= torque_fraction * effort``
 (:func:`excitation_bounds`).  The reference written for the position loop is
@@ -44,7 +47,7 @@ class ExcitationLimits:
     """Bounds the designed motion must respect (the prior's torque limits come from the robot)."""
 
     q_max: float = 1.2
-    """Largest |q_i| [rad] (about the hanging position)."""
+    """Largest |q_i - c_i| [rad] (about the centre: the hanging position of a planar chain)."""
     dq_max: float = 2.0
     """Largest |dq_i| [rad/s]."""
     torque_fraction: float = 0.7
@@ -63,10 +66,12 @@ class ExcitationLimits:
 class ExcitationBounds:
     """The per-joint bounds a designed motion respects (:func:`excitation_bounds`)."""
 
+    center: np.ndarray
+    """Where every period starts and ends, at rest [rad]."""
     q_lower: np.ndarray
-    """Lowest q_i [rad] (< 0)."""
+    """Lowest q_i [rad] (below the centre)."""
     q_upper: np.ndarray
-    """Highest q_i [rad] (> 0)."""
+    """Highest q_i [rad] (above the centre)."""
     dq_max: np.ndarray
     """Largest |dq_i| [rad/s]."""
     tau_max: np.ndarray
@@ -74,26 +79,23 @@ class ExcitationBounds:
 
 
 def excitation_bounds(prior: Robot, limits: ExcitationLimits = ExcitationLimits()) -> ExcitationBounds:
-    """The bounds of the design: ``limits`` and the robot file's torque limits, within a URDF's joint limits.
-
-    Raises
-    ------
-    FJRInputError
-        If q = 0 (where every period starts and ends) is outside a joint's URDF limits.
-    """
+    """The bounds of the design: ``limits`` and the robot file's torque limits, within a URDF's joint limits
+    (module docstring; the centre 0, or the middle of a URDF joint's range that leaves too little room
+    on a side of 0)."""
     n = prior.n
+    center = np.zeros(n)
     lo, hi = np.full(n, -limits.q_max), np.full(n, limits.q_max)
     dq = np.full(n, limits.dq_max)
     tau = limits.torque_fraction * prior.vector("torque_limit")
     if isinstance(prior, UrdfRobotDescription):
-        for i, (name, lim) in enumerate(zip(prior.joint_names, chain_joint_limits(prior))):
-            if not lim.lower < 0 < lim.upper:
-                raise FJRInputError(prior.source, f"joint[{i + 1}].name", f"URDF joint {name!r}: the excitation "
-                                    f"starts and ends at q = 0, outside its limits [{lim.lower:g}, {lim.upper:g}] rad")
-            lo[i], hi[i] = max(lo[i], lim.lower), min(hi[i], lim.upper)
+        for i, lim in enumerate(chain_joint_limits(prior)):
+            room = min(limits.q_max, (lim.upper - lim.lower) / 4)
+            if not lim.lower + room <= 0 <= lim.upper - room:
+                center[i] = (lim.lower + lim.upper) / 2
+            lo[i], hi[i] = max(lim.lower, center[i] - limits.q_max), min(lim.upper, center[i] + limits.q_max)
             dq[i] = min(dq[i], lim.velocity)
             tau[i] = min(tau[i], limits.torque_fraction * lim.effort)
-    return ExcitationBounds(lo, hi, dq, tau)
+    return ExcitationBounds(center, lo, hi, dq, tau)
 
 
 @dataclass(frozen=True, eq=False)
@@ -106,6 +108,8 @@ class FourierExcitation:
     """Sine coefficients (n, H) [rad/s]."""
     b: np.ndarray
     """Cosine coefficients (n, H) [rad/s]."""
+    center: np.ndarray | None = None
+    """``c``, where every period starts and ends at rest (n,) [rad]; ``None`` is 0."""
 
     @property
     def period(self) -> float:
@@ -113,13 +117,14 @@ class FourierExcitation:
         return 1.0 / self.base_frequency
 
     @staticmethod
-    def from_free(base_frequency: float, free: np.ndarray, n: int, harmonics: int) -> FourierExcitation:
-        """The series from the free coefficients (a_il, b_il for l >= 2), shape (n, 2 (H - 1))."""
+    def from_free(base_frequency: float, free: np.ndarray, n: int, harmonics: int,
+                  center: np.ndarray | None = None) -> FourierExcitation:
+        """The series from the free coefficients (a_il, b_il for l >= 2), shape (n, 2 (H - 1)), about ``center``."""
         f = np.asarray(free, dtype=float).reshape(n, 2, harmonics - 1)
         ls = np.arange(2, harmonics + 1)
         a = np.column_stack([-f[:, 0].sum(axis=1), f[:, 0]])
         b = np.column_stack([-(f[:, 1] * ls).sum(axis=1), f[:, 1]])
-        return FourierExcitation(base_frequency, a, b)
+        return FourierExcitation(base_frequency, a, b, None if center is None else np.asarray(center, dtype=float))
 
     def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """q, dq, ddq at times ``t``, each (n, T) [rad], [rad/s], [rad/s^2]."""
@@ -129,6 +134,8 @@ class FourierExcitation:
         wl = w * np.arange(1, H + 1)
         s, c = np.sin(np.outer(wl, t)), np.cos(np.outer(wl, t))
         q0 = (self.b / wl).sum(axis=1, keepdims=True)
+        if self.center is not None:
+            q0 = q0 + self.center[:, None]
         q = q0 + (self.a / wl) @ s - (self.b / wl) @ c
         dq = self.a @ c + self.b @ s
         ddq = -(self.a * wl) @ s + (self.b * wl) @ c
@@ -146,13 +153,15 @@ class ExcitationDesign:
     initial_condition: float
     """Condition number at the optimiser's (random) start [-]."""
     max_q: np.ndarray
-    """Predicted max |q_i| [rad]."""
+    """Predicted max |q_i - c_i| [rad] (about the centre)."""
     max_dq: np.ndarray
     """Predicted max |dq_i| [rad/s]."""
     max_tau: np.ndarray
     """Predicted max |tau_m,i| [Nm]."""
     bounds: ExcitationBounds | None = None
     """The bounds the design respected."""
+    q_range: np.ndarray | None = None
+    """Predicted (min q_i, max q_i), shape (n, 2) [rad]."""
 
 
 def predict(series: FourierExcitation, reg: AnyRegressor, prior: Robot, t: np.ndarray,
@@ -217,12 +226,13 @@ def design_excitation(prior: Robot, reg: AnyRegressor, base: BaseParameters, *,
     t = np.arange(samples_per_period) / (samples_per_period * base_frequency)
     bounds = excitation_bounds(prior, limits)
     tau_max = bounds.tau_max
+    c = bounds.center[:, None]
     cols = list(base.independent)
 
     pi = lumped_parameters(prior)
 
     def parts(x: np.ndarray) -> tuple[np.ndarray, ...]:
-        return predict(FourierExcitation.from_free(base_frequency, x, n, harmonics), reg, prior, t, pi)
+        return predict(FourierExcitation.from_free(base_frequency, x, n, harmonics, bounds.center), reg, prior, t, pi)
 
     cache: dict[bytes, tuple[float, np.ndarray]] = {}
     best: dict[str, Any] = {"f": math.inf, "x": None}
@@ -234,8 +244,8 @@ def design_excitation(prior: Robot, reg: AnyRegressor, base: BaseParameters, *,
             cond = condition_number(Y.reshape(-1, reg.p)[:, cols])
             finite_tau = np.where(np.isfinite(tau_max[:, None]), tau_max[:, None], np.inf)
             slack = np.concatenate([
-                1 - np.max(q, axis=1) / bounds.q_upper,
-                1 - np.max(-q, axis=1) / -bounds.q_lower,
+                1 - np.max(q - c, axis=1) / (bounds.q_upper - bounds.center),
+                1 - np.max(c - q, axis=1) / (bounds.center - bounds.q_lower),
                 1 - np.max(np.abs(dq), axis=1) / bounds.dq_max,
                 np.where(np.isfinite(tau_max), 1 - np.max(np.abs(tau) / finite_tau, axis=1), 1.0)])
             f = math.log(cond) if np.isfinite(cond) else 50.0
@@ -263,8 +273,9 @@ def design_excitation(prior: Robot, reg: AnyRegressor, base: BaseParameters, *,
                 break
             x = 0.97 * x
     x = best["x"] if best["x"] is not None else x0
-    series = FourierExcitation.from_free(base_frequency, x, n, harmonics)
+    series = FourierExcitation.from_free(base_frequency, x, n, harmonics, bounds.center)
     q, dq, _, _, _, _, tau, _ = parts(x)
     return ExcitationDesign(series=series, condition=math.exp(evaluate(x)[0]), initial_condition=math.exp(start),
-                            max_q=np.max(np.abs(q), axis=1), max_dq=np.max(np.abs(dq), axis=1),
-                            max_tau=np.max(np.abs(tau), axis=1), bounds=bounds)
+                            max_q=np.max(np.abs(q - c), axis=1), max_dq=np.max(np.abs(dq), axis=1),
+                            max_tau=np.max(np.abs(tau), axis=1), bounds=bounds,
+                            q_range=np.column_stack([q.min(axis=1), q.max(axis=1)]))

@@ -50,6 +50,8 @@ def report_data(result: Identification, validation: Sequence[TorqueTrace] = ()) 
         "cutoff_hz": [{"log": src, "cutoff": fc, "chosen_from_log": chosen} for src, fc, chosen in result.cutoffs],
         "fit_nrmse": {tr.source: [float(x) for x in tr.nrmse] for tr in result.fit_traces},
         "validation_nrmse": {tr.source: [float(x) for x in tr.nrmse] for tr in validation},
+        "fit_link_nrmse": {tr.source: [float(x) for x in tr.link_nrmse] for tr in result.fit_traces},
+        "validation_link_nrmse": {tr.source: [float(x) for x in tr.link_nrmse] for tr in validation},
     }
 
 
@@ -69,8 +71,11 @@ def report_text(result: Identification, validation: Sequence[TorqueTrace] = ()) 
                + ", ".join(data["not_separately_identifiable"]))
     out.append("robot-file fields that follow from those (M(q) and g(q) are determined, these fields are not): "
                + ", ".join(data["file_fields_not_separately_identifiable"]))
-    for label, key in (("torque NRMSE on the fitting logs", "fit_nrmse"), ("torque NRMSE on the validation logs",
-                                                                          "validation_nrmse")):
+    for label, key in (("torque NRMSE on the fitting logs", "fit_nrmse"),
+                       ("torque NRMSE on the validation logs", "validation_nrmse"),
+                       ("link-side NRMSE (M, C, g, link friction vs the spring torque) on the fitting logs",
+                        "fit_link_nrmse"),
+                       ("link-side NRMSE on the validation logs", "validation_link_nrmse")):
         for src, vals in data[key].items():
             out.append(f"{label}: {src}: " + ", ".join(f"joint {i + 1} {100 * v:.2f} %" for i, v in enumerate(vals)))
     return "\n".join(out)

@@ -12,7 +12,8 @@ Every file ends with an ``[identification]`` table that the robot loaders accept
   condition number, the samples per equation and the rank tolerance of the base parameters;
 * ``[[identification.log]]`` per fitting and validation log: its file, SHA-256 of its bytes,
   use (``fit`` or ``validation``), derivative cut-off [Hz] (and whether chosen from the log),
-  torque NRMSE per joint;
+  motor-torque NRMSE and link-side NRMSE per joint
+  (:class:`~fjr_symbolic.identify.estimate.TorqueTrace`);
 * ``[identification.marks]``: each physical field of the file (``gravity``,
   ``joint[k].<field>``, ``sensors``, for a URDF arm ``link.<name>.mass`` / ``.origin`` / ``.inertia``)
   marked ``identified`` (fixed by the data on its own), ``prior`` (carried from the prior) or
@@ -188,7 +189,7 @@ def identification_lines(result: Identification, validation: Sequence[TorqueTrac
                       f"use = {_quote(use)}", f"cutoff_hz = {float(tr.cutoff)!r}"]
             if use == "fit":
                 lines.append(f"cutoff_chosen_from_log = {'true' if chosen.get(tr.source) else 'false'}")
-            lines += [f"nrmse = {_floats(tr.nrmse)}", ""]
+            lines += [f"nrmse = {_floats(tr.nrmse)}", f"link_nrmse = {_floats(tr.link_nrmse)}", ""]
     lines.append("[identification.marks]")
     lines += [f"{_quote(key)} = {_quote(mark.value)}" for key, mark in field_marks(result).items()]
     return lines + [""]

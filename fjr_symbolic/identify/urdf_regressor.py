@@ -93,6 +93,21 @@ def pinocchio_chain(robot: UrdfRobotDescription) -> tuple[Any, Any]:
     return model, model.createData()
 
 
+def joint_axes(robot: UrdfRobotDescription) -> np.ndarray:
+    """The unit axis of each actuated joint in the base frame at q = 0, (n, 3)."""
+    import pinocchio as pin
+
+    model, data = pinocchio_chain(robot)
+    pin.forwardKinematics(model, data, np.zeros(model.nq))
+    root = ET.fromstring(robot.chain_urdf)
+    local = {}
+    for joint in root.findall("joint"):
+        axis = joint.find("axis")
+        local[str(joint.get("name"))] = np.array([float(x) for x in (axis.get("xyz", "1 0 0") if axis is not None
+                                                                     else "1 0 0").split()])
+    return np.array([data.oMi[i].rotation @ local[name] for i, name in enumerate(robot.joint_names, start=1)])
+
+
 def body_parameters(robot: UrdfRobotDescription) -> np.ndarray:
     """The inertial parameters of each moving body, (n, 10) in Pinocchio's order (joint frames)."""
     model, _ = pinocchio_chain(robot)

@@ -12,7 +12,11 @@ the torque held over each control period and the plant (1) integrated by RK4
 (:func:`fjr_symbolic.model.rk4_hold`, the same plant as the law simulator,
 :func:`fjr_symbolic.sim.plant.simulation_plant`).  The whole run is one ``mapaccum``
 (never unrolled) whose per-tick inputs are the reference and its velocity, compiled and
-cached like the law simulator's horizon (:func:`fjr_symbolic.sim.compiled.obtain`).
+cached like the law simulator's horizon (:func:`fjr_symbolic.sim.compiled.obtain`).  The arm
+starts at rest in static equilibrium at the first reference: the motor at ``theta_ref(0)``,
+the link where the spring holds gravity, ``K (theta_ref(0) - q_0) = g(q_0)``
+(:func:`static_equilibrium`; q_0 = theta_ref(0) where g vanishes, e.g. a planar chain
+hanging at 0).
 
 :func:`rehearse` returns what a data logger on the arm would record: the encoder readings
 (quantised link and motor positions), the applied torque (optionally with seeded
@@ -28,7 +32,7 @@ import numpy as np
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.functions import named_function
-from fjr_symbolic.model import rk4_hold
+from fjr_symbolic.model import build_model, rk4_hold
 from fjr_symbolic.robot import Robot, UrdfRobotDescription
 from fjr_symbolic.sim.batch import BufferedCall
 from fjr_symbolic.sim.closed_loop import plant_parameters, resolution_vector
@@ -144,6 +148,25 @@ def _build_horizon(robot: Robot, ticks: int, ideal: bool) -> ca.Function:
                           {"traj": out["y"]})
 
 
+def static_equilibrium(robot: Robot, theta: np.ndarray, iterations: int = 200) -> np.ndarray:
+    """The link angles q with ``K (theta - q) = g(q)`` for motor angles ``theta`` [rad].
+
+    Fixed-point iteration ``q <- theta - g(q) / K``: a contraction, since ``||J_g|| <= zeta_2 < min K``
+    (A1), from ``q = theta``; stops when the step is below 1e-13 rad.
+    """
+    model = build_model(robot)
+    g = named_function("fjr_gravity", {"q": model.q}, {"g": model.g})
+    K = robot.vector("stiffness")
+    theta = np.asarray(theta, dtype=float)
+    q = theta.copy()
+    for _ in range(iterations):
+        new = theta - np.asarray(g(q)).ravel() / K
+        if np.max(np.abs(new - q)) < 1e-13:
+            return new
+        q = new
+    return q
+
+
 def rehearse(robot: Robot, t: np.ndarray, theta_ref: np.ndarray, gains: PDGains | None = None,
              torque_noise: float = 0.0, seed: int = 0, backend: Backend | str = Backend.AUTO,
              source: str = "<api>") -> Rehearsal:
@@ -192,7 +215,8 @@ def rehearse(robot: Robot, t: np.ndarray, theta_ref: np.ndarray, gains: PDGains 
                                "gravity": list(robot.gravity_vector)}
     fn, _ = obtain("fjr_pd_horizon", description, lambda: _build_horizon(robot, ticks, ideal), Backend(backend))
     call = BufferedCall(fn)
-    x0 = np.concatenate([ref[:, 0], ref[:, 0], np.zeros(2 * n)])  # at rest, link and motor at the first reference
+    q0 = static_equilibrium(robot, ref[:, 0])  # at rest: the motor at the first reference, the spring holding gravity
+    x0 = np.concatenate([q0, ref[:, 0], np.zeros(2 * n)])
     inputs = {"x0": x0, "theta_ref": ref, "dtheta_ref": np.gradient(ref, dt, axis=1),
               "kp": np.asarray(gains.kp), "kd": np.asarray(gains.kd), "plant": plant_parameters(robot),
               "dt": np.array([dt]), "tau_limit": robot.vector("torque_limit"), "resolution": resolution_vector(robot)}
