@@ -1,4 +1,5 @@
-"""Shared builders of the identification tests: simulated experiment logs and model error measures."""
+"""Shared builders of the identification tests: simulated experiment logs and model error measures
+(planar robots through ``build_model``, URDF robots through Pinocchio on their URDFs)."""
 
 from __future__ import annotations
 
@@ -10,8 +11,8 @@ import numpy as np
 from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.identify import (
+    AnyRegressor,
     ExperimentLog,
-    Regressor,
     base_parameters,
     build_regressor,
     design_excitation,
@@ -19,17 +20,18 @@ from fjr_symbolic.identify import (
     reference,
 )
 from fjr_symbolic.model import build_model
-from fjr_symbolic.robot import RobotDescription
+from fjr_symbolic.robot import Robot, RobotDescription, UrdfRobotDescription
 from fjr_symbolic.sim.excitation import rehearse
 
 DATA = Path(__file__).parent / "data" / "identify"
+DATA_URDF = Path(__file__).parent / "data" / "identify_urdf"
 DURATION = 30.0
 DT = CONTROL_PERIOD
 TORQUE_NOISE = 0.005
 
 
-def excitation_log(prior: RobotDescription, true: RobotDescription, path: Path, seed: int, max_iter: int = 8,
-                   regressor: Regressor | None = None, velocities: bool = False) -> ExperimentLog:
+def excitation_log(prior: Robot, true: Robot, path: Path, seed: int, max_iter: int = 8,
+                   regressor: AnyRegressor | None = None, velocities: bool = False) -> ExperimentLog:
     """Design an excitation on ``prior``, rehearse it on ``true`` (encoders, 0.5 % torque noise), write and read the log."""
     reg = regressor or build_regressor(prior)
     design = design_excitation(prior, reg, base_parameters(reg), max_iter=max_iter, seed=seed)
@@ -55,4 +57,27 @@ def model_errors(identified: RobotDescription, true: RobotDescription, samples: 
         o = {k: np.array(v) for k, v in f(q=q).items()}
         worst_m = max(worst_m, np.linalg.norm(o["Me"] - o["Mt"], 2) / np.linalg.norm(o["Mt"], 2))
         worst_g = max(worst_g, np.linalg.norm(o["ge"] - o["gt"]) / np.linalg.norm(o["gt"]))
+    return float(worst_m), float(worst_g)
+
+
+def pinocchio_model_errors(identified: UrdfRobotDescription, true: UrdfRobotDescription, samples: int = 300,
+                           seed: int = 0) -> tuple[float, float]:
+    """As :func:`model_errors` for URDF robots, with M(q) and g(q) from Pinocchio (``crba``,
+    ``computeGeneralizedGravity``) on each robot's URDF (the identified one as written and loaded)."""
+    import pinocchio as pin
+
+    models = []
+    for robot in (true, identified):
+        model = pin.buildModelFromXML(robot.chain_urdf)
+        model.gravity.linear = np.array(robot.gravity_vector)
+        models.append((model, model.createData()))
+    worst_m = worst_g = 0.0
+    for q in np.random.default_rng(seed).uniform(-np.pi, np.pi, (samples, true.n)):
+        (mt, dt), (me, de) = models
+        Mt, Me = (np.array(pin.crba(m, d, q)) for m, d in models)
+        Mt, Me = (np.triu(M) + np.triu(M, 1).T for M in (Mt, Me))
+        gt = np.array(pin.computeGeneralizedGravity(mt, dt, q))
+        ge = np.array(pin.computeGeneralizedGravity(me, de, q))
+        worst_m = max(worst_m, np.linalg.norm(Me - Mt, 2) / np.linalg.norm(Mt, 2))
+        worst_g = max(worst_g, np.linalg.norm(ge - gt) / np.linalg.norm(gt))
     return float(worst_m), float(worst_g)

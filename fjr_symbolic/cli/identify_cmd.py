@@ -12,7 +12,7 @@ from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write
 from fjr_symbolic.identify import Bound, IdentifyOptions, build_regressor, identify, read_log, validate
 from fjr_symbolic.identify.report import report_data, report_text, write_torque_plot
-from fjr_symbolic.identify.robot_file import check_files, identified_files
+from fjr_symbolic.identify.robot_file import check_files, identified_files, output_paths
 from fjr_symbolic.robot import UrdfRobotDescription, load_robot
 
 CLI = "<command line>"
@@ -71,6 +71,13 @@ def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.max_condition) and args.max_condition > 1):
         raise FJRInputError(CLI, "--max-condition", f"must be > 1, got {args.max_condition!r}")
     bounds = tuple(parse_bound(b) for b in args.bound)
+    prior_files = {Path(args.robot).resolve()}
+    if isinstance(prior, UrdfRobotDescription):
+        prior_files.add(Path(prior.urdf).resolve())
+    for path in output_paths(prior, args.out):
+        writable_output(str(path), "--out")
+        if path.resolve() in prior_files:
+            raise FJRInputError(CLI, "--out", f"{path} is a file of the prior; write the identified robot elsewhere")
     logs = [read_log(path, prior.n) for path in args.log]
     checks = [read_log(path, prior.n) for path in args.validate]
     reg = build_regressor(prior)
@@ -84,13 +91,6 @@ def run(args: argparse.Namespace) -> int:
     header = (f"identified by fjr identify from {', '.join(args.log)} with the prior {args.robot}\n"
               + "\n".join(text.splitlines()[:1]))
     files = identified_files(result, args.out, validation, args.robot, header)
-    prior_files = {Path(args.robot).resolve()}
-    if isinstance(prior, UrdfRobotDescription):
-        prior_files.add(Path(prior.urdf).resolve())
-    for path, _ in files:
-        writable_output(str(path), "--out")
-        if path.resolve() in prior_files:
-            raise FJRInputError(CLI, "--out", f"{path} is a file of the prior; write the identified robot elsewhere")
     # the files must reload to the same robot (validation, A1 included) before anything is written
     err = check_files(result, files)
     if not err <= 1e-10:

@@ -27,7 +27,8 @@ triangle inequalities) iff its pseudo-inertia is positive definite (Wensing, Kim
     \\mathcal{J} = \\begin{pmatrix} \\tfrac12 \\mathrm{tr}(I)\\,\\mathbf 1 - I & h \\\\ h^T & m \\end{pmatrix}
     \\succeq \\delta\\,\\mathrm{diag}(s_I, s_I, s_I, s_m),
 
-a 4 x 4 LMI affine in the parameters (delta = :data:`MARGIN`, s the parameter scales).  A1 is
+a 4 x 4 LMI affine in the parameters (delta = :data:`MARGIN`, s the parameter scales; posed as
+``D J D >= delta 1`` with ``D = diag(s)^(-1/2)``, entries of order 1 for the solver).  A1 is
 convex as well, with the model's own bound (:func:`fjr_symbolic.model.trig_bound`): the
 coefficients of U_g as a trigonometric polynomial are linear in pi, ``d = D pi``
 (:meth:`~fjr_symbolic.identify.urdf_regressor.UrdfRegressor.potential_coefficients`), the bound is
@@ -45,6 +46,7 @@ fallback if Clarabel fails).
 from __future__ import annotations
 
 import itertools
+import warnings
 from dataclasses import dataclass
 
 import cvxpy as cp
@@ -141,22 +143,23 @@ def _urdf_constraints(pi: cp.Expression, reg: UrdfRegressor, margin: float) -> l
     for k in range(n):
         cols = body_columns(n, k)
         s_m, s_i = scale[cols[0]], scale[cols[4]]
-        floor = margin * np.diag([s_i, s_i, s_i, s_m])
+        # the congruence D J D with D = diag(s_I, s_I, s_I, s_m)^(-1/2) has entries of order 1 (same constraint)
+        d = np.diag(1 / np.sqrt([s_i, s_i, s_i, s_m]))
         groups.append((f"body of joint {k + 1} ({reg.robot.joint_names[k]}): pseudo-inertia positive definite "
-                       "(LMI)", [pseudo_inertia(pi[cols]) - floor >> 0]))
+                       "(LMI)", [d @ pseudo_inertia(pi[cols]) @ d - margin * np.eye(4) >> 0]))
     groups += _drive_constraints(pi, n, URDF_KINDS, scale, margin, names)
     if n <= A1_FIT_MAX_JOINTS:
         D, A = reg.potential_coefficients()
         live = np.flatnonzero(np.abs(A).sum(axis=0) > 0)          # the constant term has no curvature
         D, absA = D[live], np.abs(A[:, live])
-        s_a = cp.Variable(live.size)
-        t = cp.Variable()
+        kscale = float(np.max(scale[URDF_KINDS.index("stiffness") * n:(URDF_KINDS.index("stiffness") + 1) * n]))
+        s_a = cp.Variable(live.size)          # |d_a| / kscale (all in units of the springs' scale)
+        t = cp.Variable()                     # min K / kscale
         outer = np.einsum("ia,ja->aij", absA, absA).reshape(live.size, n * n)
         B = cp.reshape(outer.T @ s_a, (n, n), order="C")
-        kscale = float(np.max(scale[URDF_KINDS.index("stiffness") * n:(URDF_KINDS.index("stiffness") + 1) * n]))
-        a1 = [cp.norm(cp.vstack([D.real @ pi, D.imag @ pi]), 2, axis=0) <= s_a,
-              (t - margin * kscale) * np.eye(n) - (B + B.T) / 2 >> 0]
-        a1 += [t <= pi[URDF_KINDS.index("stiffness") * n + i] for i in range(n)]
+        a1 = [cp.norm(cp.vstack([D.real @ pi, D.imag @ pi]) / kscale, 2, axis=0) <= s_a,
+              (t - margin) * np.eye(n) - (B + B.T) / 2 >> 0]
+        a1 += [kscale * t <= pi[URDF_KINDS.index("stiffness") * n + i] for i in range(n)]
         groups.append(("assumption A1 (7): min K_i above the trigonometric bound on max_q ||J_g(q)||", a1))
     return groups
 
@@ -182,21 +185,29 @@ def _constraints(pi: cp.Expression, prior: Robot, reg: AnyRegressor, margin: flo
     return groups
 
 
-def _solve(problem: cp.Problem) -> str:
+def _solve(problem: cp.Problem, statuses: list[str] | None = None) -> str:
+    """Solve with the first of :data:`SOLVERS` that gives an answer; its status (also appended to
+    ``statuses``: "optimal_inaccurate", the solver's reduced tolerances, is reported there instead of
+    cvxpy's warning)."""
     status = "solver_error"
     for solver in SOLVERS:
         try:
-            problem.solve(solver=solver)
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", message="Solution may be inaccurate", category=UserWarning)
+                problem.solve(solver=solver)
         except cp.error.SolverError:
             continue
         status = problem.status
         if status in (cp.OPTIMAL, cp.INFEASIBLE, cp.OPTIMAL_INACCURATE):
-            return status
+            break
+    if statuses is not None:
+        statuses.append(str(status))
     return status
 
 
 def constrained_fit(R: np.ndarray, beta_ls: np.ndarray, E: np.ndarray, prior: Robot, reg: AnyRegressor,
-                    bounds: tuple[Bound, ...] = (), source: str = "<api>") -> np.ndarray:
+                    bounds: tuple[Bound, ...] = (), source: str = "<api>", statuses: list[str] | None = None
+                    ) -> np.ndarray:
     """Lumped pi minimising ``||R (E pi - beta_ls)||^2`` under the consistency constraints (module docstring).
 
     ``R`` (r x r) is the triangular factor of the weighted base regressor and ``beta_ls`` its
@@ -215,7 +226,7 @@ def constrained_fit(R: np.ndarray, beta_ls: np.ndarray, E: np.ndarray, prior: Ro
     groups = _constraints(pi, prior, reg, MARGIN, bounds)
     objective = cp.Minimize(cp.sum_squares((R @ E) @ pi - R @ beta_ls))
     problem = cp.Problem(objective, [con for _, group in groups for con in group])
-    status = _solve(problem)
+    status = _solve(problem, statuses)
     if status == cp.INFEASIBLE:
         raise FJRInputError(source, _infeasible_bound(prior, reg, bounds), "the physical-consistency "
                             "constraints are infeasible; relax or remove this bound")
@@ -237,7 +248,8 @@ def _infeasible_bound(prior: Robot, reg: AnyRegressor, bounds: tuple[Bound, ...]
 
 
 def nearest_in_null_space(pi_fit: np.ndarray, null: np.ndarray, target: np.ndarray, prior: Robot,
-                          reg: AnyRegressor, bounds: tuple[Bound, ...] = ()) -> np.ndarray:
+                          reg: AnyRegressor, bounds: tuple[Bound, ...] = (), statuses: list[str] | None = None
+                          ) -> np.ndarray:
     """``pi_fit + N z`` closest (scaled) to ``target`` under the constraints.
 
     Moving along the null space N of the base map leaves the base parameters exactly as they
@@ -251,7 +263,7 @@ def nearest_in_null_space(pi_fit: np.ndarray, null: np.ndarray, target: np.ndarr
     groups = _constraints(pi, prior, reg, MARGIN / 2, bounds)
     problem = cp.Problem(cp.Minimize(cp.sum_squares(cp.multiply(1 / reg.scale, pi - target))),
                          [con for _, g in groups for con in g])
-    _solve(problem)
+    _solve(problem, statuses)
     if z.value is None:
         return pi_fit.copy()
     return pi_fit + null @ np.asarray(z.value).ravel()

@@ -145,8 +145,14 @@ def stack(reg: AnyRegressor, derivatives: Sequence[Derivatives]) -> Stacked:
                    bandwidth_ratio=float(max(1.0, max(ratios))))
 
 
-def check_excitation(Yb: np.ndarray, base: BaseParameters, max_condition: float, source: str) -> float:
+def check_excitation(Yb: np.ndarray, base: BaseParameters, max_condition: float, source: str,
+                     motion: np.ndarray | None = None) -> float:
     """The condition number of the column-normalised base regressor, or an error naming what is not excited.
+
+    The weakly excited base parameters are those with a share above 0.2 in a right singular vector of
+    a singular value below ``s_max / max_condition`` (from the eigenvectors of the normalised Gram
+    matrix); ``motion``, each joint's RMS link velocity in the logs, adds which of those parameters'
+    joints moved least (below 25 % of the fastest joint).
 
     Raises
     ------
@@ -154,21 +160,31 @@ def check_excitation(Yb: np.ndarray, base: BaseParameters, max_condition: float,
         If the condition number exceeds ``max_condition`` (or a column is zero).
     """
     names = [base.names[j] for j in base.independent]
-    norms = np.linalg.norm(Yb, axis=0)
+    norms = np.sqrt(np.einsum("ki,ki->i", Yb, Yb))
     zero = [names[j] for j in np.flatnonzero(norms <= 1e-9 * norms.max())]
     if zero:
         raise FJRInputError(source, ", ".join(zero), "cannot be identified: the logs do not excite them "
                             "(their regressor columns are zero)")
-    _, s, Vt = np.linalg.svd(Yb / norms, full_matrices=False)
-    cond = float(s[0] / s[-1]) if s[-1] > 0 else math.inf
+    Yn = Yb / norms
+    ev, V = np.linalg.eigh(np.einsum("ki,kj->ij", Yn, Yn))   # ascending: s^2 and the right singular vectors
+    s = np.sqrt(np.maximum(ev, 0.0))
+    cond = float(s[-1] / s[0]) if s[0] > 0 else math.inf
     if cond > max_condition:
         weak = set()
-        for k in np.flatnonzero(s < s[0] / max_condition):
-            weak |= {names[j] for j in np.flatnonzero(np.abs(Vt[k]) > 0.2)}
+        for k in np.flatnonzero(s < s[-1] / max_condition):
+            weak |= {names[j] for j in np.flatnonzero(np.abs(V[:, k]) > 0.2)}
         listed = ", ".join(n for n in names if n in weak)
+        still = ""
+        if motion is not None:
+            involved = {int(n.rsplit("_", 1)[1]) - 1 for n in weak}
+            slow = [i for i in sorted(involved) if motion[i] < 0.25 * motion.max()]
+            if slow:
+                still = (f"; of their joints, {', '.join(str(i + 1) for i in slow)} moved least (RMS velocity "
+                         f"{', '.join(f'{motion[i]:.2g}' for i in slow)} rad/s, the fastest joint "
+                         f"{motion.max():.2g})")
         raise FJRInputError(source, listed, f"cannot be identified: the regressor is badly conditioned "
-                            f"(condition number {cond:.3g} > {max_condition:g}); excite these parameters more "
-                            "(larger or faster motion of their joints)")
+                            f"(condition number {cond:.3g} > {max_condition:g}){still}; excite these parameters "
+                            "more (larger or faster motion of their joints)")
     return cond
 
 
@@ -250,6 +266,9 @@ class Identification:
     """Rows per equation used in the fit."""
     fit_traces: tuple[TorqueTrace, ...] = ()
     """Measured and predicted torques of each fitting log."""
+    solver_status: tuple[str, ...] = ()
+    """cvxpy's status of the constrained fit and of the choice in the null space (``optimal``, or
+    ``optimal_inaccurate``: met the solver's reduced tolerances)."""
 
     @property
     def fit_nrmse(self) -> dict[str, np.ndarray]:
@@ -305,7 +324,8 @@ def identify(prior: Robot, logs: Sequence[ExperimentLog], options: IdentifyOptio
         raise FJRInputError(sources, "t", f"{N} usable samples are fewer than the {base.r} parameters")
     ind = list(base.independent)
     Yb = data.Y[:, :, ind]
-    cond = check_excitation(Yb.reshape(-1, base.r), base, options.max_condition, sources)
+    motion = np.sqrt(np.mean(np.concatenate([d.dq[:, d.keep] for d in derivs], axis=1) ** 2, axis=1))
+    cond = check_excitation(Yb.reshape(-1, base.r), base, options.max_condition, sources, motion)
     # ordinary LS -> per-equation noise -> weighted LS
     A0, b0 = Yb.reshape(-1, base.r), data.b.reshape(-1)
     beta0, *_ = np.linalg.lstsq(A0, b0, rcond=None)
@@ -324,8 +344,9 @@ def identify(prior: Robot, logs: Sequence[ExperimentLog], options: IdentifyOptio
     # constrained fit over the lumped parameters, then the unidentifiable directions nearest the prior
     pi_prior = lumped_parameters(prior)
     R_se = R / math.sqrt(s2) if s2 > 0 else R  # cost in units of the standard errors
-    pi_fit = constrained_fit(R_se, beta_wls, base.E, prior, reg, options.bounds, sources)
-    pi = nearest_in_null_space(pi_fit, base.null_space(), pi_prior, prior, reg, options.bounds)
+    statuses: list[str] = []
+    pi_fit = constrained_fit(R_se, beta_wls, base.E, prior, reg, options.bounds, sources, statuses)
+    pi = nearest_in_null_space(pi_fit, base.null_space(), pi_prior, prior, reg, options.bounds, statuses)
     robot = robot_from_lumped(prior, pi, options.name or f"{prior.name}-identified", source="<identified>")
     if isinstance(robot, UrdfRobotDescription):
         build_model(robot)  # M(q) positive definite, A1 against the trigonometric bound of the identified chain
@@ -337,7 +358,7 @@ def identify(prior: Robot, logs: Sequence[ExperimentLog], options: IdentifyOptio
     return Identification(prior=prior, robot=robot, base=base, pi=pi_written, beta=base.beta(pi_written),
                           beta_wls=beta_wls, beta_se=beta_se, condition=cond, sigma=sigma,
                           cutoffs=tuple((d.source, d.cutoff, d.chosen_from_log) for d in derivs),
-                          samples=N, fit_traces=traces)
+                          samples=N, fit_traces=traces, solver_status=tuple(statuses))
 
 
 def validate(result: Identification, logs: Sequence[ExperimentLog], options: IdentifyOptions = IdentifyOptions(),

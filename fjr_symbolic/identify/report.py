@@ -45,6 +45,7 @@ def report_data(result: Identification, validation: Sequence[TorqueTrace] = ()) 
         "unidentifiable": [base.names[j] for j in base.zero],
         "structural_reduction_neglects": base.neglected,
         "condition_number": result.condition,
+        "solver_status": list(result.solver_status),
         "samples": result.samples,
         "equation_rms": [float(s) for s in result.sigma],
         "cutoff_hz": [{"log": src, "cutoff": fc, "chosen_from_log": chosen} for src, fc, chosen in result.cutoffs],
@@ -62,6 +63,8 @@ def report_text(result: Identification, validation: Sequence[TorqueTrace] = ()) 
             f"equation, condition number {result.condition:.3g}")]
     for src, fc, chosen in result.cutoffs:
         out.append(f"  {src}: derivative filter cut-off {fc:.3g} Hz ({'chosen from the log' if chosen else 'given'})")
+    if any(status != "optimal" for status in result.solver_status):
+        out.append(f"  constrained fit, null-space choice (cvxpy): {', '.join(result.solver_status)}")
     out.append("base parameters (value, standard error of the weighted LS):")
     for bp in data["base_parameters"]:
         out.append(f"  {bp['combination']:58s} {bp['value']:12.6g} +- {bp['standard_error']:.2g} {bp['unit']}")

@@ -195,6 +195,15 @@ def identification_lines(result: Identification, validation: Sequence[TorqueTrac
     return lines + [""]
 
 
+def output_paths(prior: Robot, out: str | Path) -> tuple[Path, ...]:
+    """The files :func:`identified_files` writes for ``out``: ``(out,)`` for a planar prior, ``(out with the suffix
+    .urdf, out)`` for a URDF prior."""
+    out = Path(out)
+    if not isinstance(prior, UrdfRobotDescription):
+        return (out,)
+    return (out.with_suffix(".urdf") if out.suffix else out.with_name(out.name + ".urdf"), out)
+
+
 def identified_files(result: Identification, out: str | Path, validation: Sequence[TorqueTrace] = (),
                      prior_file: str | Path | None = None, header: str = "") -> tuple[tuple[Path, str], ...]:
     """The files of the identified robot, ``((path, text), ...)``: ``out`` (TOML) and, for a URDF arm,
@@ -206,7 +215,7 @@ def identified_files(result: Identification, out: str | Path, validation: Sequen
     if not isinstance(robot, UrdfRobotDescription):
         return ((out, robot_toml(robot, header, table, marks=marks)),)
     assert robot.urdf_text is not None  # an identified URDF arm holds its URDF in memory
-    urdf_path = out.with_suffix(".urdf") if out.suffix else out.with_name(out.name + ".urdf")
+    urdf_path = output_paths(result.prior, out)[0]
     text = relocate_files(robot.urdf_text, Path(robot.urdf).parent, urdf_path.resolve().parent)
     return ((urdf_path, text), (out, robot_toml(robot, header, table, urdf=urdf_path.name, marks=marks)))
 
