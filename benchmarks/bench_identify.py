@@ -1,11 +1,13 @@
-"""Benchmark of ``fjr identify`` (issue 17): a 30 s, 3-joint log, wall time vs the 20 s limit, and accuracy.
+"""Benchmark of ``fjr identify`` (issues 17 and 22): a 30 s, 3-joint log, wall time vs the limit, and accuracy.
 
-Makes the issue's experiment on the held-out robot ``tests/data/identify/heldout_3dof_a.toml``
-(excitation designed on its prior, motor-side PD, encoders 65,536 / 1.6e6 counts, 0.5 %
-torque noise, no velocity columns, 30 s at 1 kHz), then times, each from reading the CSV to
-the result:
+Makes the issue's experiment on the held-out planar robot ``tests/data/identify/heldout_3dof_a.toml``
+(limit 20 s) and on the held-out spatial arm ``tests/data/identify_urdf/heldout_vertical.toml`` (a
+URDF chain with a vertical first axis; limit 30 s): excitation designed on its prior, motor-side PD,
+encoders 65,536 / 1.6e6 counts, 0.5 % torque noise, no velocity columns, 30 s at 1 kHz; then times,
+each from reading the CSV to the result:
 
-* ``fjr identify`` in a fresh interpreter (imports, regressor build, filter, WLS, cvxpy, file);
+* ``fjr identify`` in a fresh interpreter (imports, regressor build, filter, WLS, cvxpy, the file(s):
+  for the URDF arm also the identified URDF, reloaded and checked);
 * the library call ``read_log`` + ``identify`` in-process;
 * the baseline a competent engineer would write first: the same CasADi regressor, derivatives by
   a Savitzky-Golay filter (window 61, order 4, FINDINGS.md), plain least squares on the base
@@ -33,7 +35,7 @@ import scipy.signal
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
 
-from identify_helpers import DATA, excitation_log  # noqa: E402 (tests/ on the path above)
+from identify_helpers import DATA, DATA_URDF, excitation_log  # noqa: E402 (tests/ on the path above)
 
 from fjr_symbolic.identify import (  # noqa: E402
     base_parameters,
@@ -44,7 +46,9 @@ from fjr_symbolic.identify import (  # noqa: E402
 )
 from fjr_symbolic.robot import load_robot  # noqa: E402
 
-LIMIT = 20.0
+CASES = (("planar", DATA / "heldout_3dof_a.toml", DATA / "heldout_3dof_a_prior.toml", 20.0),
+         ("URDF", DATA_URDF / "heldout_vertical.toml", DATA_URDF / "heldout_vertical_prior.toml", 30.0))
+"""(label, true robot, prior, limit [s])."""
 
 
 def baseline(prior, path):
@@ -70,7 +74,8 @@ def baseline(prior, path):
 def lumped_model_errors(reg, pi, pt, samples=300, seed=0):
     """Worst relative M and g errors over random q, from the regressor (so that an inconsistent
     estimate, which has no robot file, is measured too): with dq = 0 and theta = q the link rows
-    are ``M(q) ddq + g(q)``."""
+    are ``M(q) ddq + g(q)`` (for a URDF arm through Pinocchio's regressor, the same M and g as
+    Pinocchio's crba and gravity on the written URDF)."""
     n = reg.n
     worst_m = worst_g = 0.0
     zero = np.zeros((n, 1))
@@ -99,20 +104,16 @@ def errors(pi, true, prior):
     return em, eg, rel("stiffness"), rel("motor_inertia"), rel("motor_viscous"), rel("link_viscous")
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=1, help="runs of each method (the best is reported)")
-    args = parser.parse_args()
-    true = load_robot(DATA / "heldout_3dof_a.toml")
-    prior_path = DATA / "heldout_3dof_a_prior.toml"
+def run_case(label, true_path, prior_path, limit, repeat):
+    true = load_robot(true_path)
     prior = load_robot(prior_path)
+    rows = []
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "log.csv"
         excitation_log(prior, true, path, seed=0)
-        rows = []
         # fjr identify, fresh interpreter
         best = np.inf
-        for _ in range(args.repeat):
+        for _ in range(repeat):
             cmd = [sys.executable, "-m", "fjr_symbolic.cli", "identify", "--robot", str(prior_path), "--log", str(path),
                    "--out", str(Path(tmp) / "arm.toml")]
             t0 = time.perf_counter()
@@ -124,23 +125,33 @@ def main() -> None:
         rows.append(("fjr identify (fresh process)", best, errors(lumped_parameters(arm), true, prior)))
         # library call
         best, res = np.inf, None
-        for _ in range(args.repeat):
+        for _ in range(repeat):
             t0 = time.perf_counter()
             res = identify(prior, [read_log(path, prior.n)])
             best = min(best, time.perf_counter() - t0)
         rows.append(("read_log + identify (in-process)", best, errors(res.pi, true, prior)))
         best, pi = np.inf, None
-        for _ in range(args.repeat):
+        for _ in range(repeat):
             t0 = time.perf_counter()
             pi = baseline(prior, path)
             best = min(best, time.perf_counter() - t0)
         rows.append(("baseline: SG(61, 4) + plain LS", best, errors(pi, true, prior)))
-    print(f"identification of a 30 s, 3-joint, 1 kHz log (held-out heldout_3dof_a), best of {args.repeat}; "
-          f"limit {LIMIT:.0f} s")
+    print(f"{label}: identification of a 30 s, 3-joint, 1 kHz log (held-out {Path(true_path).stem}), best of "
+          f"{repeat}; limit {limit:.0f} s")
     print(f"{'method':34s} {'wall [s]':>9s} {'/limit':>7s} {'M [%]':>8s} {'g [%]':>8s} {'K [%]':>8s} {'J [%]':>8s} "
           f"{'b_m [%]':>8s} {'b_l [%]':>8s}")
-    for label, wall, e in rows:
-        print(f"{label:34s} {wall:9.2f} {wall / LIMIT:7.3f} " + " ".join(f"{100 * x:8.3f}" for x in e))
+    for name, wall, e in rows:
+        print(f"{name:34s} {wall:9.2f} {wall / limit:7.3f} " + " ".join(f"{100 * x:8.3f}" for x in e))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=1, help="runs of each method (the best is reported)")
+    parser.add_argument("--case", choices=[c[0] for c in CASES] + ["all"], default="all", help="which arm")
+    args = parser.parse_args()
+    for label, true_path, prior_path, limit in CASES:
+        if args.case in ("all", label):
+            run_case(label, true_path, prior_path, limit, args.repeat)
 
 
 if __name__ == "__main__":

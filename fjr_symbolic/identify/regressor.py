@@ -139,23 +139,37 @@ class Regressor:
         return evaluate_samples(fn, (q, dq, ddq, theta, dtheta, ddtheta), self._maps)
 
 
+EVALUATION_CHUNK = 1024
+"""Samples per evaluation of a mapped regressor Function: building ``map(N)`` costs about 15 us a
+sample (0.4 s for a 30 s log), so longer inputs go through one ``map`` of this size, chunk by chunk."""
+
+
 def evaluate_samples(fn: ca.Function, inputs: tuple[np.ndarray, ...], cache: dict) -> np.ndarray:
     """``fn`` (inputs (n, 1) each, one output (rows, cols)) at N samples (inputs (n, N)): an array (N, rows, cols).
 
-    The ``fn.map(N)`` is evaluated through a :class:`~fjr_symbolic.functions.BufferedCall` kept in
-    ``cache`` by (name, N): building a map costs more than evaluating a short one, and converting a
-    large DM output costs more than the evaluation.
+    Evaluated by ``fn.map(min(N, EVALUATION_CHUNK))`` through a :class:`~fjr_symbolic.functions.BufferedCall`
+    kept in ``cache`` (building a map costs more than evaluating a short one, and converting a large DM
+    output costs more than the evaluation), chunk by chunk, the last chunk padded with its last sample.
     """
     N = np.asarray(inputs[0]).shape[1]
-    key = (fn.name(), N)
+    chunk = min(N, EVALUATION_CHUNK)
+    key = (fn.name(), chunk)
     if key not in cache:
-        cache[key] = BufferedCall(fn.map(N))
+        cache[key] = BufferedCall(fn.map(chunk))
     call = cache[key]
-    for name, x in zip(fn.name_in(), inputs):
-        call.set(name, x)
-    call()
     rows, cols = fn.size_out(0)
-    return np.array(call.get(fn.name_out(0)).reshape(rows, N, cols).transpose(1, 0, 2))  # sample-major blocks
+    out = np.empty((N, rows, cols))
+    for start in range(0, N, chunk):
+        stop = min(start + chunk, N)
+        for name, x in zip(fn.name_in(), inputs):
+            block = np.asarray(x)[:, start:stop]
+            if stop - start < chunk:
+                block = np.concatenate([block, np.repeat(block[:, -1:], chunk - (stop - start), axis=1)], axis=1)
+            call.set(name, block)
+        call()
+        # the map's output is the per-sample outputs side by side (sample-major blocks of columns)
+        out[start:stop] = call.get(fn.name_out(0)).reshape(rows, chunk, cols).transpose(1, 0, 2)[:stop - start]
+    return out
 
 
 def build_planar_regressor(prior: RobotDescription) -> Regressor:
