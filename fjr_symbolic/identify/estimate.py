@@ -25,7 +25,15 @@ active the constrained estimate equals it.
 
 Torque fit.  ``NRMSE_i = rms(tau_i - tau_hat_i) / rms(tau_i)`` with tau the logged torque
 through the same zero-phase filter as the positions and tau_hat the identified model's
-motor equation on the filtered motion.
+motor equation on the filtered motion.  The motor equation does not see the links, so each log
+also gets a link-side NRMSE, ``rms(e_link,i) / rms(K_i (theta_i - q_i))``: how much of the spring
+torque the identified M, C, g and link friction leave unexplained.
+
+Logs that contradict the prior.  If the weighted LS fit (the best of the prior's model class)
+leaves more than ``max_link_nrmse`` (20 %) of a joint's link-side torque unexplained on a fitting
+log, the prior's geometry is wrong for these logs (a URDF axis or origin, a planar link length,
+a sign convention): refused before the constrained fit, naming the joints, their axes and the
+parameters those axes keep out of (1) (:func:`check_link_fit`).
 
 Excitation check.  The columns of the stacked base regressor are normalised to unit norm; its
 condition number must stay below ``max_condition`` (default 50).  Otherwise the right singular
@@ -68,7 +76,7 @@ class IdentifyOptions:
     name: str | None = None
     """Name of the identified robot (default: the prior's name + ``-identified``)."""
     max_link_nrmse: float = 0.2
-    """Largest fraction of a joint's link-side torque the identified model may leave unexplained on a
+    """Largest fraction of a joint's link-side torque the weighted LS fit may leave unexplained on a
     fitting log (:meth:`TorqueTrace.link_nrmse`; good fits leave below 1 %) [-]."""
 
     def __post_init__(self) -> None:
@@ -341,6 +349,9 @@ def identify(prior: Robot, logs: Sequence[ExperimentLog], options: IdentifyOptio
     s2 = float(np.sum((A @ beta_wls - c) ** 2)) / dof
     Rinv = np.linalg.inv(R)
     beta_se = np.sqrt(s2 * data.bandwidth_ratio * np.sum(Rinv ** 2, axis=1))
+    # the logs must agree with the prior's chain: the best fit of its model class explains the link side
+    for src, a, b in data.spans:
+        check_link_fit(wls_trace(data.Y[a:b], base, beta_wls, prior.n, src), prior, base, options.max_link_nrmse)
     # constrained fit over the lumped parameters, then the unidentifiable directions nearest the prior
     pi_prior = lumped_parameters(prior)
     R_se = R / math.sqrt(s2) if s2 > 0 else R  # cost in units of the standard errors
@@ -353,8 +364,6 @@ def identify(prior: Robot, logs: Sequence[ExperimentLog], options: IdentifyOptio
     pi_written = lumped_parameters(robot)
     traces = tuple(torque_trace(reg, pi_written, log, d, data.Y[a:b])
                    for log, d, (_, a, b) in zip(logs, derivs, data.spans))
-    for tr in traces:
-        check_link_fit(tr, prior, base, options.max_link_nrmse)
     return Identification(prior=prior, robot=robot, base=base, pi=pi_written, beta=base.beta(pi_written),
                           beta_wls=beta_wls, beta_se=beta_se, condition=cond, sigma=sigma,
                           cutoffs=tuple((d.source, d.cutoff, d.chosen_from_log) for d in derivs),
@@ -373,6 +382,16 @@ def validate(result: Identification, logs: Sequence[ExperimentLog], options: Ide
         d = estimate_derivatives(log, options.cutoff, options.snr_db)
         out.append(torque_trace(reg, result.pi, log, d, filtered_regressor(reg, d)))
     return tuple(out)
+
+
+def wls_trace(Y: np.ndarray, base: BaseParameters, beta: np.ndarray, n: int, source: str) -> TorqueTrace:
+    """The link side of the unconstrained fit ``beta`` on one log's regressor ``Y`` (N, 2 n, p) (the best
+    the prior's model class does: no constraint can make it explain more)."""
+    Yb = Y[:, :, list(base.independent)]
+    cols = [base.independent.index(base.names.index(f"stiffness_{i + 1}")) for i in range(n)]
+    spring = np.stack([-Yb[:, i, cols[i]] * beta[cols[i]] for i in range(n)])
+    motor = (Yb[:, n:] @ beta).T
+    return TorqueTrace(source, np.zeros(Y.shape[0]), motor, motor, spring=spring, link_residual=(Yb[:, :n] @ beta).T)
 
 
 def check_link_fit(trace: TorqueTrace, prior: Robot, base: BaseParameters, limit: float) -> None:

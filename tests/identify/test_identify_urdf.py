@@ -277,6 +277,8 @@ def test_excitation_within_the_urdf_limits(so100):
     _, prior = so100
     bounds = excitation_bounds(prior)
     np.testing.assert_allclose(bounds.center, [0.0, 1.75, -1.57079], atol=1e-9)
+    np.testing.assert_allclose(bounds.dq_max, 1.0, rtol=1e-12)             # the URDF's velocity, below 2 rad/s
+    np.testing.assert_allclose(bounds.tau_max, 0.7 * 3.0, rtol=1e-12)      # the robot file's 3 Nm, below 35
     reg = build_regressor(prior)
     d = design_excitation(prior, reg, base_parameters(reg), max_iter=1, seed=0)
     assert np.all(d.q_range[:, 0] >= bounds.q_lower - 1e-9) and np.all(d.q_range[:, 1] <= bounds.q_upper + 1e-9)
