@@ -9,7 +9,9 @@ link-side revolution on the motors, 0.5 % torque noise, no velocity columns.
 History, for honesty: the first run of this test (before the Coulomb columns were computed from a
 wider-band velocity and filtered like the torque) failed J on heldout_2dof (4.7 % > 4 %); the
 cause was then diagnosed and the fix chosen and measured on the shipped robots only
-(``FRICTION_BANDWIDTH`` in fjr_symbolic/identify/log.py), and no file here was changed.
+(``FRICTION_BANDWIDTH`` in fjr_symbolic/identify/log.py), and no file here was changed. Later (issue 22)
+the same parallel filtering was extended to every regressor column (``REGRESSOR_BANDWIDTH``), chosen on
+the spatial development arm; these files were again not changed.
 Tolerances are the issue's: M 2 %, g 1 % (relative, worst over 300 random q), K 1 %, J 4 %,
 viscous friction 20 %, torque NRMSE on a separate validation log below 5 %.
 """

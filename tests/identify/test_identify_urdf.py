@@ -79,7 +79,9 @@ def test_regressor_reproduces_the_urdf_models_inverse_dynamics(which, tmp_path):
     robot = {"dev_yse": lambda: load_robot(DATA_URDF / "dev_yse.toml"),
              "so100": lambda: load_robot(write_so100_robot(tmp_path, joints=3)),
              "panda": lambda: load_robot(write_panda_robot(tmp_path))}[which]()
-    assert regressor_residual(build_regressor(robot), robot, samples=40, seed=3) < 1e-10
+    residual = regressor_residual(build_regressor(robot), robot, samples=40, seed=3)
+    print(f"{which}: regressor vs adam's model {residual:.2g}")
+    assert residual < 1e-10
 
 
 def test_regressor_check_catches_a_wrong_regressor(yse):
@@ -364,3 +366,35 @@ def test_so100_identification_without_its_inertials(so100, tmp_path):
         path.write_text(text)
     err_m, err_g = pinocchio_model_errors(load_robot(tmp_path / "so.toml"), true)
     assert err_m < 0.02 and err_g < 0.01, (err_m, err_g)
+
+
+@pytest.mark.slow
+def test_parallel_filtering_of_the_regressor_removes_the_filter_bias(yse, yse_reg, tmp_path):
+    """Exact positions and torques (no encoders, no noise): the regressor of the motion filtered at the cut-off
+    puts the small inertial base parameters far off (the filter does not commute with the products in (1)),
+    the regressor of the wide-band motion filtered like the torque does not (fjr_symbolic/identify/log.py)."""
+    from fjr_symbolic.identify import estimate_derivatives
+    from fjr_symbolic.identify.estimate import filtered_regressor
+
+    true, prior = yse
+    base = base_parameters(yse_reg)
+    design = design_excitation(prior, yse_reg, base, max_iter=2, seed=1)
+    t, ref = reference(design.series, yse_reg, prior, 30.0, 1e-3)
+    run = rehearse(dataclasses.replace(true, sensors=None), t, ref, seed=2)
+    header, table = run.log_table()
+    np.savetxt(tmp_path / "exact.csv", table, delimiter=",", header=header, comments="", fmt="%.17g")
+    d = estimate_derivatives(read_log(tmp_path / "exact.csv", 3), cutoff=10.0)
+    beta_true = base.beta(lumped_parameters(true))
+    inertial = [k for k, j in enumerate(base.independent) if yse_reg.names[j].startswith("link_i")]
+
+    def worst(Y):
+        tau = d.tau[:, d.keep]
+        A = Y[:, :, list(base.independent)].reshape(-1, base.r)
+        beta, *_ = np.linalg.lstsq(A, np.concatenate([np.zeros_like(tau), tau]).T.reshape(-1), rcond=None)
+        return float(np.max(np.abs(beta - beta_true)[inertial] / np.abs(beta_true)[inertial]))
+
+    naive = worst(yse_reg.evaluate(*(x[:, d.keep] for x in d.states())))
+    parallel = worst(filtered_regressor(yse_reg, d))
+    print(f"worst inertial base parameter, exact positions, 10 Hz: filtered motion {100 * naive:.1f} %, "
+          f"filtered columns {100 * parallel:.2f} %")
+    assert naive > 0.2 and parallel < 0.01

@@ -73,5 +73,6 @@ def test_validation_torque_fit(case):
     worst = max(float(tr.nrmse.max()) for tr in validation)
     link = max(float(tr.link_nrmse.max()) for tr in validation)
     print(f"{name}: validation NRMSE worst {100 * worst:.3f} % (link side {100 * link:.3f} %), "
-          f"fit {100 * max(v.max() for v in result.fit_nrmse.values()):.3f} %")
+          f"fit {100 * max(v.max() for v in result.fit_nrmse.values()):.3f} %, {result.base.r} base parameters, "
+          f"condition number {result.condition:.3g}")
     assert worst < 0.05
