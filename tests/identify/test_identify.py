@@ -318,3 +318,28 @@ def test_several_logs_are_stacked(arm2, log2, result2):
     np.testing.assert_allclose(twice.beta_wls, result2.beta_wls, rtol=1e-9)
     np.testing.assert_allclose(twice.beta, result2.beta, rtol=1e-4)
     assert len(twice.fit_traces) == 2
+
+
+def test_planar_file_keeps_the_prior_and_records_the_identification(arm2, result2, log2, tmp_path):
+    """The planar robot file: [sensors] whole, the friction law, the [identification] table and the marks."""
+    import hashlib
+
+    from fjr_symbolic.identify.robot_file import identified_files
+    from fjr_symbolic.robot import FrictionSpec, load_robot
+
+    prior = dataclasses.replace(arm2, sensors=dataclasses.replace(arm2.sensors, velocity_filter=0.003),
+                                friction=FrictionSpec(model="stribeck", coulomb_width=0.02, breakaway_ratio=1.3,
+                                                      stribeck_velocity=0.1))
+    robot = dataclasses.replace(result2.robot, sensors=prior.sensors, friction=prior.friction)
+    result = dataclasses.replace(result2, prior=prior, robot=robot)
+    ((path, text),) = identified_files(result, tmp_path / "arm.toml")
+    path.write_text(text)
+    reloaded = load_robot(path)
+    assert reloaded.sensors == prior.sensors and reloaded.friction == prior.friction
+    doc = tomllib.loads(text)
+    (log,) = doc["identification"]["log"]
+    assert log["sha256"] == hashlib.sha256(open(log2.source, "rb").read()).hexdigest() and log["use"] == "fit"
+    marks = doc["identification"]["marks"]
+    assert marks["joint[1].link_mass"] == "not separately identifiable"
+    assert marks["joint[2].link_length"] == "prior" and marks["joint[2].stiffness"] == "identified"
+    assert marks["sensors"] == "prior" and marks["gravity"] == "prior"

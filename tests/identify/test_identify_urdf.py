@@ -170,8 +170,8 @@ def test_constrained_fit_makes_an_inconsistent_estimate_a_body(yse, yse_reg):
 def test_pseudo_inertia_test_is_the_physical_validity_of_an_inertial():
     """J(m, h, I) > 0 iff m > 0 and the inertia about the centre of mass obeys the triangle inequalities."""
     def params(m, c, Ic):
-        I = Ic + m * (c @ c * np.eye(3) - np.outer(c, c))
-        return np.r_[m, m * c, I[0, 0], I[0, 1], I[1, 1], I[0, 2], I[1, 2], I[2, 2]]
+        Io = Ic + m * (c @ c * np.eye(3) - np.outer(c, c))   # about the frame origin
+        return np.r_[m, m * c, Io[0, 0], Io[0, 1], Io[1, 1], Io[0, 2], Io[1, 2], Io[2, 2]]
     c = np.array([0.1, -0.05, 0.2])
     ok = params(2.0, c, np.diag([0.02, 0.03, 0.04]))
     rod_violating = params(2.0, c, np.diag([0.01, 0.01, 0.03]))   # 0.01 + 0.01 < 0.03
