@@ -24,3 +24,7 @@ generated C (``FJR_NEWTON_CAP``) when the gains file asks for fewer [-]."""
 SIM_NEWTON_CAP: Final[int] = 3
 """Newton iterations unrolled per tick by the simulator: warm-started from the previous tick's q_bar the
 stopping rule ends after 1-2, and a test shows 3 gives the same run as 5 [-]."""
+
+SCHEDULER_TIMEOUT: Final[float] = 10.0
+"""Seconds to reach a Dask scheduler (``--scheduler tcp://...``) and to see its first worker before
+giving up (``--timeout``) [s]."""

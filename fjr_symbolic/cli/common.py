@@ -1,23 +1,14 @@
-"""Arguments and loaders shared by the subcommands."""
+"""Loaders shared by the subcommands: the robot and gains, vectors typed on the command line."""
 
 from __future__ import annotations
 
 import argparse
 import math
-import sys
-from pathlib import Path
 
+from fjr_symbolic.cli.options import CLI
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GainSet, load_gains, paper_gains
 from fjr_symbolic.robot import Robot, RobotDescription, load_robot
-from fjr_symbolic.sim import Backend, backend_status
-
-
-def add_robot_args(parser: argparse.ArgumentParser, gains: bool = True) -> None:
-    """``--robot FILE`` (default: the built-in paper platform) and ``--gains FILE``."""
-    parser.add_argument("--robot", metavar="FILE", help="robot description (TOML); default: built-in nankai-2dof")
-    if gains:
-        parser.add_argument("--gains", metavar="FILE", help="gains file (TOML); default: the paper's gains")
 
 
 def load_inputs(args: argparse.Namespace) -> tuple[Robot, GainSet]:
@@ -35,9 +26,9 @@ def parse_vector(text: str | None, n: int, option: str, default: tuple[float, ..
     try:
         values = tuple(float(x) for x in text.split(","))
     except ValueError:
-        raise FJRInputError("<command line>", option, f"must be {n} comma-separated numbers, got {text!r}") from None
+        raise FJRInputError(CLI, option, f"must be {n} comma-separated numbers, got {text!r}") from None
     if len(values) != n or not all(math.isfinite(v) for v in values):
-        raise FJRInputError("<command line>", option, f"must be {n} comma-separated finite numbers, got {text!r}")
+        raise FJRInputError(CLI, option, f"must be {n} comma-separated finite numbers, got {text!r}")
     return values
 
 
@@ -46,9 +37,9 @@ def default_setpoint(n: int) -> tuple[float, ...]:
     return tuple(round(0.6 - 0.1 * i, 10) for i in range(n))
 
 
-def report_backend(backend: Backend | str = Backend.AUTO) -> None:
-    """Say once, on stderr, which simulator backend the command runs on and why (no silent fallback)."""
-    print(backend_status(Backend(backend)).message(), file=sys.stderr)
+def setpoint(args: argparse.Namespace, n: int) -> tuple[float, ...]:
+    """``--qd`` for an ``n``-joint robot (:func:`default_setpoint` if not given)."""
+    return parse_vector(args.qd, n, "--qd", default_setpoint(n))
 
 
 def require_planar(robot: Robot, command: str) -> RobotDescription:
@@ -57,21 +48,3 @@ def require_planar(robot: Robot, command: str) -> RobotDescription:
         raise FJRInputError(robot.source, "urdf", f"fjr {command} supports planar-chain robot files only "
                             "(its regressor uses the planar link parameters); a URDF arm is not supported yet")
     return robot
-
-
-def writable_output(path: str | None, flag: str) -> None:
-    """Refuse an output path before the run rather than fail after it: its directory must exist, it must
-    not be a directory, and a ``--plot`` file needs a format matplotlib writes."""
-    if path is None:
-        return
-    target = Path(path)
-    if not target.resolve().parent.is_dir():
-        raise FJRInputError("<command line>", flag, f"directory of {path!r} does not exist")
-    if target.is_dir():
-        raise FJRInputError("<command line>", flag, f"{path!r} is a directory, not a file")
-    if flag == "--plot":
-        from matplotlib.figure import Figure
-        formats = Figure().canvas.get_supported_filetypes()
-        if target.suffix.lstrip(".").lower() not in formats:
-            raise FJRInputError("<command line>", flag, f"unsupported plot format {target.suffix!r} "
-                                f"(use one of: {', '.join(sorted(formats))})")

@@ -10,15 +10,15 @@ simulation is compared for the ordering and the qualitative picture, not the dig
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
-from fjr_symbolic.cli.common import add_robot_args, load_inputs, report_backend
+from fjr_symbolic.cli import options
+from fjr_symbolic.cli.commands import help_of
+from fjr_symbolic.cli.common import load_inputs
+from fjr_symbolic.cli.outputs import write_json
 from fjr_symbolic.cli.pil_cmd import add_pil_args, compare_pil
-from fjr_symbolic.cli.simulate_cmd import CLI, add_scenario_args, scenario_from_args
-from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.fileio import atomic_write
+from fjr_symbolic.cli.scenario import add_scenario_args, report_backend, scenario_from_args
 from fjr_symbolic.sim import (
     LAW_ORDER,
     Case,
@@ -38,20 +38,21 @@ from fjr_symbolic.sim import (
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``compare`` subcommand."""
-    p = sub.add_parser("compare", help="run the four laws and print the paper's Tables 1-3 beside the simulation",
+    p = sub.add_parser("compare", help=help_of("compare"),
                        description="Reproduce the paper's experiment (section 5) in simulation: the four laws, "
                                    "case 1 (nominal) and/or case 2 (disturbance), the paper's hardware numbers "
                                    "beside the simulated ones; plots are the counterparts of Figs. 2-9.")
-    add_robot_args(p)
+    options.robot(p)
+    options.gains(p)
     add_scenario_args(p, ("all", Case.NOMINAL.value, Case.DISTURBANCE.value))
-    p.add_argument("--json", metavar="FILE",
-                   help='write {"nominal": {law: {"joints": [...]}}, "disturbance": ..., "modes": {law: [{"name", '
-                        '"rate", "damping"}]}, "ablation": [{"label", "law", "case", "gains", "joints", "modes"}]} '
-                        "(runs the ablation)")
+    options.json_file(p, '{"nominal": {law: {"joints": [...]}}, "disturbance": ..., "modes": {law: [{"name", '
+                         '"rate", "damping"}]}, "ablation": [{"label", "law", "case", "gains", "joints", "modes"}]} '
+                         "(runs the ablation)")
     p.add_argument("--ablation", action="store_true",
                    help="also run PBC at PBC-LSE's proxy gains and PBC-LSE with K_H, rho -> 0 beside each law at "
                         "its own gains, with their modes (what the energy feedback buys)")
-    p.add_argument("--plots", metavar="DIR", help="write the Fig. 2-9 counterparts (PNG) to DIR")
+    p.add_argument("--plots", metavar="DIR", action=options.Checked, check=options.not_a_file,
+                   help="write the Fig. 2-9 counterparts (PNG) to DIR")
     add_pil_args(p)
     p.set_defaults(func=run)
 
@@ -59,10 +60,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the comparison, print the tables, write JSON/plots; returns the exit status."""
     robot, gains = load_inputs(args)
-    if args.plots is not None and Path(args.plots).exists() and not Path(args.plots).is_dir():
-        raise FJRInputError(CLI, "--plots", f"{args.plots!r} exists and is not a directory")
-    if args.json is not None and not Path(args.json).resolve().parent.is_dir():
-        raise FJRInputError(CLI, "--json", f"directory of {args.json!r} does not exist")
     cases = [Case.NOMINAL, Case.DISTURBANCE] if args.case == "all" else [Case(args.case)]
     report_backend(args.backend)
     results, metrics = run_comparison(robot, gains, lambda case: scenario_from_args(args, robot, case.value),
@@ -94,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
         doc["ablation"] = ablation_json(rows)
         if pil is not None:
             doc["pil"] = pil
-        atomic_write(Path(args.json), json.dumps(doc, indent=2) + "\n")
+        write_json(doc, args.json)
     if args.plots:
         paths = write_plots(results, Path(args.plots))
         print(f"wrote {len(paths)} plots to {args.plots}")

@@ -7,33 +7,34 @@ import json
 import math
 import tomllib
 
-from fjr_symbolic.cli.common import require_planar, writable_output
+from fjr_symbolic.cli import options
+from fjr_symbolic.cli.commands import help_of
+from fjr_symbolic.cli.common import require_planar
+from fjr_symbolic.cli.options import CLI
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write
 from fjr_symbolic.identify import Bound, IdentifyOptions, build_regressor, identify, parameter_names, read_log, validate
 from fjr_symbolic.identify.report import report_data, report_text, robot_toml, write_torque_plot
 from fjr_symbolic.robot import load_robot, parse_robot
 
-CLI = "<command line>"
-
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``identify`` subcommand."""
-    p = sub.add_parser("identify", help="identify the arm's parameters from logged experiments",
+    p = sub.add_parser("identify", help=help_of("identify"),
                        description="Estimates each link's mass, first moment and inertia, the stiffnesses, motor "
                                    "inertias and frictions from logs (t, q_i, theta_i, [dq_i, dtheta_i,] tau_i) by "
                                    "weighted least squares on the base parameters with physical consistency as "
                                    "constraints (cvxpy); the prior supplies gravity, link lengths, torque limits "
                                    "and sensors. Writes a validated robot file.")
-    p.add_argument("--robot", metavar="PRIOR", required=True, help="prior robot file (TOML)")
-    p.add_argument("--log", metavar="FILE", action="append", required=True, help="a fitting log (repeatable)")
-    p.add_argument("--out", metavar="FILE", required=True, help="identified robot file to write (TOML)")
-    p.add_argument("--json", metavar="FILE", help="write the report as JSON")
-    p.add_argument("--plot", metavar="FILE", help="plot measured vs predicted torques (PNG, PDF or SVG)")
-    p.add_argument("--validate", metavar="FILE", action="append", default=[],
-                   help="a validation log (repeatable): torque NRMSE of the identified robot on it")
-    p.add_argument("--cutoff", type=float, metavar="HZ", help="derivative filter cut-off [Hz]; default: from the log")
-    p.add_argument("--max-condition", type=float, default=IdentifyOptions.max_condition,
+    options.robot(p, prior=True)
+    options.logs(p, required=True)
+    options.out_file(p, "identified robot file to write (TOML)")
+    options.json_file(p, "the report")
+    options.plot_file(p, "measured vs predicted torques")
+    p.add_argument("--cutoff", type=float, metavar="HZ", action=options.Checked, check=options.positive_finite(" Hz"),
+                   help="derivative filter cut-off [Hz]; default: from the log")
+    p.add_argument("--max-condition", type=float, default=IdentifyOptions.max_condition, action=options.Checked,
+                   check=lambda v: None if math.isfinite(v) and v > 1 else f"must be > 1, got {v!r}",
                    help="largest accepted condition number of the normalised base regressor (default 50)")
     p.add_argument("--bound", metavar="NAME=LO:HI", action="append", default=[],
                    help="extra bound on a lumped parameter, e.g. link_mass_2=0.5:1.5 (either side may be empty)")
@@ -57,24 +58,18 @@ def parse_bound(text: str) -> Bound:
 
 def run(args: argparse.Namespace) -> int:
     """Identify, print the report, write the robot file (and JSON, plot); nothing is written on an error."""
-    for path, flag in ((args.out, "--out"), (args.json, "--json"), (args.plot, "--plot")):
-        writable_output(path, flag)
     prior = require_planar(load_robot(args.robot), "identify")
-    if args.cutoff is not None and not (math.isfinite(args.cutoff) and args.cutoff > 0):
-        raise FJRInputError(CLI, "--cutoff", f"must be a finite number > 0 Hz, got {args.cutoff!r}")
-    if not (math.isfinite(args.max_condition) and args.max_condition > 1):
-        raise FJRInputError(CLI, "--max-condition", f"must be > 1, got {args.max_condition!r}")
     bounds = tuple(parse_bound(b) for b in args.bound)
     for b in bounds:
         if b.name not in parameter_names(prior.n):
             raise FJRInputError(CLI, "--bound",
                                 f"unknown parameter {b.name!r} (one of {', '.join(parameter_names(prior.n))})")
-    options = IdentifyOptions(cutoff=args.cutoff, max_condition=args.max_condition, bounds=bounds, name=args.name)
+    opts = IdentifyOptions(cutoff=args.cutoff, max_condition=args.max_condition, bounds=bounds, name=args.name)
     logs = [read_log(path, prior.n) for path in args.log]
     checks = [read_log(path, prior.n) for path in args.validate]
     reg = build_regressor(prior)
-    result = identify(prior, logs, options, reg)
-    validation = validate(result, checks, options, reg) if checks else ()
+    result = identify(prior, logs, opts, reg)
+    validation = validate(result, checks, opts, reg) if checks else ()
     text = report_text(result, validation)
     header = (f"identified by fjr identify from {', '.join(args.log)} with the prior {args.robot}\n"
               + "\n".join(text.splitlines()[:1]))

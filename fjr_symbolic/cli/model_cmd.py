@@ -6,7 +6,9 @@ import argparse
 
 import numpy as np
 
-from fjr_symbolic.cli.common import add_robot_args, default_setpoint, parse_vector
+from fjr_symbolic.cli import options
+from fjr_symbolic.cli.commands import help_of
+from fjr_symbolic.cli.common import setpoint
 from fjr_symbolic.energy import energy_functions
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.model import build_model
@@ -15,11 +17,11 @@ from fjr_symbolic.robot import RobotDescription, load_robot
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``model`` subcommand."""
-    p = sub.add_parser("model", help="print the robot summary: M(q), g(q), the A1 margin, theta_d",
+    p = sub.add_parser("model", help=help_of("model"),
                        description="Print n, M(q) and g(q) at q = 0 and at q_d, the A1 margin and the "
                                    "equilibrium motor position theta_d (51) for q_d.")
-    add_robot_args(p, gains=False)
-    p.add_argument("--qd", metavar="Q1,Q2,...", help="set point q_d [rad]; default 0.6,0.5 (the paper's)")
+    options.robot(p)
+    options.qd(p)
     p.set_defaults(func=run)
 
 
@@ -30,7 +32,7 @@ def _fmt(a: np.ndarray) -> str:
 def run(args: argparse.Namespace) -> int:
     """Print the summary; returns the exit status."""
     robot = load_robot(args.robot)
-    qd = np.array(parse_vector(args.qd, robot.n, "--qd", default_setpoint(robot.n)))
+    qd = np.array(setpoint(args, robot.n))
     model = build_model(robot)
     fn = named_function("summary", {"q": model.q}, {"M": model.M, "g": model.g})
     th = energy_functions(model)["theta_d"]

@@ -1,22 +1,31 @@
 """``fjr simulate --pil BOARD``: the closed loop with the generated controller on an emulated board.
 
-Not a subcommand of its own: ``simulate_cmd`` adds the options (:func:`add_pil_args`) and
-hands over to :func:`run_pil_cli` when ``--pil`` is given.  The loop itself is
-:func:`fjr_symbolic.target.pil.run_pil`.
+Not a subcommand of its own: ``simulate_cmd`` and ``compare_cmd`` add the options
+(:func:`add_pil_args`) and hand over to :func:`run_pil_cli` / :func:`compare_pil` when ``--pil``
+is given.  The loop itself is :func:`fjr_symbolic.target.run_pil`.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import warnings
-from pathlib import Path
 
+from fjr_symbolic.cli import options
+from fjr_symbolic.cli.outputs import format_metrics, metrics_json, write_csv, write_json, write_plot
 from fjr_symbolic.gains import GainSet, LawName
 from fjr_symbolic.robot import Robot
 from fjr_symbolic.sim import Scenario
-from fjr_symbolic.target import TARGETS, Board, Transport, require_tools
+from fjr_symbolic.target import (
+    MATCH_TOLERANCE,
+    PIL_LAWS,
+    TARGETS,
+    Board,
+    Transport,
+    check_tolerance,
+    require_tools,
+    run_pil,
+)
 
 
 def add_pil_args(p: argparse.ArgumentParser) -> None:
@@ -30,17 +39,12 @@ def add_pil_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--pil-transport", choices=[t.value for t in Transport], default=Transport.SEMIHOSTING.value,
                    help="host link of the target: the semihosting console (default, one call per frame) or the "
                         "board's UART (byte by byte, about 100x slower)")
-    p.add_argument("--clamp-tolerance", action="store_true",
-                   help="raise a newton_tol below what the precision can reach to the reachable value (with a "
-                        "warning) instead of refusing it")
+    options.clamp_tolerance(p)
 
 
 def run_pil_cli(args: argparse.Namespace, robot: Robot, gains: GainSet, law: LawName,
                 scenario: Scenario) -> int:
     """Run, print the indexes and the comparison, write CSV/JSON/plot; 0 if it matches, else 1."""
-    from fjr_symbolic.cli.simulate_cmd import format_metrics, metrics_json, write_csv, write_plot
-    from fjr_symbolic.target.pil import MATCH_TOLERANCE, PIL_LAWS, check_tolerance, run_pil
-
     board = Board(args.pil)
     policy = "clamp" if args.clamp_tolerance else "refuse"
     if law in PIL_LAWS and policy == "refuse":  # refuse an unreachable tolerance before needing any tool
@@ -67,7 +71,7 @@ def run_pil_cli(args: argparse.Namespace, robot: Robot, gains: GainSet, law: Law
         write_csv(result.target, args.csv)
     if args.json:
         doc = {**metrics_json(law, scenario.case, result.target.metrics()), "pil": summary}
-        Path(args.json).write_text(json.dumps(doc, indent=2) + "\n")
+        write_json(doc, args.json)
     if args.plot:
         write_plot(result.target, args.plot)
     if not result.matches():
@@ -82,8 +86,6 @@ def compare_pil(args: argparse.Namespace, robot: Robot, gains: GainSet, scenario
 
     Returns ``{case: {law: PILResult.to_dict()}}``.
     """
-    from fjr_symbolic.target.pil import MATCH_TOLERANCE, PIL_LAWS, check_tolerance, run_pil
-
     board = Board(args.pil)
     policy = "clamp" if args.clamp_tolerance else "refuse"
     for law in PIL_LAWS:

@@ -16,9 +16,11 @@ import sys
 import time
 from pathlib import Path
 
-from fjr_symbolic.cli.common import add_robot_args, load_inputs, report_backend
-from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import LawName, load_gains
+from fjr_symbolic.cli import options
+from fjr_symbolic.cli.commands import help_of
+from fjr_symbolic.cli.common import load_inputs
+from fjr_symbolic.cli.scenario import report_backend
+from fjr_symbolic.gains import load_gains
 from fjr_symbolic.robot import load_robot
 from fjr_symbolic.tune import (
     Limits,
@@ -37,32 +39,32 @@ from fjr_symbolic.tune import (
     write_robustness_json,
 )
 
-CLI = "<command line>"
-
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``robustness`` subcommand."""
-    p = sub.add_parser("robustness", help="Monte-Carlo of gains over many perturbed robots x the study's scenarios",
+    p = sub.add_parser("robustness", help=help_of("robustness"),
                        description="Simulates the gains on a population of robots drawn from the study's uncertainty "
                                    "box (or given as files) in every scenario of the study; reports the "
                                    "distribution of every index per joint, the fraction meeting the study's limits "
                                    "and the robots that fail.")
-    add_robot_args(p, gains=True)
-    p.add_argument("--study", metavar="FILE", help="study file (TOML): scenarios, uncertainty, limits; default: "
-                                                   "the shipped study (tuning/paper_2dof.toml)")
-    p.add_argument("--law", choices=[law.value for law in LawName], help="law to evaluate (default: the study's)")
+    options.robot(p)
+    options.gains(p)
+    options.study(p)
+    options.law(p, default=None, what="law to evaluate")
     who = p.add_mutually_exclusive_group()
-    who.add_argument("--count", type=int, default=200, help="robots drawn from the study's uncertainty (default 200)")
+    who.add_argument("--count", type=int, default=200, action=options.Checked, check=options.at_least(1),
+                     help="robots drawn from the study's uncertainty (default 200)")
     who.add_argument("--robots", metavar="FILE", nargs="+", help="robot files (TOML) instead of drawn robots")
-    p.add_argument("--seed", type=int, help="seed of the drawn robots (default: the study's)")
+    options.seed(p, of="the drawn robots", default=None)
     p.add_argument("--compare", metavar="GAINS2", help="a second gains file, run on the same robots")
     p.add_argument("--limit", metavar="INDEX=V[,V...]", action="append", default=[],
-                   help="an upper bound per joint on amp, e_ss [rad], t_s [s], overshoot [%%] or chatter [Nm/s] "
-                        "(repeatable); the study's saturation and decay-rate limits always apply")
-    p.add_argument("--workers", type=int, default=1, help="K > 1: a local process pool of K (default 1: this process)")
-    p.add_argument("--scheduler", metavar="ADDR", help="tcp://HOST:PORT or local:N (Dask; the 'cluster' extra)")
-    p.add_argument("--json", metavar="FILE", help="write the summary (every failing robot included) as JSON")
-    p.add_argument("--plot", metavar="FILE", help="histogram and CDF of every index per joint (PNG)")
+                   help="an upper bound per joint (one value per joint, joint 1 first) on amp, e_ss [rad], t_s [s], "
+                        "overshoot [%%] or chatter [Nm/s] (repeatable); the study's saturation and decay-rate "
+                        "limits always apply")
+    options.workers(p)
+    options.cluster(p)
+    options.json_file(p, "the summary (every failing robot included)")
+    options.plot_file(p, "the histogram and CDF of every index per joint")
     p.set_defaults(func=run)
 
 
@@ -71,17 +73,9 @@ def run(args: argparse.Namespace) -> int:
     robot, gainset = load_inputs(args)
     study = load_study(args.study)
     if args.seed is not None:
-        if args.seed < 0:
-            raise FJRInputError(CLI, "--seed", f"must be >= 0, got {args.seed}")
         study = study.with_overrides(seed=args.seed)
     if args.law:
         study = study_for_law(study, args.law)
-    if args.workers < 1:
-        raise FJRInputError(CLI, "--workers", f"must be >= 1, got {args.workers}")
-    for opt in ("json", "plot"):
-        path = getattr(args, opt)
-        if path and not Path(path).resolve().parent.exists():
-            raise FJRInputError(CLI, f"--{opt}", f"directory {Path(path).parent} does not exist")
     limits = Limits.from_study(study, [parse_limit(t, robot.n) for t in args.limit])
     scheduler = parse_scheduler(args.scheduler) if args.scheduler else None
     if args.robots:
@@ -96,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
     report_backend()
     t0 = time.perf_counter()
     results = []
-    with open_engine(args.workers, scheduler) as engine:
+    with open_engine(args.workers, scheduler, connect_timeout=args.timeout) as engine:
         for line in describe(engine):
             print(line, file=sys.stderr)
         for label, gs in sets:

@@ -8,7 +8,8 @@ tuning and held-out sets, certified decay rates, modes) and the step-response pl
 
 ``--workers K`` evaluates on a local process pool, ``--scheduler local:N`` on a Dask
 LocalCluster started for the run (127.0.0.1 only), ``--scheduler tcp://HOST:PORT`` on a
-running Dask cluster (:mod:`fjr_symbolic.tune.cluster`); the gains do not depend on which.
+running Dask cluster (:mod:`fjr_symbolic.tune.cluster`), reached within ``--timeout`` seconds
+(default 10); the gains do not depend on which.
 stderr names the engine and each worker's simulator backend; a scheduler lost mid-run ends
 the run with one line (exit 2), after which ``--resume`` continues from the checkpoint.
 The held-out robots are evaluated by the Monte-Carlo of ``fjr robustness`` on the same engine.
@@ -20,8 +21,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from fjr_symbolic.cli.common import add_robot_args, load_inputs, report_backend
-from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.cli import options
+from fjr_symbolic.cli.commands import help_of
+from fjr_symbolic.cli.common import load_inputs
+from fjr_symbolic.cli.scenario import report_backend
 from fjr_symbolic.gains import LawName, save_gains
 from fjr_symbolic.tune import (
     TuneProblem,
@@ -35,31 +38,25 @@ from fjr_symbolic.tune import (
     tune,
 )
 
-CLI = "<command line>"
-
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``tune`` subcommand."""
-    p = sub.add_parser("tune", help="tune the gains of a law against the simulated indexes (study file)",
+    p = sub.add_parser("tune", help=help_of("tune"),
                        description="Differential evolution over the study's gains, on its tuning robots and "
                                    "scenarios, with a saturation limit and a certified stability margin; "
                                    "reports paper vs tuned gains on the tuning and the held-out robots.")
-    add_robot_args(p, gains=True)
-    p.add_argument("--study", metavar="FILE",
-                   help="study file (TOML); default: the shipped study (tuning/paper_2dof.toml)")
-    p.add_argument("--out", metavar="FILE", default="tuned_gains.toml",
-                   help="gains file to write (default tuned_gains.toml); report <out>.md, plots <out>.png")
-    p.add_argument("--budget", type=int, help="candidates the global search may evaluate (overrides the study)")
-    p.add_argument("--seed", type=int, help="seed of the robots and the search (overrides the study)")
-    p.add_argument("--resume", action="store_true", help="continue the run from its checkpoint")
-    p.add_argument("--workers", type=int, default=2,
-                   help="K > 1: a local process pool of K workers (default 2, one per core); "
-                        "1: evaluate in this process on 2 simulator threads")
-    p.add_argument("--scheduler", metavar="ADDR",
-                   help="evaluate on Dask: tcp://HOST:PORT of a running scheduler, or local:N for a LocalCluster "
-                        "of N worker processes on 127.0.0.1 for this run (needs the 'cluster' extra)")
-    p.add_argument("--chunks", type=int, help="tasks per population (default: one per worker slot, each at least "
-                                              "~0.3 s of simulation); the tuned gains do not depend on it")
+    options.robot(p)
+    options.gains(p)
+    options.study(p)
+    options.out_file(p, "gains file to write; its report <out>.md, plots <out>.png", default="tuned_gains.toml")
+    options.budget(p)
+    options.seed(p, of="the robots and the search", default=None)
+    options.resume(p)
+    options.workers(p)
+    options.cluster(p)
+    p.add_argument("--chunks", type=int, metavar="N", action=options.Checked, check=options.at_least(1),
+                   help="tasks per population (default: one per worker slot, each at least ~0.3 s of simulation); "
+                        "the tuned gains do not depend on it")
     p.add_argument("--compare", metavar="LAW", choices=[law.value for law in LawName],
                    help="also tune this law with the same budget, scenarios and robots (e.g. pbc)")
     p.add_argument("--no-plot", action="store_true", help="skip the step-response plots")
@@ -71,13 +68,6 @@ def run(args: argparse.Namespace) -> int:
     """Run the study (and the comparison law); returns the exit status."""
     robot, gainset = load_inputs(args)
     study = load_study(args.study)
-    for flag, value in (("--budget", args.budget), ("--seed", args.seed)):
-        if value is not None and value < (1 if flag == "--budget" else 0):
-            raise FJRInputError(CLI, flag, f"must be {'>= 1' if flag == '--budget' else '>= 0'}, got {value}")
-    if args.workers < 1:
-        raise FJRInputError(CLI, "--workers", f"must be >= 1, got {args.workers}")
-    if args.chunks is not None and args.chunks < 1:
-        raise FJRInputError(CLI, "--chunks", f"must be >= 1, got {args.chunks}")
     scheduler = parse_scheduler(args.scheduler) if args.scheduler else None
     popsize = study.optimiser.popsize
     study = study.with_overrides(budget=args.budget, seed=args.seed)
@@ -85,12 +75,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"note: --budget {study.budget} is less than two generations of {popsize} x {study.dimension} "
               f"candidates; popsize reduced to {study.optimiser.popsize}", file=sys.stderr)
     out = Path(args.out)
-    if not out.parent.exists():
-        raise FJRInputError(CLI, "--out", f"directory {out.parent} does not exist")
     report_backend()
     laws = [study.law] + ([LawName(args.compare)] if args.compare and LawName(args.compare) is not study.law else [])
     outcomes = []
-    with open_engine(args.workers, scheduler) as engine:
+    with open_engine(args.workers, scheduler, connect_timeout=args.timeout) as engine:
         for line in describe(engine):
             print(line, file=sys.stderr)
         for law in laws:

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import math
 import os
 import re
 from collections import Counter
@@ -50,6 +51,7 @@ from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import dataclass
 from enum import Enum
 
+from fjr_symbolic.defaults import SCHEDULER_TIMEOUT
 from fjr_symbolic.errors import FJRInputError
 
 CLI = "<command line>"
@@ -59,8 +61,8 @@ MIN_CHUNK_TICKS = 200_000
 this machine's compiled 2-joint simulator (the more, the more loaded the machine), against
 10-25 ms of Dask scheduling per population (``benchmarks/bench_cluster.py``): under 5 %."""
 
-CONNECT_TIMEOUT = 30.0
-"""Seconds to reach a ``tcp://`` scheduler and to wait for its first worker [s]."""
+CONNECT_TIMEOUT = SCHEDULER_TIMEOUT
+"""Seconds to reach a ``tcp://`` scheduler and to wait for its first worker [s] (``--timeout``)."""
 
 _ADDRESS = re.compile(r"^tcp://([A-Za-z0-9_.\-]+|\[[0-9A-Fa-f:]+\]):(\d{1,5})$")
 
@@ -215,13 +217,16 @@ def open_engine(workers: int = 1, scheduler: SchedulerSpec | str | None = None,
     scheduler : SchedulerSpec or str, optional
         ``local:N`` or ``tcp://HOST:PORT`` (:func:`parse_scheduler`); overrides ``workers``.
     connect_timeout : float
-        Seconds to reach a remote scheduler and see its first worker.
+        Seconds to reach a remote scheduler (or start a local one) and see its first worker [s].
 
     Raises
     ------
     FJRInputError
-        Naming ``--scheduler`` if Dask is not installed or the scheduler cannot be reached.
+        Naming ``--scheduler`` if Dask is not installed, and naming ``--scheduler``, the address and
+        ``connect_timeout`` if the scheduler refuses, cannot be reached or shows no worker in that time.
     """
+    if not (math.isfinite(connect_timeout) and connect_timeout > 0):
+        raise FJRInputError("<api>", "connect_timeout", f"must be a finite number > 0 s, got {connect_timeout!r}")
     cores = os.cpu_count() or 2
     if scheduler is None:
         if workers <= 1:
@@ -253,8 +258,9 @@ def open_engine(workers: int = 1, scheduler: SchedulerSpec | str | None = None,
             raise
         except Exception as exc:  # OSError, TimeoutError, CommClosedError: one line
             _close_quietly(client, cluster)
-            raise FJRInputError(str(spec), "--scheduler", f"cannot start or reach the Dask cluster: "
-                                f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"[:300]) from None
+            detail = str(exc).splitlines()[0] if str(exc) else ""
+            raise FJRInputError(str(spec), "--scheduler", f"cannot start or reach the Dask cluster within "
+                                f"{connect_timeout:g} s (--timeout): {type(exc).__name__}: {detail}"[:300]) from None
         slots = max(1, sum(nthreads.values()))
         where = "LocalCluster on 127.0.0.1" if cluster is not None else f"Dask scheduler {spec.address}"
         engine = Engine(EngineKind.DASK_LOCAL if cluster is not None else EngineKind.DASK,
