@@ -26,6 +26,7 @@ lint: $(STAMP)
 	$(VENV)/bin/mypy
 
 bench: $(STAMP)
+	$(PY) benchmarks/bench_cli.py
 	$(PY) benchmarks/bench_sim.py
 	$(PY) benchmarks/bench_codegen.py
 	$(PY) benchmarks/bench_verify.py

@@ -8,7 +8,7 @@ Layout of this package (imports flow down; nothing here imports this face)::
     common.py         loaders: robot + gains, vectors, output paths
     scenario.py       simulate/compare: the scenario options, the backend line
     outputs.py        printing and writing one run's indexes (text table, JSON, CSV, plot)
-    pil_cmd.py        ``--pil``: the loop with the controller on an emulated board
+    pil.py            ``--pil``: the loop with the controller on an emulated board
     rehearse.py       ``simulate --reference``: rehearse an identification experiment
     *_cmd.py          one module per subcommand: ``register(subparsers)`` and ``run(args)``
 

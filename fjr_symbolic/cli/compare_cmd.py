@@ -17,7 +17,7 @@ from fjr_symbolic.cli import options
 from fjr_symbolic.cli.commands import help_of
 from fjr_symbolic.cli.common import load_inputs
 from fjr_symbolic.cli.outputs import write_json
-from fjr_symbolic.cli.pil_cmd import add_pil_args, compare_pil
+from fjr_symbolic.cli.pil import add_pil_args, compare_pil
 from fjr_symbolic.cli.scenario import add_scenario_args, report_backend, scenario_from_args
 from fjr_symbolic.sim import (
     LAW_ORDER,

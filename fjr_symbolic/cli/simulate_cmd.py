@@ -1,6 +1,6 @@
 """``fjr simulate``: one firmware-rate closed-loop run, its indexes, CSV/JSON/plot.
 
-``--pil BOARD`` runs the controller on an emulated board instead (:mod:`.pil_cmd`),
+``--pil BOARD`` runs the controller on an emulated board instead (:mod:`.pil`),
 ``--reference FILE`` rehearses an identification experiment (:mod:`.rehearse`).
 """
 
@@ -15,7 +15,7 @@ from fjr_symbolic.cli import options
 from fjr_symbolic.cli.commands import help_of
 from fjr_symbolic.cli.common import load_inputs
 from fjr_symbolic.cli.outputs import format_metrics, metrics_json, write_csv, write_json, write_plot
-from fjr_symbolic.cli.pil_cmd import add_pil_args, run_pil_cli
+from fjr_symbolic.cli.pil import add_pil_args, run_pil_cli
 from fjr_symbolic.cli.rehearse import add_reference_args, run_reference
 from fjr_symbolic.cli.scenario import add_scenario_args, scenario_from_args
 from fjr_symbolic.gains import LawName

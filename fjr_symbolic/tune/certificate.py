@@ -36,7 +36,6 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import cvxpy as cp
 import numpy as np
 import scipy.linalg
 
@@ -70,6 +69,8 @@ class Certificate:
 
 def _lmi_feasible(Bs: list[np.ndarray], dt: float, c: float, eps: float) -> np.ndarray | None:
     """A ``P >= I`` with ``B^T P + P B + dt B^T P B + c P <= -eps I`` for every B, or ``None``."""
+    import cvxpy as cp  # 2 s to import: paid by the commands that certify, not by every user of tune
+
     m = Bs[0].shape[0]
     P = cp.Variable((m, m), symmetric=True)
     cons = [P >> np.eye(m)]

@@ -41,10 +41,13 @@ measures it), a chunk of that many ticks 0.3-0.6 s of one core, so scheduling st
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import logging
 import math
 import os
 import re
+import socket
+import time
 from collections import Counter
 from collections.abc import Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor
@@ -169,13 +172,52 @@ def _summarise_backends(lines: list[str]) -> tuple[str, ...]:
     return tuple(f"{count} worker{'s' if count > 1 else ''}: {line}" for line, count in sorted(Counter(lines).items()))
 
 
+_NEEDS_DASK = "needs Dask distributed: pip install 'fjr-workbench[cluster]'"
+
+
 def _dask_imports() -> tuple[object, object]:
     try:
         import distributed
     except ImportError:
-        raise FJRInputError(CLI, "--scheduler",
-                            "needs Dask distributed: pip install 'fjr-workbench[cluster]'") from None
+        raise FJRInputError(CLI, "--scheduler", _NEEDS_DASK) from None
     return distributed.Client, distributed.LocalCluster
+
+
+def wait_for_port(address: str, timeout: float, poll: float = 0.1) -> None:
+    """Return once something accepts a TCP connection at ``tcp://HOST:PORT``, retrying a refused or
+    unreachable address every ``poll`` s (a scheduler may be starting) for at most ``timeout`` s.
+
+    Run before Dask is imported (1-3 s on this machine), so that a wrong address costs the
+    timeout and not the import as well.
+
+    Raises
+    ------
+    OSError
+        The last connection error, if nothing accepted within ``timeout`` (at once for an
+        unknown host name).
+    """
+    m = _ADDRESS.match(address)
+    if m is None:
+        raise FJRInputError(CLI, "--scheduler", f"must be tcp://HOST:PORT, got {address!r}")
+    host, port = m.group(1).strip("[]"), int(m.group(2))
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            with socket.create_connection((host, port), timeout=max(deadline - time.monotonic(), poll)):
+                return
+        except socket.gaierror:
+            raise
+        except OSError:
+            if time.monotonic() + poll >= deadline:
+                raise
+        time.sleep(poll)
+
+
+def _unreachable(spec: SchedulerSpec, timeout: float, exc: BaseException) -> FJRInputError:
+    """The one-line error for a cluster that did not start or answer within ``timeout`` s."""
+    detail = str(exc).splitlines()[0] if str(exc) else ""
+    return FJRInputError(str(spec), "--scheduler", f"cannot start or reach the Dask cluster within {timeout:g} s "
+                         f"(--timeout): {type(exc).__name__}: {detail}"[:300])
 
 
 @contextlib.contextmanager
@@ -240,6 +282,13 @@ def open_engine(workers: int = 1, scheduler: SchedulerSpec | str | None = None,
             pool.shutdown(wait=True, cancel_futures=True)
         return
     spec = parse_scheduler(scheduler) if isinstance(scheduler, str) else scheduler
+    if importlib.util.find_spec("distributed") is None:
+        raise FJRInputError(CLI, "--scheduler", _NEEDS_DASK)
+    if spec.kind is EngineKind.DASK:
+        try:
+            wait_for_port(spec.address, connect_timeout)
+        except OSError as exc:
+            raise _unreachable(spec, connect_timeout, exc) from None
     Client, LocalCluster = _dask_imports()
     cluster = client = None
     with _quiet_distributed():
@@ -258,9 +307,7 @@ def open_engine(workers: int = 1, scheduler: SchedulerSpec | str | None = None,
             raise
         except Exception as exc:  # OSError, TimeoutError, CommClosedError: one line
             _close_quietly(client, cluster)
-            detail = str(exc).splitlines()[0] if str(exc) else ""
-            raise FJRInputError(str(spec), "--scheduler", f"cannot start or reach the Dask cluster within "
-                                f"{connect_timeout:g} s (--timeout): {type(exc).__name__}: {detail}"[:300]) from None
+            raise _unreachable(spec, connect_timeout, exc) from None
         slots = max(1, sum(nthreads.values()))
         where = "LocalCluster on 127.0.0.1" if cluster is not None else f"Dask scheduler {spec.address}"
         engine = Engine(EngineKind.DASK_LOCAL if cluster is not None else EngineKind.DASK,

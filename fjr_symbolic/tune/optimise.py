@@ -39,7 +39,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import scipy.optimize
 from tqdm import tqdm
 
 from fjr_symbolic.errors import FJRInputError
@@ -298,6 +297,8 @@ def optimise(objective: BatchObjective, space: SearchSpace, settings: OptimiserS
     -------
     OptimResult
     """
+    import scipy.optimize  # paid by the search, not by every user of tune (e.g. fjr robustness)
+
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
         raise FJRInputError("<api>", "budget", f"must be an integer >= 1, got {budget!r}")
     d = space.dimension

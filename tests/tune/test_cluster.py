@@ -34,6 +34,7 @@ from fjr_symbolic.tune import (
     parse_scheduler,
     tune,
 )
+from fjr_symbolic.tune.cluster import wait_for_port
 
 distributed = pytest.importorskip("distributed")
 
@@ -91,9 +92,38 @@ def test_unreachable_scheduler_is_one_error() -> None:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]       # nothing listens there once closed
-    with time_limit(30), pytest.raises(FJRInputError, match="cannot start or reach"):
+    t0 = time.monotonic()
+    with time_limit(30), pytest.raises(FJRInputError, match="cannot start or reach") as exc:
         with open_engine(scheduler=f"tcp://127.0.0.1:{port}", connect_timeout=2):
             pass
+    assert 1.9 <= time.monotonic() - t0 < 10      # the timeout is waited for, not more
+    assert exc.value.source == f"tcp://127.0.0.1:{port}" and exc.value.field == "--scheduler"
+    assert "within 2 s (--timeout)" in exc.value.reason and "\n" not in str(exc.value)
+
+
+def test_a_scheduler_that_starts_late_is_waited_for() -> None:
+    """A refused port is retried until the timeout: the scheduler may still be starting."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))        # bound, not listening: connections are refused
+        address = f"tcp://127.0.0.1:{s.getsockname()[1]}"
+        timer = threading.Timer(0.5, s.listen)
+        timer.start()
+        t0 = time.monotonic()
+        try:
+            wait_for_port(address, timeout=10)
+        finally:
+            timer.cancel()
+        assert 0.4 <= time.monotonic() - t0 < 10
+
+
+def test_wait_for_port_gives_up_at_the_timeout() -> None:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        address = f"tcp://127.0.0.1:{s.getsockname()[1]}"
+        t0 = time.monotonic()
+        with pytest.raises(ConnectionRefusedError):
+            wait_for_port(address, timeout=1.0)
+        assert 0.8 <= time.monotonic() - t0 < 5
 
 
 @pytest.mark.slow
