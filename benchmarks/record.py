@@ -50,7 +50,7 @@ def record(name: str, results: dict[str, Any], directory: Path = RESULTS) -> Pat
     """
     if not name or not name.replace("_", "").isalnum():
         raise ValueError(f"benchmark name must be letters, digits and '_', got {name!r}")
-    doc = {"benchmark": name, "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+    doc = {"benchmark": name, "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
            "commit": _commit(), "machine": machine(), "results": results}
     directory.mkdir(parents=True, exist_ok=True)
     path = directory / f"{name}.json"

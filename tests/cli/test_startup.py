@@ -15,7 +15,7 @@ from fjr_symbolic.cli import SUBCOMMANDS, main, model_cmd
 from fjr_symbolic.cli.commands import COMMANDS
 from fjr_symbolic.version import __version__
 
-HEAVY = ("cvxpy", "scipy.optimize", "matplotlib", "distributed", "dask", "ipywidgets", "adam", "sympy")
+HEAVY = ("cvxpy", "scipy", "scipy.optimize", "matplotlib", "distributed", "dask", "ipywidgets", "adam", "sympy")
 """Libraries ``fjr model`` (built-in robot) and ``fjr --help`` must not import."""
 
 
