@@ -17,7 +17,8 @@ even through an import inside a function -- ``tests/test_layering.py``)::
                                                      v                              v
             laws/   PBC-LSE (29), PBC (28), EGC (52), PID (53) as named casadi.Functions
                                                      |
-                                 linearisation of the closed loop at its equilibrium
+            linear/ the closed loop linearised at its equilibrium (exact ZOH; modes,
+                    certificate and the sampled-data obligation all read it)
                                                      |
           +-------------------------+----------------+----------------------+
           v                         v                                       v

@@ -3,8 +3,9 @@
 Every change re-runs the compiled closed loop (:class:`fjr_symbolic.sim.Simulator`, one per
 law x sensor model, built once and reused: only the gains, set point and disturbance inputs
 change), recomputes the paper's indexes (section 5) and the slowest modes of the law's
-sampled loop linearised at its equilibrium (51) (:func:`fjr_symbolic.sim.linear_step`,
-cached per process), puts the new data into the existing lines and redraws the figure once.
+sampled loop linearised at its equilibrium (51) (:func:`fjr_symbolic.linear.linearise`, the
+loop built once per process by :func:`fjr_symbolic.linear.robot_loop`), puts the new data into
+the existing lines and redraws the figure once.
 
 The panel is an ordinary object, so the callback can be driven without a browser::
 
@@ -32,6 +33,7 @@ from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GainSet, LawGains, LawName, load_gains, paper_gains, save_gains
 from fjr_symbolic.interactive.controls import SliderSpec, gains_with, slider_specs, value_of
 from fjr_symbolic.interactive.view import LAW_TITLES, PanelFigure, finite_run, indexes_html, modes_html
+from fjr_symbolic.linear import linearise, robot_loop
 from fjr_symbolic.metrics import RunMetrics
 from fjr_symbolic.robot import RobotDescription, load_robot
 from fjr_symbolic.sim import (
@@ -42,7 +44,6 @@ from fjr_symbolic.sim import (
     SimResult,
     Simulator,
     gain_vector,
-    linear_step,
     modes,
     plant_parameters,
 )
@@ -336,11 +337,10 @@ class TuningPanel:
 
     def _modes(self, law: LawName, gains: LawGains, qd: tuple[float, ...]) -> tuple[Mode, ...] | None:
         """As :func:`fjr_symbolic.sim.law_modes`, but ``None`` where no unsaturated equilibrium exists."""
-        sc = Scenario(qd=qd, ideal_sensors=True, dt=self._base_scenario.dt)
-        step = linear_step(self.robot, law, sc.substeps_for(law), sc.newton_cap)
-        lin = step.linearise(np.asarray(qd)[None], gain_vector(law, gains, self.robot.n)[None],
-                             plant_parameters(self.robot)[None], sc.dt, self.robot.vector("torque_limit"))
-        return modes(lin.A[0], sc.dt, lin.groups) if bool(lin.ok[0]) else None
+        dt = self._base_scenario.dt
+        lin = linearise(robot_loop(self.robot, law), np.asarray(qd)[None], gain_vector(law, gains, self.robot.n)[None],
+                        plant_parameters(self.robot)[None], dt, self.robot.vector("torque_limit"))
+        return modes(lin.A[0], dt, lin.groups) if bool(lin.ok[0]) else None
 
     def update(self) -> None:
         """Re-run, re-measure and redraw (the callback of every slider and switch).

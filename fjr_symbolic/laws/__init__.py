@@ -1,4 +1,4 @@
-"""The four control laws of the paper and the builder of their named Functions.
+"""The four control laws of the paper, the builder of their named Functions and their gain vector.
 
 =========  ==========  ==========================================
 law        equation    module
@@ -8,6 +8,11 @@ PBC        (28)        :mod:`fjr_symbolic.laws.pbc`
 EGC        (52)        :mod:`fjr_symbolic.laws.egc`
 PID        (53)        :mod:`fjr_symbolic.laws.pid`
 =========  ==========  ==========================================
+
+A law's gains as one vector (the ``gains`` input of the simulator's tick and of the
+linearised loop, :mod:`fjr_symbolic.linear`) stack the law Function's gain inputs in the
+order of :func:`gain_names`: the per-joint gains (n entries each), then the scalars, then --
+for the laws that solve (11) for q_bar -- ``newton_tol`` [rad] and ``newton_max_iter`` [-].
 """
 
 from __future__ import annotations
@@ -16,11 +21,12 @@ from collections.abc import Mapping
 from types import MappingProxyType
 
 import casadi as ca
+import numpy as np
 
 from fjr_symbolic.defaults import CONTROL_PERIOD, NEWTON_CAP, NEWTON_TOL
 from fjr_symbolic.energy import newton_qbar
 from fjr_symbolic.functions import named_function
-from fjr_symbolic.gains import GAIN_CLASSES, LawName, law_gain_names
+from fjr_symbolic.gains import GAIN_CLASSES, LawGains, LawName, law_gain_names
 from fjr_symbolic.laws import egc, pbc, pbc_lse, pid
 from fjr_symbolic.laws.common import LawOutput, LawSignals, LawSpec, ProxyScheme, sat
 from fjr_symbolic.model import FJRModel
@@ -29,13 +35,48 @@ LAWS: Mapping[LawName, LawSpec] = MappingProxyType({s.name: s for s in (pbc_lse.
 """Every law by name."""
 
 __all__ = ["LAWS", "LawName", "LawOutput", "LawSignals", "LawSpec", "ProxyScheme", "build_law_function",
-           "gain_symbols", "law_signals", "sat"]
+           "gain_names", "gain_sizes", "gain_symbols", "gain_vector", "law_signals", "sat", "split_gains"]
 
 
 def gain_symbols(law: LawName | str, n: int) -> dict[str, ca.SX]:
     """Fresh SX symbols for a law's gains: per-joint gains length n, scalars 1x1."""
     vector = GAIN_CLASSES[LawName(law)].VECTOR
     return {k: ca.SX.sym(k, n) if k in vector else ca.SX.sym(k) for k in law_gain_names(law)}
+
+
+def gain_names(law: LawName | str) -> tuple[str, ...]:
+    """Names of the law's gains in the ``gains`` vector (vectors of n first, then scalars, then Newton's)."""
+    names = list(law_gain_names(law))
+    if LAWS[LawName(law)].uses_qbar:
+        names += ["newton_tol", "newton_max_iter"]
+    return tuple(names)
+
+
+def gain_sizes(law: LawName | str, n: int) -> dict[str, int]:
+    """Length of each gain in the ``gains`` vector of an n-joint robot, in :func:`gain_names` order."""
+    cls = GAIN_CLASSES[LawName(law)]
+    return {k: (n if k in cls.VECTOR else 1) for k in gain_names(law)}
+
+
+def gain_vector(law: LawName | str, gains: LawGains, n: int) -> np.ndarray:
+    """Pack a law's gain dataclass (e.g. :class:`~fjr_symbolic.gains.PBCLSEGains`) as the ``gains`` vector."""
+    law = LawName(law)
+    if not isinstance(gains, GAIN_CLASSES[law]):
+        raise TypeError(f"gains for {law.value} must be {GAIN_CLASSES[law].__name__}, got {type(gains).__name__}")
+    gains.check_joints(n)
+    return np.concatenate([np.atleast_1d(np.asarray(getattr(gains, k), dtype=float)) for k in gain_names(law)])
+
+
+def split_gains(law: LawName | str, vector: ca.SX, n: int) -> dict[str, ca.SX]:
+    """The entries of a symbolic ``gains`` vector by name (n x 1 slices, 1 x 1 scalars), :func:`gain_sizes` order."""
+    out, offset = {}, 0
+    for name, size in gain_sizes(law, n).items():
+        out[name] = vector[offset:offset + size]
+        offset += size
+    if offset != vector.numel():
+        raise ValueError(f"the gains vector of {LawName(law).value} for {n} joints has {offset} entries, "
+                         f"got {vector.numel()}")
+    return out
 
 
 def law_signals(model: FJRModel, law: LawName | str) -> LawSignals:

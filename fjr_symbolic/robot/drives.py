@@ -59,7 +59,7 @@ class FrictionSpec:
 
     Both models are dissipative (A2, (15)): ``v f(v) = b v^2 + level(v) v tanh(v / w) >= 0``
     with ``level(v) > 0``.  The width ``w`` only smooths the sign function; the
-    linearisation (:mod:`fjr_symbolic.sim.linear`) removes the Coulomb terms, so the modes
+    linearisation (:mod:`fjr_symbolic.linear`) keeps the viscous terms only, so the modes
     and the certificate do not depend on it.
     """
 

@@ -18,14 +18,15 @@
                                   v
                               fjr_symbolic.metrics          the paper's indexes
 
-    linear.LinearStep       the sampled closed loop linearised at its equilibrium (the package's
-                            one linearisation)  -->  modes.modes / law_modes / modes_table
+    fjr_symbolic.linear     the sampled closed loop linearised at its equilibrium (the package's
+                            one linearisation, below the branches)  -->  modes.modes / law_modes / modes_table
     compare.run_comparison  the paper's experiment: four laws, Tables 1-3, Figs. 2-9
     ablation.run_ablation   PBC-LSE vs PBC at the same proxy gains, K_H, rho -> 0, with modes
 
 Callers outside the branch import from this face.
 """
 
+from fjr_symbolic.laws import gain_names, gain_vector
 from fjr_symbolic.sim.ablation import (
     AblationRow,
     Variant,
@@ -41,8 +42,6 @@ from fjr_symbolic.sim.closed_loop import (
     StateLayout,
     build_horizon,
     build_tick,
-    gain_names,
-    gain_vector,
     plant_parameters,
     plant_step,
     resolution_vector,
@@ -62,7 +61,6 @@ from fjr_symbolic.sim.compare import (
 )
 from fjr_symbolic.sim.compiled import Backend, BackendStatus, LoadInfo, backend_status
 from fjr_symbolic.sim.excitation import PDGains, read_reference, rehearse
-from fjr_symbolic.sim.linear import Linearisation, LinearStep, linear_step
 from fjr_symbolic.sim.modes import Mode, check_matrices, law_modes, modes, modes_table, spectral_decay_rate
 from fjr_symbolic.sim.plant import simulation_plant
 from fjr_symbolic.sim.scenario import Case, Disturbance, Scenario
@@ -70,11 +68,11 @@ from fjr_symbolic.sim.sensors import encoder
 from fjr_symbolic.sim.simulator import BatchResult, SimResult, Simulator, simulate
 
 __all__ = ["LAW_ORDER", "PAPER_TABLES", "STATE_BLOCKS", "TABLES", "AblationRow", "Backend", "BackendStatus",
-           "BatchResult", "Case", "Disturbance", "LinearStep", "Linearisation", "LoadInfo", "Mode", "PDGains",
+           "BatchResult", "Case", "Disturbance", "LoadInfo", "Mode", "PDGains",
            "Scenario", "SimResult", "Simulator", "StateLayout", "Variant", "ablation_json", "ablation_variants",
            "backend_status", "build_horizon", "build_tick", "check_matrices", "disturbance_fidelity", "encoder",
            "format_ablation", "format_changes", "format_tables", "gain_names", "gain_vector", "law_modes",
-           "linear_step", "mode_name", "modes", "modes_json", "modes_table",
+           "mode_name", "modes", "modes_json", "modes_table",
            "plant_parameters", "plant_step", "read_reference", "rehearse", "resolution_vector", "run_ablation",
            "run_comparison", "simulate", "simulation_plant", "spectral_decay_rate", "table3_changes",
            "uses_ideal_sensors", "velocity_filter", "write_plots"]

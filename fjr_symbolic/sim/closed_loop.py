@@ -43,8 +43,8 @@ import numpy as np
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.functions import named_function
-from fjr_symbolic.gains import GAIN_CLASSES, LawGains, LawName, law_gain_names
-from fjr_symbolic.laws import LAWS, build_law_function
+from fjr_symbolic.gains import LawName
+from fjr_symbolic.laws import build_law_function, gain_sizes, split_gains
 from fjr_symbolic.model import FJRModel, build_model, parameter_vector, rk4_hold
 from fjr_symbolic.robot import Robot, UrdfRobotDescription
 from fjr_symbolic.sim.plant import push_torque, simulation_plant
@@ -79,32 +79,6 @@ class StateLayout:
 plant_parameters = parameter_vector
 """The ``plant`` input of a robot: :func:`fjr_symbolic.model.parameter_vector` (names
 :func:`fjr_symbolic.model.parameter_names`, the order of ``build_model(robot, symbolic=True).params``)."""
-
-
-def gain_names(law: LawName | str) -> tuple[str, ...]:
-    """Names of the law's gains in the ``gains`` input (vectors of n first, then scalars)."""
-    names = list(law_gain_names(law))
-    if LAWS[LawName(law)].uses_qbar:
-        names += ["newton_tol", "newton_max_iter"]
-    return tuple(names)
-
-
-def gain_vector(law: LawName | str, gains: LawGains, n: int) -> np.ndarray:
-    """Pack a law's gain dataclass (e.g. :class:`~fjr_symbolic.gains.PBCLSEGains`) as the ``gains`` input."""
-    law = LawName(law)
-    if not isinstance(gains, GAIN_CLASSES[law]):
-        raise TypeError(f"gains for {law.value} must be {GAIN_CLASSES[law].__name__}, got {type(gains).__name__}")
-    gains.check_joints(n)
-    parts = []
-    for k in gain_names(law):
-        parts.append(np.atleast_1d(np.asarray(getattr(gains, k), dtype=float)))
-    return np.concatenate(parts)
-
-
-def gain_sizes(law: LawName | str, n: int) -> dict[str, int]:
-    """Length of each gain in the ``gains`` input."""
-    cls = GAIN_CLASSES[LawName(law)]
-    return {k: (n if k in cls.VECTOR else 1) for k in gain_names(law)}
 
 
 def resolution_vector(robot: Robot) -> np.ndarray:
@@ -215,11 +189,7 @@ def build_tick(robot: Robot, law: LawName | str, scenario: Scenario,
 
     # law
     args = {"q": qm, "theta": thm, "dq": dqm, "dtheta": dthm, "z": blk["z"], "qbar0": blk["qbar"],
-            "qd": qd, "dt": dt}
-    offset = 0
-    for name, size in sizes.items():
-        args[name] = gains[offset:offset + size]
-        offset += size
+            "qd": qd, "dt": dt, **split_gains(law, gains, n)}
     out = law_fn.call(args)
     tau_raw = out["tau"]
     # written so that a non-finite law output stays non-finite (fmin/fmax would turn NaN into
@@ -270,24 +240,6 @@ def build_horizon(tick: ca.Function, n: int, ticks: int, ideal: bool) -> ca.Func
     out = loop.call({"acc": xc0, **mx})
     final = out["acc_next"][:layout.size, -1]
     return named_function("fjr_horizon", {"x0": x0, **mx}, {"traj": out["y"], "xc_final": final})
-
-
-def active_blocks(law: LawName | str, ideal: bool) -> tuple[str, ...]:
-    """Blocks of ``xc`` that carry dynamics for ``law``.
-
-    The q_bar warm start is inert for EGC and PID (passed through: eigenvalue 1 of the
-    tick Jacobian), z is inert for EGC, and with ideal sensors the sensor memory is only
-    written, never read (eigenvalue 0).  Linearisations should use these blocks only.
-    """
-    law = LawName(law)
-    blocks = ["q", "theta", "dq", "dtheta"]
-    if law is not LawName.EGC:
-        blocks.append("z")
-    if LAWS[law].uses_qbar:
-        blocks.append("qbar")
-    if not ideal:
-        blocks += ["q_meas", "theta_meas", "dq_meas", "dtheta_meas"]
-    return tuple(blocks)
 
 
 def equilibrium_state(qd: np.ndarray, theta_d: np.ndarray) -> np.ndarray:

@@ -1,13 +1,15 @@
 """Modes of the sampled closed loop: eigenvalues as frequency, damping, decay rate and where they live.
 
 Near the equilibrium (51) every saturation of the laws is the identity, so the sampled
-closed loop ``x+ = F(x)`` is, to first order, ``dx+ = A dx`` with ``A = dF/dx`` at the
-equilibrium (:mod:`fjr_symbolic.sim.linear`).  :func:`modes` reports the eigenvalues
+closed loop ``x+ = F(x)`` is, to first order, ``dx+ = A dx`` with ``A`` the tick map of the
+package's one linearisation (:func:`fjr_symbolic.linear.linearise`: plant (1) with viscous
+friction, exact zero-order hold, ideal sensors or the encoders' differences and filter).
+:func:`modes` reports the eigenvalues
 ``lambda`` of ``A`` as continuous-time equivalents ``s = ln(lambda) / dt`` -- frequency
 ``|Im s| / 2 pi`` [Hz], damping ratio ``-Re s / |s|``, decay rate ``-Re s`` [1/s] -- and
 which states each mode lives in, from the participation factors
 ``p_k = |v_k w_k| / sum_k |v_k w_k|`` (``v``, ``w`` the right and left eigenvectors), summed
-over labelled state groups (motor, link, proxy, newton).  :func:`law_modes` does it for one
+over labelled state groups (motor, link, proxy, sensor).  :func:`law_modes` does it for one
 law on one robot; :func:`modes_table` prints them.  Like python-control's ``poles``/``damp``,
 the analysis lives with the system (the simulation branch); the tuner only uses it.
 """
@@ -25,10 +27,10 @@ from fjr_symbolic.checks import API
 from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import LawGains, LawName
+from fjr_symbolic.laws import gain_vector
+from fjr_symbolic.linear import linearise, robot_loop
+from fjr_symbolic.model import parameter_vector
 from fjr_symbolic.robot import Robot
-from fjr_symbolic.sim.closed_loop import gain_vector, plant_parameters
-from fjr_symbolic.sim.linear import linear_step
-from fjr_symbolic.sim.scenario import Scenario
 
 
 @dataclass(frozen=True)
@@ -133,7 +135,7 @@ def modes_table(modes_by_name: dict[str, Sequence[Mode]], count: int = 6) -> str
 
 
 def law_modes(robot: Robot, law: LawName | str, gains: LawGains, qd: Sequence[float],
-              dt: float = CONTROL_PERIOD) -> tuple[Mode, ...]:
+              dt: float = CONTROL_PERIOD, sensors: bool = False) -> tuple[Mode, ...]:
     """Modes of one law's sampled closed loop on the nominal robot, linearised at its equilibrium.
 
     Parameters
@@ -143,15 +145,28 @@ def law_modes(robot: Robot, law: LawName | str, gains: LawGains, qd: Sequence[fl
     gains : the law's gains dataclass
     qd : set point [rad]
     dt : control period [s]
+    sensors : bool
+        False: the law reads the exact state.  True: it reads the velocities the firmware
+        computes from the robot's ``[sensors]`` encoders (backward differences, low-pass
+        ``velocity_filter``; unquantised), as the simulator does without ``ideal_sensors``
+        (EGC, which reads the exact state in the simulator, and a robot without
+        ``[sensors]`` stay ideal).
 
     Returns
     -------
     tuple of Mode
-        Slowest first; each says which states (link, motor, proxy, newton) it lives in.
+        Slowest first; each says which states (link, motor, proxy, sensor) it lives in.
+
+    Raises
+    ------
+    FJRInputError
+        When no unsaturated equilibrium is found.
     """
     law = LawName(law)
-    sc = Scenario(qd=tuple(float(v) for v in qd), ideal_sensors=True, dt=dt)
-    step = linear_step(robot, law, sc.substeps_for(law), sc.newton_cap)
-    lin = step.linearise(np.atleast_2d(np.asarray(qd, dtype=float)), gain_vector(law, gains, robot.n)[None],
-                         plant_parameters(robot)[None], dt, robot.vector("torque_limit"))
+    tf = robot.sensors.velocity_filter if sensors and robot.sensors is not None and law is not LawName.EGC else None
+    lin = linearise(robot_loop(robot, law), np.atleast_2d(np.asarray(qd, dtype=float)),
+                    gain_vector(law, gains, robot.n)[None], parameter_vector(robot)[None], dt,
+                    robot.vector("torque_limit"), velocity_filter=tf)
+    if not lin.ok[0]:
+        raise FJRInputError(API, "qd", f"no unsaturated equilibrium of {law.value} found at q_d = {list(qd)}")
     return modes(lin.A[0], dt, lin.groups)

@@ -25,6 +25,7 @@ import numpy as np
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GAIN_CLASSES, GainSet, LawGains, LawName
+from fjr_symbolic.laws import gain_names, gain_vector
 from fjr_symbolic.metrics import MetricConfig, RunMetrics, index_arrays, run_metrics
 from fjr_symbolic.robot import Robot, RobotDescription, UrdfRobotDescription
 from fjr_symbolic.sim.batch import DEFAULT_THREADS, BufferedCall, mapped
@@ -33,8 +34,6 @@ from fjr_symbolic.sim.closed_loop import (
     StateLayout,
     build_horizon,
     build_tick,
-    gain_names,
-    gain_vector,
     plant_parameters,
     resolution_vector,
     uses_ideal_sensors,
@@ -182,7 +181,7 @@ class Simulator:
 
         State layout: :class:`~fjr_symbolic.sim.closed_loop.StateLayout` (q, theta, dq,
         dtheta, z, qbar, q_meas, theta_meas, dq_meas, dtheta_meas).  The sampled closed loop
-        linearised at its equilibrium is :class:`fjr_symbolic.sim.linear.LinearStep`.
+        linearised at its equilibrium is :func:`fjr_symbolic.linear.linearise`.
         """
         if self._tick is None:
             self._tick = build_tick(self.robot, self.law, self.scenario)

@@ -11,7 +11,7 @@
     objective.py   TuneProblem: candidates x robots x scenarios in one batched, compiled
                    simulator call (fjr_symbolic.sim) -> indexes (fjr_symbolic.metrics) ->
                    weighted worst case / mean + saturation and stability-margin penalties
-                   (decay rates from fjr_symbolic.sim.linear / sim.modes)
+                   (decay rates from fjr_symbolic.linear / sim.modes)
     cluster.py     where populations run: this process, a local process pool, a Dask LocalCluster
                    or a running Dask cluster (Engine, open_engine, chunk sizing, workers' backends)
     robustness.py  Monte-Carlo of given gains over a population of robots x the scenarios:

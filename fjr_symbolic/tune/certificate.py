@@ -2,8 +2,8 @@
 """The common-Lyapunov certificate of the sampled closed loop (an LMI).
 
 Near the equilibrium (51) every saturation of the laws is the identity, so the sampled
-closed loop ``x+ = F(x)`` is, to first order, ``dx+ = A dx`` with ``A = dF/dx`` at the
-equilibrium (:mod:`fjr_symbolic.sim.linear`; its modes: :mod:`fjr_symbolic.sim.modes`).
+closed loop ``x+ = F(x)`` is, to first order, ``dx+ = A dx`` with ``A`` the tick map at the
+equilibrium (:func:`fjr_symbolic.linear.linearise`; its modes: :mod:`fjr_symbolic.sim.modes`).
 :func:`certify` looks for one quadratic Lyapunov function ``V = dx^T P dx`` common to a set
 of such matrices ``A_i`` (the tuning robots), found by cvxpy::
 
@@ -25,9 +25,12 @@ it is *local* (the linearisation at the equilibrium, small deviations only), for
 *sampled* plants of the tuning set only (not the held-out robots, not every plant in the
 uncertainty box), with every saturation *inactive* (sat = identity, so no statement about
 large errors where the sliding-mode and torque bounds act), for the *viscous* plant (the
-Coulomb terms are removed, :mod:`fjr_symbolic.sim.linear`; they only dissipate), and it is
-*blind to K_H and rho* of (29): the energy terms are third order at the equilibrium, so
-``A`` and the certificate do not change with them (``tests/tune/test_tune_linear.py``).
+Coulomb and Stribeck terms are not linearised, :mod:`fjr_symbolic.linear`: the certificate
+says nothing about them -- a falling Stribeck slope with an integrating controller can
+sustain a limit cycle that no linear analysis sees), with *ideal sensors* (the encoders'
+differences, filter and quantiser are not in ``A``), and it is *blind to K_H and rho* of
+(29): the energy terms are third order at the equilibrium, so ``A`` and the certificate do
+not change with them (``tests/tune/test_tune_linear.py``).
 """
 
 from __future__ import annotations
@@ -43,7 +46,8 @@ import scipy.linalg
 from fjr_symbolic.sim import check_matrices, spectral_decay_rate
 
 CERTIFICATE_SCOPE = ("scope of the certificate: local (linearised at the equilibrium), for the sampled tuning "
-                     "plants only, with every saturation inactive, Coulomb friction removed (it only dissipates); "
+                     "plants only, with every saturation inactive, viscous friction only (nothing said about the "
+                     "Coulomb and Stribeck terms), ideal sensors; "
                      "blind to K_H and rho of (29) (third order at the equilibrium)")
 """One line saying what the certificate covers and what it does not (module docstring)."""
 

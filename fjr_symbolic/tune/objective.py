@@ -20,7 +20,7 @@ residual amplitude is 0 -- does not look good).  The candidate's objective is th
   a run during which some joint sat at its torque limit;
 * stability margin: ``penalty * max(0, (r_min - r) / r_min)`` with ``r`` the slowest
   decay rate of the linearised closed loops of the robots (their eigenvalues,
-  :mod:`fjr_symbolic.sim.linear`) and ``r_min`` the study's ``min_decay_rate``; a loop
+  :func:`fjr_symbolic.linear.linearise`) and ``r_min`` the study's ``min_decay_rate``; a loop
   whose equilibrium cannot be found, or saturates there, counts as ``r = -r_min``.  The
   eigenvalue rate is an upper bound of the LMI-certified rate (a common Lyapunov function
   cannot decay faster than the slowest mode), cheap enough for every candidate; the LMI
@@ -36,13 +36,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from fjr_symbolic.gains import LawGains, LawName
+from fjr_symbolic.linear import linearise, robot_loop
 from fjr_symbolic.robot import Robot
 from fjr_symbolic.sim import (
     BatchResult,
     Scenario,
     Simulator,
     gain_vector,
-    linear_step,
     resolution_vector,
     spectral_decay_rate,
 )
@@ -159,13 +159,12 @@ class TuneProblem:
         scenarios; the slowest over the set points is returned.
         """
         study = self.study
-        sc = sim_scenario(study)
-        lin_step = linear_step(self.robot, study.law, sc.substeps_for(study.law), sc.newton_cap)
         C, R = G.shape[0], len(self.robots)
         plants = param_matrix(self.robots)
         qd = set_points(study)
         ci, ri, qi = (a.ravel() for a in np.meshgrid(np.arange(C), np.arange(R), np.arange(len(qd)), indexing="ij"))
-        lin = lin_step.linearise(qd[qi], G[ci], plants[ri], study.dt, self.robot.vector("torque_limit"))
+        lin = linearise(robot_loop(self.robot, study.law, sim_scenario(study).scheme), qd[qi], G[ci], plants[ri],
+                        study.dt, self.robot.vector("torque_limit"))
         rates = np.array([spectral_decay_rate(a, study.dt) if ok else -np.inf for a, ok in zip(lin.A, lin.ok)])
         return rates.reshape(C, R, len(qd)).min(axis=2)
 

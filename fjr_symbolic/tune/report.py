@@ -1,7 +1,7 @@
 """What a tuning run reports: the certificate of the result, the before/after table, the plots.
 
 * :func:`linear_analysis` linearises the closed loop of given gains on a set of robots
-  (:mod:`fjr_symbolic.sim.linear`), certifies a common quadratic Lyapunov function over
+  (:func:`fjr_symbolic.linear.linearise`), certifies a common quadratic Lyapunov function over
   them (:func:`fjr_symbolic.tune.certificate.certify`) and lists the nominal robot's modes.
 * :func:`select_certified` walks the evaluated candidates from the best objective down
   and returns the first whose certified decay rate on the tuning set meets the study's
@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from fjr_symbolic.sim import Mode, linear_step, modes, spectral_decay_rate
+from fjr_symbolic.linear import linearise, robot_loop
+from fjr_symbolic.sim import Mode, modes, spectral_decay_rate
 from fjr_symbolic.tune.certificate import Certificate, certify
 from fjr_symbolic.tune.objective import PER_JOINT, Evaluation, TuneProblem, sim_scenario
 from fjr_symbolic.tune.perturb import param_matrix
@@ -49,13 +50,12 @@ def linear_analysis(problem: TuneProblem, x: np.ndarray) -> LinearReport:
     first set point.
     """
     study = problem.study
-    sc = sim_scenario(study)
-    step = linear_step(problem.robot, study.law, sc.substeps_for(study.law), sc.newton_cap)
     G = problem.gain_vectors(np.asarray(x, dtype=float)[None])
     R, qd = len(problem.robots), set_points(study)
     ri, qi = (a.ravel() for a in np.meshgrid(np.arange(R), np.arange(len(qd)), indexing="ij"))
-    lin = step.linearise(qd[qi], np.repeat(G, ri.size, axis=0), param_matrix(problem.robots)[ri], study.dt,
-                         problem.robot.vector("torque_limit"))
+    lin = linearise(robot_loop(problem.robot, study.law, sim_scenario(study).scheme), qd[qi],
+                    np.repeat(G, ri.size, axis=0), param_matrix(problem.robots)[ri], study.dt,
+                    problem.robot.vector("torque_limit"))
     spectral = np.array([spectral_decay_rate(a, study.dt) if np.all(np.isfinite(a)) else -math.inf for a in lin.A])
     spectral = spectral.reshape(R, len(qd)).min(axis=1)
     ok = bool(np.all(lin.ok))

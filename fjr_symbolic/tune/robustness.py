@@ -15,7 +15,7 @@ What "meets the study's limits" means (:class:`Limits`), per robot, over all its
 * ``saturation``: the largest fraction of a run during which some joint sat at its
   torque limit is ``<= objective.saturation_fraction`` in every scenario;
 * ``decay``: the slowest eigenvalue decay rate of the linearised sampled loop
-  (:mod:`fjr_symbolic.sim.linear`; the largest-modulus eigenvalue of ``A``, at every set
+  (:func:`fjr_symbolic.linear.linearise`; the largest-modulus eigenvalue of ``A``, at every set
   point) is ``>= objective.min_decay_rate``, or ``> 0`` (stable) when the study's bound is 0
   (the objective's stability-margin penalty counts exactly these);
 * optional per-index thresholds (``--limit amp=2e-3,2e-3``): an upper bound per joint of

@@ -5,7 +5,7 @@ instruction per SX node, the order the generated C executes) is replayed in nump
 over 10^5 states (at the default samples) near equilibria (51), and compared with the same Function in double.  The
 largest difference is reported as the measured bound; the torque quantum is the constant
 motor-torque error that moves a link by one link-encoder count in the linearised loop
-(:func:`fjr_symbolic.verify.sampled.static_torque_gain`).
+(:func:`fjr_symbolic.linear.static_torque_gain`).
 """
 
 from __future__ import annotations
@@ -18,10 +18,11 @@ import numpy as np
 from fjr_symbolic.energy import theta_d
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.laws import LawSignals
+from fjr_symbolic.linear import static_torque_gain
 from fjr_symbolic.verify.context import Context, timed
 from fjr_symbolic.verify.model_checks import NEWTON_CHECK_CAP
 from fjr_symbolic.verify.report import ObligationResult
-from fjr_symbolic.verify.sampled import linearise, static_torque_gain
+from fjr_symbolic.verify.sampled import loop_at, verified_loop
 
 Done = Mapping[str, ObligationResult]
 PRECISION_FACTOR = 10
@@ -120,8 +121,7 @@ def single_precision(ctx: Context, done: Done):
         return "numeric", np.inf, False, f"no float32 replay: {exc}"
     err = np.abs(single - ref).max(axis=1)
     finite = bool(np.all(np.isfinite(err)))
-    lin = linearise(ctx, ctx.qd, ctx.options.dt)
-    G = static_torque_gain(lin)
+    G = static_torque_gain(loop_at(ctx, verified_loop(ctx), ctx.options.dt))[0]
     res = ctx.link_resolution
     with np.errstate(divide="ignore"):
         quantum = (res[:, None] / np.abs(G)).min(axis=0)

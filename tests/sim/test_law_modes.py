@@ -8,6 +8,7 @@ import dataclasses
 import pytest
 
 from fjr_symbolic.cli import main
+from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.robot import RobotDescription
 from fjr_symbolic.sim.modes import law_modes
 
@@ -39,6 +40,23 @@ def test_pbc_lse_link_mode_ignores_KH_and_rho_and_needs_link_friction(robot2, ga
     bare = _link_mode(law_modes(_frictionless_links(robot2), "pbc_lse", g, QD))
     # without link friction the sampled loop leaves it undamped (here marginally growing, -0.0025 1/s)
     assert abs(bare.decay_rate) < 0.15 * base.decay_rate
+
+
+def test_modes_with_the_encoders(robot2, gains2):
+    """sensors=True reads the velocities the firmware differences and filters: PBC's slowest mode moves and
+    sensor states appear; EGC reads the exact state in the simulator and stays as it is."""
+    ideal, enc = (law_modes(robot2, "pbc", gains2.pbc, QD, sensors=s) for s in (False, True))
+    assert len(enc) > len(ideal) and any(dict(m.participation).get("sensor", 0) > 0.5 for m in enc)
+    assert enc[0].decay_rate < ideal[0].decay_rate - 0.02
+    e0, e1 = (law_modes(robot2, "egc", gains2.egc, QD, sensors=s) for s in (False, True))
+    assert [m.decay_rate for m in e0] == [m.decay_rate for m in e1]
+
+
+def test_no_unsaturated_equilibrium_is_refused(robot2, gains2):
+    weak = dataclasses.replace(robot2, joints=tuple(
+        dataclasses.replace(j, drive=dataclasses.replace(j.drive, torque_limit=0.5)) for j in robot2.joints))
+    with pytest.raises(FJRInputError, match="unsaturated equilibrium"):
+        law_modes(weak, "pbc", gains2.pbc, QD)
 
 
 def test_compare_prints_the_modes(capsys):

@@ -15,6 +15,7 @@ from fjr_symbolic.energy import energy_functions
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GainSet, LawName, paper_gains
 from fjr_symbolic.laws import ProxyScheme, build_law_function
+from fjr_symbolic.linear import linearise, robot_loop
 from fjr_symbolic.model import build_model, parameter_names
 from fjr_symbolic.robot import RobotDescription
 from fjr_symbolic.sim import compiled
@@ -24,7 +25,6 @@ from fjr_symbolic.sim.closed_loop import (
     plant_parameters,
     resolution_vector,
 )
-from fjr_symbolic.sim.linear import LinearStep
 from fjr_symbolic.sim.plant import plant_identity_residual, simulation_plant
 from fjr_symbolic.sim.scenario import Case, Scenario
 from fjr_symbolic.sim.sensors import encoder, quantise
@@ -292,10 +292,9 @@ def test_equilibrium_is_a_fixed_point(robot2: RobotDescription, gains2: GainSet,
     shifted[0] += 1e-3
     out = sim.tick_function()(xc=shifted, **sim.tick_inputs(gains2))
     assert np.max(np.abs(np.array(out["xc_next"]).ravel() - shifted)) > 1e-9
-    step = LinearStep(robot2, law)                          # the package's one linearisation
-    lin = step.linearise(np.array(QD)[None], sim.gains_vector(gains2)[None], plant_parameters(robot2)[None],
-                         sim.scenario.dt, robot2.vector("torque_limit"))
-    assert lin.ok[0] and lin.A[0].shape == (step.m, step.m)
+    lin = linearise(robot_loop(robot2, LawName(law)), np.array(QD), sim.gains_vector(gains2),  # the one linearisation
+                    plant_parameters(robot2), sim.scenario.dt, robot2.vector("torque_limit"))
+    assert lin.ok[0] and lin.A[0].shape == (8 + (law != "egc") * 2,) * 2
     np.testing.assert_allclose(lin.x_eq[0][:2], QD, rtol=0, atol=1e-9)
     assert np.max(np.abs(np.linalg.eigvals(lin.A[0]))) < 1.0  # the paper's gains: a stable sampled loop
 

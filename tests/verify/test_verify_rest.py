@@ -23,7 +23,7 @@ from fjr_symbolic.verify import DISCRETE_CHECKS, Method, obligation_names, verif
 from fjr_symbolic.verify.context import Context, VerifyOptions, load_gainset
 from fjr_symbolic.verify.discrete import guaranteed_speed, needed_cap, newton_bounds
 from fjr_symbolic.verify.precision import run_float32
-from fjr_symbolic.verify.sampled import exact_zoh, linearise
+from fjr_symbolic.verify.sampled import loop_at, verified_loop
 
 NEW = ("lyapunov_positive", "bounded_signals", "invariant_set_rest", "rest_balance", "sat_zero", "proxy_rest",
        "lasalle_equilibrium", "proxy_discretisation", "newton_cap", "sampled_data_stable", "single_precision")
@@ -183,47 +183,43 @@ def test_newton_guarantee_holds_for_an_independent_newton(robot3) -> None:
 
 
 # ---- part 2: sampled-data loop ------------------------------------------------------------------
-def test_zoh_and_linearisation_against_independent_computations() -> None:
-    """exact_zoh against an RK4 integration with many steps, A and B against finite differences of the
-    model's own right-hand side (Coulomb friction set to 0 in the robot, so both use viscous friction only)."""
+def test_linearised_plant_against_finite_differences() -> None:
+    """The verified loop's plant matrix against finite differences of the model's own right-hand side
+    (Coulomb friction set to 0 in the robot, so both use viscous friction only); the zero-order hold
+    itself is tested in ``tests/linear/``."""
     robot = load_robot(None)
     joints = tuple(replace(j, drive=replace(j.drive, motor_coulomb=0.0, link_coulomb=0.0)) for j in robot.joints)
     robot = replace(robot, joints=joints)
     ctx = context(robot)
     qd = ctx.qd
-    lin = linearise(ctx, qd, 1e-3)
+    lin = loop_at(ctx, verified_loop(ctx), 1e-3)
+    A = lin.plant_A[0]
     m = ctx.numeric
     tau = ca.SX.sym("tau", m.n)
     rhs = ca.Function("rhs", [m.state, tau], [m.rhs(tau)])
     x0 = np.concatenate([qd, qd + np.array(ca.evalf(ca.substitute(m.g, m.q, ca.DM(qd)))).ravel()
                          / np.array(ca.evalf(m.K)).ravel(), np.zeros(2 * m.n)])
+    np.testing.assert_allclose(lin.x_eq[0, :4 * m.n], x0, rtol=0, atol=1e-12)
     # model.state order may differ from (q, theta, q', theta'): map through names
     names = [m.state[i].name() for i in range(m.state.numel())]
     order = [names.index(x.name()) for x in (*[m.q[i] for i in range(m.n)], *[m.theta[i] for i in range(m.n)],
                                               *[m.dq[i] for i in range(m.n)], *[m.dtheta[i] for i in range(m.n)])]
     xs = np.zeros(len(names))
     xs[order] = x0
-    tau0 = lin.tau_eq
+    tau0 = lin.tau_eq[0]
     h = 1e-6
-    A_fd = np.zeros_like(lin.A)
+    A_fd = np.zeros_like(A)
+    B_fd = np.zeros_like(lin.plant_B[0])
     for k in range(len(names)):
         e = np.zeros(len(names))
         e[order[k]] = h
         A_fd[:, k] = ((np.array(rhs(xs + e, tau0)) - np.array(rhs(xs - e, tau0))).ravel() / (2 * h))[order]
-    np.testing.assert_allclose(lin.A, A_fd, rtol=1e-5, atol=1e-5)
-    Phi, Gam = exact_zoh(lin.A, lin.B, 1e-3)
-    x, u = np.ones(lin.A.shape[0]) * 1e-3, np.ones(lin.B.shape[1])
-    y = x.copy()
-    steps = 2000
-    for _ in range(steps):
-        def f(z):
-            return lin.A @ z + lin.B @ u
-        k1 = f(y)
-        k2 = f(y + 0.5e-3 / steps * k1)
-        k3 = f(y + 0.5e-3 / steps * k2)
-        k4 = f(y + 1e-3 / steps * k3)
-        y = y + 1e-3 / steps / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    np.testing.assert_allclose(Phi @ x + Gam @ u, y, rtol=1e-9, atol=1e-12)
+    for k in range(m.n):
+        e = np.zeros(m.n)
+        e[k] = h
+        B_fd[:, k] = ((np.array(rhs(xs, tau0 + e)) - np.array(rhs(xs, tau0 - e))).ravel() / (2 * h))[order]
+    np.testing.assert_allclose(A, A_fd, rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(lin.plant_B[0], B_fd, rtol=1e-6, atol=1e-6)
 
 
 @pytest.mark.parametrize("path, dt, passes", [
