@@ -86,7 +86,9 @@ def test_zero_order_hold_against_a_fine_rk4_run(robot2: RobotDescription) -> Non
 def test_batched_expm_equals_scipys(scale: float, rng) -> None:
     X = rng.normal(size=(5, 7, 7)) * scale
     expect = np.stack([scipy.linalg.expm(x) for x in X])
-    np.testing.assert_allclose(expm(X), expect, rtol=1e-12, atol=1e-14 * np.max(np.abs(expect)))
+    # relative to each matrix's largest entry (the entries of exp(40 X) span many decades)
+    err = np.max(np.abs(expm(X) - expect), axis=(1, 2)) / np.max(np.abs(expect), axis=(1, 2))
+    assert np.all(err < 1e-13), err
 
 
 def test_newton_steps_survive_singular_and_nan_columns() -> None:
