@@ -123,9 +123,9 @@ def single_precision(ctx: Context, done: Done):
     finite = bool(np.all(np.isfinite(err)))
     G = static_torque_gain(loop_at(ctx, verified_loop(ctx), ctx.options.dt))[0]
     res = ctx.link_resolution
-    with np.errstate(divide="ignore"):
-        quantum = (res[:, None] / np.abs(G)).min(axis=0)
-    ratio = float((err / quantum).max()) if finite else np.inf
+    with np.errstate(divide="ignore", invalid="ignore"):
+        quantum = (res[:, None] / np.abs(G)).min(axis=0)      # 0 where no static offset bounds the error
+        ratio = float(np.where(quantum > 0, err / quantum, np.inf).max()) if finite else np.inf
     ok = finite and ratio < 1
     detail = (f"{N} states near equilibria, float32 replay of the tick's {fn.n_instructions()} instructions vs "
               f"double: max |tau_32 - tau_64| per joint " + ", ".join(f"{e:.3g}" for e in err) + " Nm; torque "
