@@ -73,8 +73,8 @@ def run(args: argparse.Namespace) -> int:
     if len(cases) == 2:
         print(format_changes(table3_changes(metrics), s0.with_(case=Case.DISTURBANCE).disturbance_label(robot.n)))
     law_modes_by = {law: law_modes(robot, law, gains.for_law(law, robot.n), s0.qd, s0.dt) for law in LAW_ORDER}
-    print("Slowest modes of each law's sampled loop, linearised at its equilibrium (sat = identity there, "
-          "Coulomb friction removed: it only dissipates):")
+    print("Slowest modes of each law's sampled loop, linearised at its equilibrium (local: sat = identity there, "
+          "viscous friction only, exact state; Coulomb and Stribeck terms and the encoders are not in these figures):")
     print(modes_table({law.value: ms for law, ms in law_modes_by.items()}, count=4))
     rows = []
     if args.ablation or args.json:
