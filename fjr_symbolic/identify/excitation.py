@@ -42,11 +42,11 @@ class ExcitationLimits:
     """Bounds the designed motion must respect (the prior's torque limits come from the robot)."""
 
     q_max: float = 1.2
-    """Largest |q_i| [rad] (about the hanging position)."""
+    """Largest ``|q_i|`` [rad] (about the hanging position)."""
     dq_max: float = 2.0
-    """Largest |dq_i| [rad/s]."""
+    """Largest ``|dq_i|`` [rad/s]."""
     torque_fraction: float = 0.7
-    """Largest predicted |tau_m,i| as a fraction of the torque limit [-] (margin for the PD's error)."""
+    """Largest predicted ``|tau_m,i|`` as a fraction of the torque limit [-] (margin for the PD's error)."""
 
     def __post_init__(self) -> None:
         for name in ("q_max", "dq_max", "torque_fraction"):
@@ -107,11 +107,11 @@ class ExcitationDesign:
     initial_condition: float
     """Condition number at the optimiser's (random) start [-]."""
     max_q: np.ndarray
-    """Predicted max |q_i| [rad]."""
+    """Predicted max ``|q_i|`` [rad]."""
     max_dq: np.ndarray
-    """Predicted max |dq_i| [rad/s]."""
+    """Predicted max ``|dq_i|`` [rad/s]."""
     max_tau: np.ndarray
-    """Predicted max |tau_m,i| [Nm]."""
+    """Predicted max ``|tau_m,i|`` [Nm]."""
 
 
 def predict(series: FourierExcitation, reg: Regressor, prior: RobotDescription, t: np.ndarray

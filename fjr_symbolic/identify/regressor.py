@@ -187,7 +187,7 @@ def random_states(n: int, samples: int, rng: np.random.Generator
 
 
 def linearity_residual(reg: Regressor, samples: int = 20, seed: int = 0) -> float:
-    """Largest relative |e(pi) - Y pi| of the model's residual at seeded random states and pi."""
+    """Largest relative ``|e(pi) - Y pi|`` of the model's residual at seeded random states and pi."""
     rng = np.random.default_rng(seed)
     states = random_states(reg.n, samples, rng)
     Y = reg.evaluate(*states)

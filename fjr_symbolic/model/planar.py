@@ -19,7 +19,7 @@ PLANAR_PARAM_FIELDS = ("link_mass", "link_length", "link_com", "link_inertia", "
 def planar_gravity_coefficients(gravity: Any, mass: Sequence[Any], length: Sequence[Any],
                                 com: Sequence[Any]) -> list[Any]:
     """``c_k = gravity (m_k lc_k + l_k sum_{j > k} m_j)`` of a planar chain, with
-    ``U_g(q) = -sum_k c_k cos(q_1 + ... + q_k)`` [Nm], for numbers or SX alike (the closed form
+    ``U_g(q) = -sum_k c_k cos(sum_{j <= k} q_j)`` [Nm], for numbers or SX alike (the closed form
     that the simulator's fast plant and verify's hand-derived reference both use)."""
     n = len(mass)
     return [gravity * (mass[k] * com[k] + length[k] * sum(mass[k + 1:], 0 * gravity)) for k in range(n)]

@@ -66,7 +66,7 @@ class FJRModel:
     tau_fm: ca.SX
     """Motor-side friction torque tau_fm(dtheta) [Nm] (viscous + smooth Coulomb)."""
     torque_limit: np.ndarray
-    """Bound on |tau_m| per joint [Nm] (``inf`` = unbounded)."""
+    """Bound on ``|tau_m|`` per joint [Nm] (``inf`` = unbounded)."""
     sensors: SensorSpec | None
     """Encoder resolutions, or ``None`` for exact measurement."""
     jg_bound: float

@@ -36,7 +36,7 @@ class DriveSpec:
     link_coulomb: float = 0.0
     """Link-side Coulomb friction level [Nm]."""
     torque_limit: float = math.inf
-    """Bound on |tau_m| for this joint [Nm]; ``inf`` means unbounded."""
+    """Bound on ``|tau_m|`` for this joint [Nm]; ``inf`` means unbounded."""
 
 
 class FrictionModel(str, Enum):

@@ -170,7 +170,7 @@ def build_tick(robot: Robot, law: LawName | str, scenario: Scenario,
     ``filter_tc`` [s].
 
     Outputs: ``xc_next``, ``tau`` (applied, saturated), ``tau_raw`` (the law's),
-    ``saturated`` (1 where |tau_raw| > tau_limit), ``qbar``, ``converged``, ``H``.
+    ``saturated`` (1 where ``|tau_raw| > tau_limit``), ``qbar``, ``converged``, ``H``.
 
     The structure (law, scheme, substeps, ideal sensors, Newton cap, EGC state source)
     comes from ``scenario``; everything numeric is an input.  ``quantised=False`` keeps the

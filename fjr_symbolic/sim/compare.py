@@ -101,7 +101,7 @@ def table3_changes(metrics: dict[Case, dict[LawName, RunMetrics]],
 
 def disturbance_fidelity(changes: dict[LawName, tuple[float, float]]) -> tuple[float, int]:
     """How well a disturbance reproduces Table 3's joint-1 changes: (sum over the laws of
-    |simulated - paper| change of Amp [rad], number of laws whose change has the paper's sign)."""
+    ``|simulated - paper|`` change of Amp [rad], number of laws whose change has the paper's sign)."""
     err = sum(abs(s - p) for s, p in changes.values())
     signs = sum(1 for s, p in changes.values() if math.copysign(1, s) == math.copysign(1, p))
     return float(err), signs

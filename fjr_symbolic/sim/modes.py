@@ -38,9 +38,9 @@ class Mode:
     eigenvalue: complex
     """Discrete-time eigenvalue lambda of A [-]."""
     frequency: float
-    """Damped frequency |Im s| / (2 pi), s = ln(lambda) / dt [Hz]."""
+    """Damped frequency ``|Im s| / (2 pi)``, ``s = ln(lambda) / dt`` [Hz]."""
     damping: float
-    """Damping ratio -Re s / |s| [-] (1 for a real mode)."""
+    """Damping ratio ``-Re s / |s|`` [-] (1 for a real mode)."""
     decay_rate: float
     """-Re s [1/s]; negative for a growing mode."""
     participation: tuple[tuple[str, float], ...]

@@ -54,7 +54,7 @@ PIL_LAWS = (LawName.PBC_LSE, LawName.PBC)
 """Laws the C generator (and so the PIL target) supports."""
 
 MATCH_TOLERANCE = 1e-3
-"""Largest |q_PIL - q_host| on any joint and tick for a PIL run to count as matching [rad]."""
+"""Largest ``|q_PIL - q_host|`` on any joint and tick for a PIL run to count as matching [rad]."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -76,7 +76,7 @@ class PILResult:
 
     @property
     def max_q_difference(self) -> np.ndarray:
-        """max over ticks of |q_PIL - q_host| per joint [rad] (NaN if either run is non-finite)."""
+        """max over ticks of ``|q_PIL - q_host|`` per joint [rad] (NaN if either run is non-finite)."""
         diff = np.abs(self.target.q - self.host.q)
         return np.where(np.isfinite(diff).all(axis=1), diff.max(axis=1, initial=0.0), np.nan)
 

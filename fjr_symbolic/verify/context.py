@@ -73,7 +73,7 @@ class VerifyOptions:
     newton_max_iter: int | None = None
     """Newton (11) iteration cap of the discrete-time obligations [-] (None: the gains file's)."""
     dtheta_max: float = DTHETA_MAX
-    """Largest motor speed |theta'|_max the Newton cap must cover [rad/s]."""
+    """Largest motor speed ``|theta'|_max`` the Newton cap must cover [rad/s]."""
     qd: tuple[float, ...] | None = None
     """Set point of the step for A3 (44) [rad] (None: the paper's 0.6, 0.5, then -0.1 rad per joint)."""
 
