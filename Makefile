@@ -4,12 +4,12 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test lint bench codegen setup clean
+.PHONY: demo test lint bench codegen docs setup clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test,nb]'
+	$(PY) -m pip install --quiet -e '.[test,nb,docs]'
 	touch $(STAMP)
 
 setup: $(STAMP)
@@ -35,9 +35,14 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_robustness.py
 	$(PY) benchmarks/bench_panel.py
 
+# The docs site (docs/, Sphinx): warnings are errors; FJR_DOCS_EXECUTE=1 also executes the notebooks.
+docs: $(STAMP)
+	$(PY) -m sphinx -b html -W --keep-going -q -d docs/_build/doctrees docs docs/_build/html
+	@echo "open docs/_build/html/index.html"
+
 codegen: $(STAMP)
 	$(VENV)/bin/fjr codegen --out codegen/nankai_2dof
 	$(VENV)/bin/fjr codegen --out codegen/nankai_2dof_single --precision single
 
 clean:
-	rm -rf $(VENV) build *.egg-info
+	rm -rf $(VENV) build *.egg-info docs/_build docs/api/generated docs/jupyter_execute
