@@ -74,9 +74,9 @@ def robot_section(robot: Robot, qd: tuple[float, ...]) -> Section:
                   f"F_c tanh(v / {model.coulomb_width} rad/s) is dissipative. Equilibrium (51) for "
                   f"q_d = {list(qd)} rad: theta_d = {np.round(theta_d, 5).tolist()} rad."),
         Paragraph("M(q), J and the friction of the paper's arm are not in the paper; the built-in values were "
-                  "chosen from the hardware class before any closed-loop result was seen (README, 'The built-in "
-                  "robot'). The simulation does not model gear backlash, motor electrical dynamics, cogging, "
-                  "spring nonlinearity or communication delays."),
+                  "chosen from the hardware class before any closed-loop result was seen (docs/guide/robot-file.md, "
+                  "'The built-in robot'). The simulation does not model gear backlash, motor electrical dynamics, "
+                  "cogging, spring nonlinearity or communication delays."),
     ]
     sensors = ("exact measurement" if robot.sensors is None else
                f"motor encoders {list(robot.sensors.motor_counts_per_rev)} and link encoders "

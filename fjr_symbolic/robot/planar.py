@@ -177,7 +177,7 @@ def parse_robot(data: dict[str, Any], source: str = API) -> RobotDescription:
     Parameters
     ----------
     data : dict
-        The TOML document as a dict (see the README for the schema).
+        The TOML document as a dict (schema in docs/guide/robot-file.md).
     source : str
         Name used in error messages (the file path).
 

@@ -329,7 +329,7 @@ def parse_urdf_robot(data: dict[str, Any], source: str = API, base_dir: Path | N
     Parameters
     ----------
     data : dict
-        The TOML document (schema in the README, "Arms that are not planar chains").
+        The TOML document (schema in docs/guide/robot-file.md, "Arms that are not planar chains").
     source : str
         Name used in error messages (the file path).
     base_dir : pathlib.Path, optional

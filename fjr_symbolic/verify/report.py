@@ -1,6 +1,6 @@
 """Results of the proof obligations: one record per obligation and the whole report.
 
-The JSON form (a contract, README "Verifying the stability proof")::
+The JSON form (a contract, docs/guide/verify.md)::
 
     {"robot": ..., "obligations": [{"name": ..., "equation": "(34)", "method": ...,
       "max_residual": ..., "passed": true, "seconds": ...}], "passed": true}
@@ -140,7 +140,7 @@ class VerificationReport:
         return "\n".join(lines)
 
     def to_dict(self) -> dict:
-        """The JSON document (README "Verifying the stability proof"), plus ``findings`` (the assumptions not
+        """The JSON document (docs/guide/verify.md), plus ``findings`` (the assumptions not
         met) and ``by_construction`` (the obligations shown but not counted)."""
         return {"robot": self.robot, "obligations": [o.to_dict() for o in self.obligations],
                 "passed": self.passed, "findings": [o.name for o in self.findings],
