@@ -45,4 +45,4 @@ codegen: $(STAMP)
 	$(VENV)/bin/fjr codegen --out codegen/nankai_2dof_single --precision single
 
 clean:
-	rm -rf $(VENV) build *.egg-info docs/_build docs/api/generated docs/jupyter_execute
+	rm -rf $(VENV) build *.egg-info docs/_build docs/api/generated
