@@ -37,9 +37,7 @@ source_suffix = {".rst": "restructuredtext", ".md": "myst-nb", ".ipynb": "myst-n
 exclude_patterns = ["_build", "**.ipynb_checkpoints", "README.md"]
 templates_path = ["_templates"]
 
-myst_enable_extensions = ["colon_fence", "dollarmath"]
 myst_heading_anchors = 3           # [text](page.md#a-heading) links to headings
-suppress_warnings = ["myst.header"]  # the README's pages start with a level-2 heading under the page title
 
 # Notebooks: FJR_DOCS_EXECUTE=1 executes them during the build (about the time of
 # tests/test_notebooks.py, which already runs each of them in `make test`); the default
@@ -55,7 +53,6 @@ autosummary_generate = True
 autosummary_ignore_module_all = False
 autodoc_default_options = {"member-order": "bysource"}
 autodoc_typehints = "signature"
-autodoc_mock_imports: list[str] = []
 numpydoc_show_class_members = False
 numpydoc_class_members_toctree = False
 numpydoc_xref_param_type = False
