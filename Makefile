@@ -19,7 +19,7 @@ demo: $(STAMP)
 	@echo "open report/index.html (or read report/report.md)"
 
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto --dist loadfile
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check fjr_symbolic tests benchmarks
