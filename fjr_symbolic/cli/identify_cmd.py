@@ -7,7 +7,9 @@ import json
 import math
 from pathlib import Path
 
-from fjr_symbolic.cli.common import writable_output
+from fjr_symbolic.cli import options
+from fjr_symbolic.cli.commands import help_of
+from fjr_symbolic.cli.options import CLI
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write
 from fjr_symbolic.identify import Bound, IdentifyOptions, build_regressor, identify, read_log, validate
@@ -15,12 +17,10 @@ from fjr_symbolic.identify.report import report_data, report_text, write_torque_
 from fjr_symbolic.identify.robot_file import check_files, identified_files, output_paths
 from fjr_symbolic.robot import UrdfRobotDescription, load_robot
 
-CLI = "<command line>"
-
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``identify`` subcommand."""
-    p = sub.add_parser("identify", help="identify the arm's parameters from logged experiments",
+    p = sub.add_parser("identify", help=help_of("identify"),
                        description="Estimates each link's inertial parameters (planar: mass, first moment, "
                                    "inertia; URDF: mass, first moments, inertia tensor of each moving body), the "
                                    "stiffnesses, motor inertias and frictions from logs (t, q_i, theta_i, [dq_i, "
@@ -29,16 +29,15 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "lengths or the URDF's geometry, torque limits and sensors. Writes a validated "
                                    "robot file (and, for a URDF prior, a copy of its URDF with the identified "
                                    "inertials beside it).")
-    p.add_argument("--robot", metavar="PRIOR", required=True, help="prior robot file (TOML)")
-    p.add_argument("--log", metavar="FILE", action="append", required=True, help="a fitting log (repeatable)")
-    p.add_argument("--out", metavar="FILE", required=True,
-                   help="identified robot file to write (TOML; a URDF prior also writes FILE's name with .urdf)")
-    p.add_argument("--json", metavar="FILE", help="write the report as JSON")
-    p.add_argument("--plot", metavar="FILE", help="plot measured vs predicted torques (PNG, PDF or SVG)")
-    p.add_argument("--validate", metavar="FILE", action="append", default=[],
-                   help="a validation log (repeatable): torque NRMSE of the identified robot on it")
-    p.add_argument("--cutoff", type=float, metavar="HZ", help="derivative filter cut-off [Hz]; default: from the log")
-    p.add_argument("--max-condition", type=float, default=IdentifyOptions.max_condition,
+    options.robot(p, prior=True)
+    options.logs(p, required=True)
+    options.out_file(p, "identified robot file to write (TOML; a URDF prior also writes FILE's name with .urdf)")
+    options.json_file(p, "the report")
+    options.plot_file(p, "measured vs predicted torques")
+    p.add_argument("--cutoff", type=float, metavar="HZ", action=options.Checked, check=options.positive_finite(" Hz"),
+                   help="derivative filter cut-off [Hz]; default: from the log")
+    p.add_argument("--max-condition", type=float, default=IdentifyOptions.max_condition, action=options.Checked,
+                   check=lambda v: None if math.isfinite(v) and v > 1 else f"must be > 1, got {v!r}",
                    help="largest accepted condition number of the normalised base regressor (default 50)")
     p.add_argument("--bound", metavar="NAME=LO:HI", action="append", default=[],
                    help="extra bound on a lumped parameter, e.g. link_mass_2=0.5:1.5 (either side may be empty; "
@@ -63,19 +62,15 @@ def parse_bound(text: str) -> Bound:
 
 def run(args: argparse.Namespace) -> int:
     """Identify, print the report, write the robot file(s) (and JSON, plot); nothing is written on an error."""
-    for path, flag in ((args.out, "--out"), (args.json, "--json"), (args.plot, "--plot")):
-        writable_output(path, flag)
     prior = load_robot(args.robot)
-    if args.cutoff is not None and not (math.isfinite(args.cutoff) and args.cutoff > 0):
-        raise FJRInputError(CLI, "--cutoff", f"must be a finite number > 0 Hz, got {args.cutoff!r}")
-    if not (math.isfinite(args.max_condition) and args.max_condition > 1):
-        raise FJRInputError(CLI, "--max-condition", f"must be > 1, got {args.max_condition!r}")
     bounds = tuple(parse_bound(b) for b in args.bound)
     prior_files = {Path(args.robot).resolve()}
     if isinstance(prior, UrdfRobotDescription):
         prior_files.add(Path(prior.urdf).resolve())
     for path in output_paths(prior, args.out):
-        writable_output(str(path), "--out")
+        reason = options.writable_file()(str(path))
+        if reason is not None:
+            raise FJRInputError(CLI, "--out", reason)
         if path.resolve() in prior_files:
             raise FJRInputError(CLI, "--out", f"{path} is a file of the prior; write the identified robot elsewhere")
     logs = [read_log(path, prior.n) for path in args.log]
@@ -84,9 +79,9 @@ def run(args: argparse.Namespace) -> int:
     for b in bounds:
         if b.name not in reg.names:
             raise FJRInputError(CLI, "--bound", f"unknown parameter {b.name!r} (one of {', '.join(reg.names)})")
-    options = IdentifyOptions(cutoff=args.cutoff, max_condition=args.max_condition, bounds=bounds, name=args.name)
-    result = identify(prior, logs, options, reg)
-    validation = validate(result, checks, options, reg) if checks else ()
+    opts = IdentifyOptions(cutoff=args.cutoff, max_condition=args.max_condition, bounds=bounds, name=args.name)
+    result = identify(prior, logs, opts, reg)
+    validation = validate(result, checks, opts, reg) if checks else ()
     text = report_text(result, validation)
     header = (f"identified by fjr identify from {', '.join(args.log)} with the prior {args.robot}\n"
               + "\n".join(text.splitlines()[:1]))

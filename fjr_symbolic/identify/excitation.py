@@ -47,11 +47,11 @@ class ExcitationLimits:
     """Bounds the designed motion must respect (the prior's torque limits come from the robot)."""
 
     q_max: float = 1.2
-    """Largest |q_i - c_i| [rad] (about the centre: the hanging position of a planar chain)."""
+    """Largest ``|q_i - c_i|`` [rad] (about the centre: the hanging position of a planar chain)."""
     dq_max: float = 2.0
-    """Largest |dq_i| [rad/s]."""
+    """Largest ``|dq_i|`` [rad/s]."""
     torque_fraction: float = 0.7
-    """Largest predicted |tau_m,i| as a fraction of the torque limit [-] (margin for the PD's error)."""
+    """Largest predicted ``|tau_m,i|`` as a fraction of the torque limit [-] (margin for the PD's error)."""
 
     def __post_init__(self) -> None:
         for name in ("q_max", "dq_max", "torque_fraction"):
@@ -73,9 +73,9 @@ class ExcitationBounds:
     q_upper: np.ndarray
     """Highest q_i [rad] (above the centre)."""
     dq_max: np.ndarray
-    """Largest |dq_i| [rad/s]."""
+    """Largest ``|dq_i|`` [rad/s]."""
     tau_max: np.ndarray
-    """Largest predicted |tau_m,i| [Nm] (inf: unbounded)."""
+    """Largest predicted ``|tau_m,i|`` [Nm] (inf: unbounded)."""
 
 
 def excitation_bounds(prior: Robot, limits: ExcitationLimits = ExcitationLimits()) -> ExcitationBounds:
@@ -153,11 +153,11 @@ class ExcitationDesign:
     initial_condition: float
     """Condition number at the optimiser's (random) start [-]."""
     max_q: np.ndarray
-    """Predicted max |q_i - c_i| [rad] (about the centre)."""
+    """Predicted max ``|q_i - c_i|`` [rad] (about the centre)."""
     max_dq: np.ndarray
-    """Predicted max |dq_i| [rad/s]."""
+    """Predicted max ``|dq_i|`` [rad/s]."""
     max_tau: np.ndarray
-    """Predicted max |tau_m,i| [Nm]."""
+    """Predicted max ``|tau_m,i|`` [Nm]."""
     bounds: ExcitationBounds | None = None
     """The bounds the design respected."""
     q_range: np.ndarray | None = None

@@ -169,9 +169,9 @@ class JointLimits:
     upper: float
     """Highest joint angle [rad] (``inf`` likewise)."""
     velocity: float
-    """Largest |dq| [rad/s] (``inf`` when absent or 0)."""
+    """Largest ``|dq|`` [rad/s] (``inf`` when absent or 0)."""
     effort: float
-    """Largest |tau| [Nm] (``inf`` when absent or 0)."""
+    """Largest ``|tau|`` [Nm] (``inf`` when absent or 0)."""
 
 
 def chain_joint_limits(robot: UrdfRobotDescription) -> tuple[JointLimits, ...]:
@@ -380,7 +380,7 @@ def parse_urdf_robot(data: dict[str, Any], source: str = API, base_dir: Path | N
     Parameters
     ----------
     data : dict
-        The TOML document (schema in the README, "Arms that are not planar chains").
+        The TOML document (schema in docs/guide/robot-file.md, "Arms that are not planar chains").
     source : str
         Name used in error messages (the file path).
     base_dir : pathlib.Path, optional

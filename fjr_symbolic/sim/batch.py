@@ -1,8 +1,8 @@
 """Evaluating the horizon for one or many parameter sets without per-step Python work.
 
 :class:`~fjr_symbolic.functions.BufferedCall` (re-exported here) evaluates a Function through
-``Function.buffer()`` on preallocated numpy arrays (no DM conversion, ~0.25 us call overhead).  :func:`mapped` gives the
-``map(B, 'thread', threads)`` of the horizon: B parameter sets (gains, perturbed plants,
+``Function.buffer()`` on preallocated numpy arrays (no DM conversion, ~0.25 us call overhead).
+:func:`mapped` gives the ``map(B, 'thread', threads)`` of the horizon: B parameter sets (gains, perturbed plants,
 set points...) as the B columns of each input, evaluated on ``threads`` threads inside
 CasADi (the pip wheel has no OpenMP; threads work, also for ``casadi.external``).
 """
