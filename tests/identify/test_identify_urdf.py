@@ -398,3 +398,25 @@ def test_parallel_filtering_of_the_regressor_removes_the_filter_bias(yse, yse_re
     print(f"worst inertial base parameter, exact positions, 10 Hz: filtered motion {100 * naive:.1f} %, "
           f"filtered columns {100 * parallel:.2f} %")
     assert naive > 0.2 and parallel < 0.01
+
+
+def test_urdf_limit_that_is_not_a_range_is_refused(yse, tmp_path, capsys):
+    """``fjr excitation`` reads each chain joint's <limit>: one whose lower bound is not below its upper bound
+    is bad input (one line, exit 2, nothing written)."""
+    from fjr_symbolic.cli import main
+
+    _, prior = yse
+    text = prior.urdf_source()
+    j2 = text[text.index('<joint name="j2"'):]
+    j2 = j2[:j2.index("</joint>")]
+    lower = j2[j2.index('lower="'):].split('"')[1]
+    upper = j2[j2.index('upper="'):].split('"')[1]
+    swapped = j2.replace(f'lower="{lower}"', f'lower="{upper}"').replace(f'upper="{upper}"', f'upper="{lower}"')
+    (tmp_path / "swapped.urdf").write_text(text.replace(j2, swapped))
+    (tmp_path / "swapped.toml").write_text((DATA_URDF / "dev_yse_prior.toml").read_text().replace(
+        'urdf = "dev_yse_prior.urdf"', 'urdf = "swapped.urdf"'))
+    out = tmp_path / "ref.csv"
+    assert main(["excitation", "--robot", str(tmp_path / "swapped.toml"), "--max-iter", "0", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "swapped.toml: joint[2].name: URDF joint 'j2' has lower limit" in err, err
+    assert not out.exists()
