@@ -119,7 +119,8 @@ REPO_PATH = re.compile(r"`((?:fjr_symbolic|tests|benchmarks|tuning|notebooks|cod
 def test_repository_paths_named_exist(page: Path) -> None:
     """A page that names ``fjr_symbolic/model_urdf.py`` after the module moved is out of date."""
     missing = [p for p in REPO_PATH.findall(page.read_text())
-               if not ("*" in p and list(REPO.glob(p))) and not (REPO / p).exists()]
+               if not ("*" in p and list(REPO.glob(p))) and not (REPO / p).exists()
+               and not p.startswith("docs/_build/")]  # what `make docs` writes, not a source path
     assert not missing, f"{page.relative_to(REPO)}: names paths that do not exist {missing}"
 
 
