@@ -8,10 +8,11 @@ geometry and inertias come from the URDF; :mod:`fjr_symbolic.model.urdf` turns t
 description into the plant (1).
 
 What this module checks (each an :class:`~fjr_symbolic.errors.FJRInputError`, one line):
-the URDF file can be read and parsed, ``base_link``/``tip_link`` are links of it and the
-tip lies below the base, the chain's movable joints are revolute or continuous (a
-prismatic, planar or floating joint in the chain is refused), the ``[[joint]]`` names are
-exactly the chain's movable joints in order, and every inertial of the links that move
+the URDF file can be read and parsed, its joints form a tree (no link is the child of two
+joints, no cycle), ``base_link``/``tip_link`` are links of it and the tip lies below the
+base, the chain's movable joints are revolute or continuous (a prismatic, planar or
+floating joint in the chain is refused), the ``[[joint]]`` names are exactly the chain's
+movable joints in order, and every inertial of the links that move
 is physically valid (mass >= 0, inertia matrix symmetric positive semidefinite with the
 triangle inequalities ``I_xx + I_yy >= I_zz`` etc.).
 
@@ -242,6 +243,9 @@ def reduced_chain_urdf(path: Path, base_link: str, tip_link: str, joint_names: t
         if parent is None or child is None:
             raise FJRInputError(src, "urdf", f"joint {j.get('name')!r} of {path.name} needs <parent link> and "
                                 "<child link>")
+        if child in parent_of:
+            raise FJRInputError(src, "urdf", f"link {child!r} of {path.name} is the child of two joints "
+                                f"({parent_of[child].get('name')!r}, {j.get('name')!r}); a URDF is a tree")
         parent_of[child] = j
         children.setdefault(parent, []).append(j)
     for key, link in (("base_link", base_link), ("tip_link", tip_link)):
@@ -249,12 +253,16 @@ def reduced_chain_urdf(path: Path, base_link: str, tip_link: str, joint_names: t
             raise FJRInputError(src, key, f"{link!r} is not a link of {path.name} "
                                 f"(links: {', '.join(sorted(str(k) for k in links))})")
     chain: list[ET.Element] = []
-    node = tip_link
+    node, seen = tip_link, {tip_link}
     while node != base_link:
         if node not in parent_of:
             raise FJRInputError(src, "tip_link", f"{tip_link!r} is not below base_link {base_link!r} in {path.name}")
         chain.insert(0, parent_of[node])
         node = str(_sub(parent_of[node], "parent", "link"))
+        if node in seen:
+            raise FJRInputError(src, "urdf", f"the joints of {path.name} form a cycle through link {node!r}; "
+                                "a URDF is a tree")
+        seen.add(node)
     movable = []
     for j in chain:
         kind = j.get("type")
@@ -282,6 +290,9 @@ def reduced_chain_urdf(path: Path, base_link: str, tip_link: str, joint_names: t
             child = str(_sub(j, "child", "link"))
             if child not in links:
                 raise FJRInputError(src, "urdf", f"joint {j.get('name')!r} names an unknown child link {child!r}")
+            if child in keep_links:
+                raise FJRInputError(src, "urdf", f"the joints of {path.name} form a cycle through link {child!r}; "
+                                    "a URDF is a tree")
             keep_joints.append(j)
             keep_links.append(child)
             stack.append(child)
