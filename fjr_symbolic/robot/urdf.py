@@ -14,10 +14,12 @@ base, the chain's movable joints are revolute or continuous (a prismatic, planar
 floating joint in the chain is refused), the ``[[joint]]`` names are exactly the chain's
 movable joints in order, and every inertial of the links that move
 is physically valid (mass >= 0, inertia matrix symmetric positive semidefinite with the
-triangle inequalities ``I_xx + I_yy >= I_zz`` etc.).
+triangle inequalities ``I_xx + I_yy >= I_zz`` etc.; a ``<mass>`` needs its value).
 
 The URDF handed to the dynamics library (:attr:`UrdfRobotDescription.chain_urdf`) is the
-subtree of ``base_link`` with only names, inertials, origins and axes: fixed joints stay
+subtree of ``base_link`` with only names, inertials, origins and axes, every number written
+out (an absent origin, inertia entry or axis takes the URDF specification's default, so
+the library never meets a missing attribute): fixed joints stay
 fixed (the library merges them), movable joints that are not in the chain (e.g. a
 gripper's fingers) are locked at their zero position and listed in
 :attr:`UrdfRobotDescription.locked_joints`.  Nothing here imports CasADi.
@@ -179,16 +181,35 @@ def _sub(el: ET.Element, tag: str, key: str) -> str | None:
     return None if child is None else child.get(key)
 
 
-def _check_inertial(link: ET.Element, src: str) -> None:
-    """Mass >= 0 and a physically valid rotational inertia (PSD, triangle inequalities)."""
+def _text(values: tuple[float, ...]) -> str:
+    """Numbers as a URDF attribute (shortest round-trip repr)."""
+    return " ".join(repr(float(v)) for v in values)
+
+
+def _origin(el: ET.Element, src: str, where: str) -> dict[str, str]:
+    """The ``<origin>`` child of ``el`` checked and written out in full (``xyz`` and ``rpy``, default 0)."""
+    zero = (0.0, 0.0, 0.0)
+    return {"xyz": _text(_floats(_sub(el, "origin", "xyz"), 3, zero, src, where + " origin xyz")),
+            "rpy": _text(_floats(_sub(el, "origin", "rpy"), 3, zero, src, where + " origin rpy"))}
+
+
+def _check_inertial(link: ET.Element, src: str) -> dict[str, dict[str, str]] | None:
+    """Mass >= 0 and a physically valid rotational inertia (PSD, triangle inequalities).
+
+    Returns the inertial's ``origin``, ``mass`` and ``inertia`` attributes, every number written
+    out (an absent inertia entry or origin is 0, as in the URDF specification), or ``None`` for a
+    link without an inertial.
+    """
     inertial = link.find("inertial")
     if inertial is None:
-        return
+        return None
     name = link.get("name")
     where = f"link {name!r} inertial"
     mass_el, inertia_el = inertial.find("mass"), inertial.find("inertia")
     if mass_el is None or inertia_el is None:
         raise FJRInputError(src, where, "needs <mass> and <inertia>")
+    if mass_el.get("value") is None:
+        raise FJRInputError(src, where + " mass", "needs a value attribute [kg]")
     (mass,) = _floats(mass_el.get("value"), 1, (math.nan,), src, where + " mass")
     if mass < 0:
         raise FJRInputError(src, where, f"mass must be >= 0 kg, got {mass:g}")
@@ -202,7 +223,8 @@ def _check_inertial(link: ET.Element, src: str) -> None:
         raise FJRInputError(src, where, "is not physically valid: the inertia matrix must be positive "
                             f"semidefinite with principal moments obeying the triangle inequality, got "
                             f"principal moments {[float(f'{e:.6g}') for e in eig]} kg m^2")
-    _floats(_sub(inertial, "origin", "xyz"), 3, (0.0, 0.0, 0.0), src, where + " origin xyz")
+    return {"origin": _origin(inertial, src, where), "mass": {"value": repr(mass)},
+            "inertia": {k: repr(v) for k, v in vals.items()}}
 
 
 def reduced_chain_urdf(path: Path, base_link: str, tip_link: str, joint_names: tuple[str, ...],
@@ -296,18 +318,15 @@ def reduced_chain_urdf(path: Path, base_link: str, tip_link: str, joint_names: t
             keep_joints.append(j)
             keep_links.append(child)
             stack.append(child)
-    for name in keep_links:
-        _check_inertial(links[name], src)
+    inertials = {name: _check_inertial(links[name], src) for name in keep_links}
     out = ET.Element("robot", {"name": root.get("name", "robot")})
     for name in keep_links:
         link_el = ET.SubElement(out, "link", {"name": name})
-        inertial = links[name].find("inertial")
+        inertial = inertials[name]
         if inertial is not None:
             new = ET.SubElement(link_el, "inertial")
             for tag in ("origin", "mass", "inertia"):
-                el = inertial.find(tag)
-                if el is not None:
-                    ET.SubElement(new, tag, dict(el.attrib))
+                ET.SubElement(new, tag, inertial[tag])
     locked = []
     for j in keep_joints:
         name = str(j.get("name"))
@@ -316,16 +335,16 @@ def reduced_chain_urdf(path: Path, base_link: str, tip_link: str, joint_names: t
             locked.append(name)
             kind = "fixed"
         joint_el = ET.SubElement(out, "joint", {"name": name, "type": kind})
-        for tag in ("parent", "child", "origin", "axis"):
-            sub = j.find(tag)
-            if sub is not None:
-                ET.SubElement(joint_el, tag, dict(sub.attrib))
-        _floats(_sub(j, "origin", "xyz"), 3, (0.0, 0.0, 0.0), src, f"joint {name!r} origin xyz")
-        _floats(_sub(j, "origin", "rpy"), 3, (0.0, 0.0, 0.0), src, f"joint {name!r} origin rpy")
+        for tag in ("parent", "child"):
+            ET.SubElement(joint_el, tag, {"link": str(_sub(j, tag, "link"))})
+        # every number written out: the dynamics library reads no defaults (an absent origin or axis,
+        # or an axis without xyz, made adam fail with a traceback)
+        ET.SubElement(joint_el, "origin", _origin(j, src, f"joint {name!r}"))
         if kind in CHAIN_JOINT_TYPES:
             axis = _floats(_sub(j, "axis", "xyz"), 3, (1.0, 0.0, 0.0), src, f"joint {name!r} axis")
             if not abs(float(np.linalg.norm(axis)) - 1.0) < 1e-6:
                 raise FJRInputError(src, "urdf", f"joint {name!r} axis {axis} is not a unit vector")
+            ET.SubElement(joint_el, "axis", {"xyz": _text(axis)})
             ET.SubElement(joint_el, "limit", {"effort": "0", "velocity": "0", "lower": "-1e9", "upper": "1e9"})
     return ET.tostring(out, encoding="unicode"), tuple(locked)
 

@@ -8,10 +8,14 @@ from __future__ import annotations
 import threading
 from pathlib import Path
 
+import casadi as ca
+import numpy as np
 import pytest
 from urdf_helpers import write_planar_urdf_robot
 
 from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.functions import named_function
+from fjr_symbolic.model import build_model
 from fjr_symbolic.robot import load_robot
 
 
@@ -64,3 +68,42 @@ def test_urdf_link_with_two_parent_joints_is_refused(planar_urdf: tuple[Path, Pa
     _edit(urdf, '<child link="tip"/>', '<child link="link2"/>')
     with pytest.raises(FJRInputError, match="child of two joints"):
         _within(10.0, lambda: load_robot(toml))
+
+
+def test_urdf_mass_without_value_is_refused(planar_urdf: tuple[Path, Path]) -> None:
+    """``<mass/>`` read as NaN, passed ``mass >= 0`` and made adam raise a TypeError."""
+    toml, urdf = planar_urdf
+    _edit(urdf, '<mass value="2.4"/>', "<mass/>")
+    with pytest.raises(FJRInputError, match=r"link 'link1' inertial mass: needs a value"):
+        load_robot(toml)
+
+
+def _mass_and_gravity(toml: Path) -> np.ndarray:
+    """M(q) and g(q) of a robot file at one q, side by side."""
+    model = build_model(load_robot(toml))
+    f = named_function("Mg", {"q": model.q}, {"Mg": ca.horzcat(model.M, model.g)})
+    return np.array(f(np.array([0.3, -0.7])))
+
+
+@pytest.mark.parametrize("old, new, same_as", [
+    # an absent inertia entry is 0 (URDF specification): adam raised AttributeError
+    ('ixy="0" ixz="0" iyy="0.03"', 'ixz="0" iyy="0.03"', None),
+    # an absent joint origin is the identity: adam raised AttributeError
+    ('<origin xyz="0 0 0.0" rpy="0 0 0"/><axis xyz="0 1 0"/>', '<axis xyz="0 1 0"/>', None),
+    # an absent axis, or an axis without xyz, is (1, 0, 0): adam raised TypeError / AttributeError
+    ('<axis xyz="0 1 0"/><limit effort="100" lower="-3.2" upper="3.2" velocity="10"/></joint>\n<link name="link2">',
+     '<axis/><limit effort="100" lower="-3.2" upper="3.2" velocity="10"/></joint>\n<link name="link2">', "1 0 0"),
+    ('<axis xyz="0 1 0"/><limit effort="100" lower="-3.2" upper="3.2" velocity="10"/></joint>\n<link name="link2">',
+     '<limit effort="100" lower="-3.2" upper="3.2" velocity="10"/></joint>\n<link name="link2">', "1 0 0"),
+])
+def test_urdf_defaults_reach_the_dynamics_library(planar_urdf: tuple[Path, Path], tmp_path: Path, old: str, new: str,
+                                                  same_as: str | None) -> None:
+    """A URDF relying on the specification's defaults builds the model the explicit URDF builds."""
+    toml, urdf = planar_urdf
+    explicit = tmp_path / "explicit"
+    explicit.mkdir()
+    write_planar_urdf_robot(load_robot(None), explicit)
+    if same_as is not None:
+        _edit(explicit / "planar.urdf", old, old.replace('xyz="0 1 0"', f'xyz="{same_as}"'))
+    _edit(urdf, old, new)
+    np.testing.assert_allclose(_mass_and_gravity(toml), _mass_and_gravity(explicit / "planar_urdf.toml"), rtol=1e-14, atol=1e-15)
