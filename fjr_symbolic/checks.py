@@ -1,7 +1,8 @@
 """The one place where input files and fields are checked.
 
 Every loader of the workbench (robot file, gains file, study file, scenario, codegen
-options, command line) reads its file with :func:`read_toml` and checks its fields with
+options, command line) reads its file with :func:`read_toml` (a CSV of numbers -- a log, a
+reference -- with :func:`read_csv`) and checks its fields with
 the functions here, so that the same mistake always gives the same one-line message:
 an :class:`~fjr_symbolic.errors.FJRInputError` naming the source (file or ``"<api>"``),
 the field and the reason.  Nothing here knows about robots or laws.
@@ -53,6 +54,59 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise FJRInputError(str(path), "<file>", f"is not valid TOML: {exc}") from None
+
+
+def read_csv(path: str | Path, expected: str) -> tuple[list[str], list[list[float]]]:
+    """Read a CSV file of numbers: a header line of column names, then one row of numbers per line.
+
+    Blank lines are skipped; values may be surrounded by blanks. ``expected`` describes the
+    header for the messages (e.g. ``"t, theta_ref_1..theta_ref_n"``).
+
+    Returns
+    -------
+    (list of str, list of list of float)
+        The column names and the rows (every row has one finite number per column).
+
+    Raises
+    ------
+    FJRInputError
+        Field ``<file>``: the file cannot be read or is not UTF-8 text; ``<header>``: it is
+        empty; the column's name: a column appears twice, or a value is not a finite number
+        (the line named); ``<data>``: a line has more or fewer values than the header.
+    """
+    src = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise FJRInputError(src, "<file>", f"cannot be read: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise FJRInputError(src, "<file>", "is not UTF-8 text") from None
+    lines = text.splitlines()
+    names = [c.strip() for c in lines[0].split(",")] if lines else []
+    if not names or names == [""]:
+        raise FJRInputError(src, "<header>", f"the file is empty (expected a header {expected})")
+    for name in names:
+        if names.count(name) > 1:
+            raise FJRInputError(src, name or "<header>", "column appears twice")
+    rows: list[list[float]] = []
+    for number, line in enumerate(lines[1:], start=2):
+        if not line.strip():
+            continue
+        where = f"data row {len(rows) + 1} (line {number})"
+        cells = line.split(",")
+        if len(cells) != len(names):
+            raise FJRInputError(src, "<data>", f"{where} has {len(cells)} values, the header {len(names)} columns")
+        row = []
+        for name, cell in zip(names, cells):
+            try:
+                value = float(cell)
+            except ValueError:
+                raise FJRInputError(src, name or "<data>", f"not a number {cell.strip()!r} in {where}") from None
+            if not math.isfinite(value):
+                raise FJRInputError(src, name or "<data>", f"non-finite value (NaN or inf) in {where}")
+            row.append(value)
+        rows.append(row)
+    return names, rows
 
 
 def table(value: object, source: str, where: str) -> dict[str, Any]:

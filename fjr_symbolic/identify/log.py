@@ -44,6 +44,7 @@ from pathlib import Path
 import numpy as np
 import scipy.signal
 
+from fjr_symbolic.checks import read_csv
 from fjr_symbolic.errors import FJRInputError
 
 _COLUMN = re.compile(r"^(q|theta|dq|dtheta|tau)_([1-9][0-9]*)$")
@@ -90,30 +91,18 @@ def read_log(path: str | Path, n: int | None = None) -> ExperimentLog:
     Raises
     ------
     FJRInputError
-        Naming the file and the column (or row) for an unreadable file, a missing or
-        misnamed column, a joint count other than ``n``, a non-number or NaN, non-increasing
-        or unevenly spaced time.
+        Naming the file and the column (or line) for an unreadable or non-UTF-8 file, a
+        missing, misnamed or repeated column, a joint count other than ``n``, a line with more
+        or fewer values than the header, a non-number, NaN or inf, non-increasing or unevenly
+        spaced time (:func:`~fjr_symbolic.checks.read_csv` reads the numbers).
     """
     src = str(path)
-    try:
-        with open(path, encoding="utf-8") as fh:
-            header = fh.readline()
-            body = fh.read()
-    except OSError as exc:
-        raise FJRInputError(src, "<file>", f"cannot be read: {exc.strerror}") from None
-    except UnicodeDecodeError:
-        raise FJRInputError(src, "<file>", "is not UTF-8 text") from None
-    names = [c.strip() for c in header.strip().split(",")]
-    if not names or names == [""]:
-        raise FJRInputError(src, "<header>", "the file is empty (expected a header t, q_i, theta_i, tau_i)")
-    return parse_log(names, body, src, n)
+    names, rows = read_csv(path, "t, q_i, theta_i, tau_i")
+    return parse_log(names, rows, src, n)
 
 
-def parse_log(names: list[str], body: str, src: str, n: int | None = None) -> ExperimentLog:
-    """Check a header and parse the CSV body (see :func:`read_log`)."""
-    if len(set(names)) != len(names):
-        dup = next(c for c in names if names.count(c) > 1)
-        raise FJRInputError(src, dup, "column appears twice")
+def parse_log(names: list[str], rows: list[list[float]], src: str, n: int | None = None) -> ExperimentLog:
+    """Check a header and the rows of numbers read from it (see :func:`read_log`)."""
     index: dict[str, dict[int, int]] = {k: {} for k in _REQUIRED + _OPTIONAL}
     for col, name in enumerate(names):
         if name == "t":
@@ -141,19 +130,9 @@ def parse_log(names: list[str], body: str, src: str, n: int | None = None) -> Ex
         extra = sorted(set(have) - set(range(1, n + 1)))
         if extra:
             raise FJRInputError(src, f"{kind}_{extra[0]}", f"joint {extra[0]} does not exist (the log has {n} joints)")
-    rows = [line for line in body.splitlines() if line.strip()]
-    try:
-        data = np.array([[float(x) for x in line.split(",")] for line in rows], dtype=float)
-    except ValueError as exc:
-        raise FJRInputError(src, "<data>", f"not a number: {exc}") from None
-    if data.ndim != 2 or data.shape[0] == 0:
+    if not rows:
         raise FJRInputError(src, "<data>", "no data rows")
-    if data.shape[1] != len(names):
-        raise FJRInputError(src, "<data>", f"rows must have {len(names)} values like the header")
-    for col, name in enumerate(names):
-        bad = np.flatnonzero(~np.isfinite(data[:, col]))
-        if bad.size:
-            raise FJRInputError(src, name, f"non-finite value (NaN or inf) in data row {bad[0] + 1}")
+    data = np.array(rows, dtype=float)
     t = data[:, names.index("t")]
     if t.size >= 2:
         step = np.diff(t)

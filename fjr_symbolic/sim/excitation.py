@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from fjr_symbolic.checks import read_csv
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.model import rk4_hold
@@ -170,11 +171,8 @@ def rehearse(robot: RobotDescription, t: np.ndarray, theta_ref: np.ndarray, gain
     n = robot.n
     if ref.shape != (n, t.size):
         raise FJRInputError(source, "theta_ref", f"needs shape ({n}, {t.size}), got {ref.shape}")
-    if t.size < 3 or t[0] != 0.0:
-        raise FJRInputError(source, "t", "needs at least 3 samples starting at t = 0")
+    _check_time(t, source)
     dt = float(t[1] - t[0])
-    if not dt > 0 or np.max(np.abs(np.diff(t) - dt)) > 1e-6 * dt:
-        raise FJRInputError(source, "t", "must be evenly spaced and increasing")
     if not np.all(np.isfinite(ref)):
         raise FJRInputError(source, "theta_ref", "contains non-finite values")
     if not (np.isfinite(torque_noise) and torque_noise >= 0):
@@ -209,33 +207,32 @@ def read_reference(path: str, n: int) -> tuple[np.ndarray, np.ndarray]:
     Raises
     ------
     FJRInputError
-        Naming the file and the column for a missing column, a non-number or NaN, a
-        time axis that does not start at 0, increase evenly.
+        Naming the file and the column (or line) for an unreadable or non-UTF-8 file, a
+        missing, unknown or repeated column, a line with more or fewer values than the
+        header, a non-number, NaN or inf, fewer than 3 rows, or a time axis that does not
+        start at 0 or increase evenly (:func:`~fjr_symbolic.checks.read_csv` reads the numbers).
     """
-    try:
-        with open(path, encoding="utf-8") as fh:
-            names = [c.strip() for c in fh.readline().strip().split(",")]
-            rows = [line for line in fh.read().splitlines() if line.strip()]
-    except OSError as exc:
-        raise FJRInputError(path, "<file>", f"cannot be read: {exc.strerror}") from None
-    except UnicodeDecodeError:
-        raise FJRInputError(path, "<file>", "is not UTF-8 text") from None
     expected = ["t"] + [f"theta_ref_{i + 1}" for i in range(n)]
+    names, rows = read_csv(path, ", ".join(expected))
     for col in expected:
         if col not in names:
             raise FJRInputError(path, col, f"missing column (expected {', '.join(expected)})")
     extra = [c for c in names if c not in expected]
     if extra:
-        raise FJRInputError(path, extra[0], f"unknown column (expected {', '.join(expected)})")
-    try:
-        data = np.array([[float(x) for x in line.split(",")] for line in rows], dtype=float)
-    except ValueError as exc:
-        raise FJRInputError(path, "<data>", f"not a number: {exc}") from None
-    if data.ndim != 2 or data.shape[0] < 3 or data.shape[1] != len(names):
-        raise FJRInputError(path, "<data>", f"needs at least 3 rows of {len(names)} values")
-    for k, col in enumerate(names):
-        if not np.all(np.isfinite(data[:, k])):
-            raise FJRInputError(path, col, "non-finite value (NaN or inf)")
+        raise FJRInputError(path, extra[0] or "<header>", f"unknown column (expected {', '.join(expected)})")
+    if len(rows) < 3:
+        raise FJRInputError(path, "<data>", f"needs at least 3 rows of {len(names)} values, got {len(rows)}")
+    data = np.array(rows, dtype=float)
     t = data[:, names.index("t")]
+    _check_time(t, path)
     ref = np.vstack([data[:, names.index(f"theta_ref_{i + 1}")] for i in range(n)])
     return t, ref
+
+
+def _check_time(t: np.ndarray, source: str) -> None:
+    """At least 3 samples, ``t[0] = 0``, increasing with an even step (1e-6 of it)."""
+    if t.size < 3 or t[0] != 0.0:
+        raise FJRInputError(source, "t", "needs at least 3 samples starting at t = 0")
+    dt = float(t[1] - t[0])
+    if not dt > 0 or np.max(np.abs(np.diff(t) - dt)) > 1e-6 * dt:
+        raise FJRInputError(source, "t", "must be evenly spaced and increasing")

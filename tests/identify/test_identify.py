@@ -196,7 +196,7 @@ def test_joint_count_disagrees(tmp_path):
 def test_nan_is_refused_naming_the_column(tmp_path):
     rows = _rows()
     rows[7][3] = float("nan")
-    with pytest.raises(FJRInputError, match=r"theta_1: non-finite value .* row 8"):
+    with pytest.raises(FJRInputError, match=r"theta_1: non-finite value .* data row 8 \(line 9\)"):
         read_log(_write(tmp_path, "bad.csv", GOOD, rows), 2)
 
 

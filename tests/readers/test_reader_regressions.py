@@ -15,8 +15,10 @@ from urdf_helpers import write_planar_urdf_robot
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.functions import named_function
+from fjr_symbolic.identify import read_log
 from fjr_symbolic.model import build_model
 from fjr_symbolic.robot import load_robot
+from fjr_symbolic.sim import read_reference
 
 
 def _within(seconds: float, call):
@@ -107,3 +109,35 @@ def test_urdf_defaults_reach_the_dynamics_library(planar_urdf: tuple[Path, Path]
         _edit(explicit / "planar.urdf", old, old.replace('xyz="0 1 0"', f'xyz="{same_as}"'))
     _edit(urdf, old, new)
     np.testing.assert_allclose(_mass_and_gravity(toml), _mass_and_gravity(explicit / "planar_urdf.toml"), rtol=1e-14, atol=1e-15)
+
+
+@pytest.mark.parametrize("reader, header", [
+    (lambda p: read_log(p, 1), "t,q_1,theta_1,tau_1"),
+    (lambda p: read_reference(str(p), 1), "t,theta_ref_1"),
+])
+def test_csv_ragged_row_is_named_not_called_a_non_number(tmp_path: Path, reader, header: str) -> None:
+    """A row with a value too few was refused as 'not a number: setting an array element with a sequence...'."""
+    width = len(header.split(","))
+    rows = [",".join(["0.0"] * width)] * 2 + [",".join(["0.0"] * (width - 1))] + [",".join(["0.0"] * width)]
+    path = tmp_path / "bad.csv"
+    path.write_text(header + "\n" + "\n".join(rows) + "\n")
+    with pytest.raises(FJRInputError, match=rf"bad\.csv: <data>: data row 3 \(line 4\) has {width - 1} values, "
+                                            rf"the header {width} columns$"):
+        reader(path)
+
+
+def test_reference_with_a_repeated_column_is_refused(tmp_path: Path) -> None:
+    """``t,theta_ref_1,theta_ref_1,theta_ref_2`` was read, the second theta_ref_1 ignored."""
+    path = tmp_path / "ref.csv"
+    path.write_text("t,theta_ref_1,theta_ref_1,theta_ref_2\n" + "".join(f"{k * 0.001},1,2,3\n" for k in range(4)))
+    with pytest.raises(FJRInputError, match=r"ref\.csv: theta_ref_1: column appears twice"):
+        read_reference(str(path), 2)
+
+
+@pytest.mark.parametrize("times", [(1.0, 1.001, 1.002), (0.0, 0.001, 0.0015), (0.0, 0.002, 0.001)])
+def test_reference_time_axis_is_checked_by_the_reader(tmp_path: Path, times: tuple[float, ...]) -> None:
+    """The reader's docstring promised the check of the time axis; only the rehearsal made it."""
+    path = tmp_path / "ref.csv"
+    path.write_text("t,theta_ref_1\n" + "".join(f"{t!r},0.5\n" for t in times))
+    with pytest.raises(FJRInputError, match=r"ref\.csv: t: "):
+        read_reference(str(path), 1)
