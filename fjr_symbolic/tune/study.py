@@ -17,7 +17,7 @@ from typing import Literal
 from fjr_symbolic.checks import API, integer, number
 from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import GAIN_CLASSES, LawName
+from fjr_symbolic.gains import GAIN_CLASSES, LawName, paper_gains
 from fjr_symbolic.sim import Case, Disturbance, Scenario
 
 INDEXES: tuple[str, ...] = ("amp", "e_ss", "t_s", "overshoot", "effort", "chatter")
@@ -317,6 +317,13 @@ def check_study(s: Study) -> None:
             raise FJRInputError(src, f"fixed.{name}", "is also tuned; list it in one place only")
         if name in cls.VECTOR and (not isinstance(value, tuple) or len(value) != s.n):
             raise FJRInputError(src, f"fixed.{name}", f"must be a list of {s.n} numbers, got {value!r}")
+    if s.fixed:  # each value as the law's gains class checks it (finite, > 0, newton_max_iter an integer ...)
+        template = paper_gains(s.n).for_law(s.law)
+        kw = {f.name: getattr(template, f.name) for f in fields(template) if f.name != "source"}
+        try:
+            cls(**{**kw, **dict(s.fixed)}, source=src)
+        except FJRInputError as exc:
+            raise FJRInputError(src, "fixed." + exc.field.rsplit(".", 1)[-1], exc.reason) from None
     _check_scenarios(s)
     pop = s.optimiser.popsize * s.dimension
     if pop < 5:

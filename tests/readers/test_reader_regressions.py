@@ -11,6 +11,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
+from reader_strategies import assert_cli_refuses
+from repo_paths import TUNING
 from urdf_helpers import write_planar_urdf_robot
 
 from fjr_symbolic.errors import FJRInputError
@@ -19,6 +21,7 @@ from fjr_symbolic.identify import read_log
 from fjr_symbolic.model import build_model
 from fjr_symbolic.robot import load_robot
 from fjr_symbolic.sim import read_reference
+from fjr_symbolic.tune import load_study
 
 
 def _within(seconds: float, call):
@@ -141,3 +144,19 @@ def test_reference_time_axis_is_checked_by_the_reader(tmp_path: Path, times: tup
     path.write_text("t,theta_ref_1\n" + "".join(f"{t!r},0.5\n" for t in times))
     with pytest.raises(FJRInputError, match=r"ref\.csv: t: "):
         read_reference(str(path), 1)
+
+
+@pytest.mark.parametrize("line, field", [("newton_tol = nan", "fixed.newton_tol"),
+                                         ("newton_tol = -0.001", "fixed.newton_tol"),
+                                         ("newton_max_iter = 0.5", "fixed.newton_max_iter")])
+def test_study_fixed_gain_is_checked_by_the_reader(tmp_path: Path, line: str, field: str) -> None:
+    """``[fixed] newton_tol = nan`` was accepted; ``fjr tune`` then lost its process pool (BrokenProcessPool)."""
+    text = (TUNING / "paper_2dof.toml").read_text()
+    key = line.split(" =")[0]
+    old = next(x for x in text.splitlines() if x.startswith(key + " ="))
+    path = tmp_path / "study.toml"
+    path.write_text(text.replace(old, line, 1))
+    with pytest.raises(FJRInputError, match=rf"study\.toml: {field}: "):
+        load_study(path)
+    (tmp_path / "existing.toml").write_text("kept\n")
+    assert_cli_refuses(["tune", "--study", str(path), "--out", str(tmp_path / "existing.toml")], tmp_path, path)
