@@ -25,6 +25,7 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check fjr_symbolic tests benchmarks
 	$(VENV)/bin/mypy
 
+# Each benchmark writes benchmarks/results/<name>.json and .md (the tables the docs include).
 bench: $(STAMP)
 	$(PY) benchmarks/bench_cli.py
 	$(PY) benchmarks/bench_sim.py
@@ -35,6 +36,8 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_cluster.py
 	$(PY) benchmarks/bench_robustness.py
 	$(PY) benchmarks/bench_panel.py
+	$(PY) benchmarks/bench_urdf.py
+	$(PY) benchmarks/bench_identify.py
 
 # The docs site (docs/, Sphinx): warnings are errors; FJR_DOCS_EXECUTE=1 also executes the notebooks.
 docs: $(STAMP)

@@ -23,7 +23,7 @@ import subprocess
 import sys
 import time
 
-from record import record
+from record import record, table
 
 LIMITS = {"fjr --help": 4.0, "fjr model": 8.0}
 """Largest accepted ratio of each command's median start-up to the baseline's [-]."""
@@ -79,7 +79,13 @@ def main() -> int:
             "min_s": round(min(ts), 4), "max_s": round(max(ts), 4), "ratio_of_medians": round(ratio, 3),
             "ratio_of_minima": round(ratio_min, 3), "limit": limit, "passed": ok}
     results["passed"] = not failed
-    print(f"results written to {record('cli', results)}")
+    md = table(["command", "median [s]", "min [s]", "max [s]", "ratio of medians", "ratio of minima", "limit"],
+               [[f"`{name}`", f"{c['median_s']:.3f}", f"{c['min_s']:.3f}", f"{c['max_s']:.3f}",
+                 f"{c['ratio_of_medians']:.2f}", f"{c['ratio_of_minima']:.2f}",
+                 "baseline" if c["limit"] is None else f"{c['limit']:.0f}x ({'met' if c['passed'] else 'NOT met'})"]
+                for name, c in results["commands"].items()])  # type: ignore[attr-defined]
+    md = f"Start-up, {args.reps} runs of each command, round-robin, fresh interpreters:\n\n{md}"
+    print(f"results written to {record('cli', results, md)}")
     if failed:
         print(f"FAIL: {', '.join(failed)} above the limit", file=sys.stderr)
         return 1

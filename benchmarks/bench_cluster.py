@@ -16,6 +16,7 @@ round trip of an empty task, and predicts candidates/s for N machines of 2 worke
 
 Run: ``.venv/bin/python benchmarks/bench_cluster.py [--generations 3]`` (needs the ``cluster`` extra).
 The machine is shared: other engineers' jobs show up as a lower rate; the script prints the load.
+The numbers go to ``benchmarks/results/cluster.json`` and ``cluster.md`` (:mod:`record`).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import os
 import time
 
 import numpy as np
+from record import record, table
 
 from fjr_symbolic.gains import paper_gains
 from fjr_symbolic.robot import load_robot
@@ -127,14 +129,52 @@ def main() -> None:
     print(f"  measured: one candidate on one slot {1e3 * t_cand:.0f} ms of compute; scheduling per generation "
           f"{1e3 * t_over:.0f} ms (1 worker), {1e3 * by['Dask LocalCluster, 2 workers'][7]:.0f} ms (2 workers, "
           "with the imbalance of two chunks on a loaded machine)")
+    predictions: dict[str, list[dict[str, float]]] = {}
     for name, rpc in ((f"this study ({runs} runs per candidate)", runs), ("500 robots x 10 scenarios", 5000)):
         print(f"\n  predicted for N machines of 2 worker slots, {name}: T_gen = T_sched + ceil(65 / chunks) t_cand")
         tc = t_cand * rpc / runs
+        predictions[name] = []
         for n in (1, 2, 4, 8, 16, 32):
             chunks = chunk_count(pop, rpc, ticks, 2 * n)
             t_gen = t_over + math.ceil(pop / chunks) * tc
             print(f"    N = {n:>2}: {chunks:>3} chunks, {pop / t_gen:9.2f} candidates/s ({tc * pop / t_gen:5.1f} x one "
                   f"slot), scheduling {100 * t_over / t_gen:.1f} % of the run")
+            predictions[name].append({"machines": n, "chunks": chunks, "candidates_per_s": pop / t_gen,
+                                      "speedup": tc * pop / t_gen, "scheduling_share": t_over / t_gen})
+    results = {"population": pop, "runs_per_candidate": runs, "ticks": ticks, "generations": args.generations,
+               "load_average_before": load0,
+               "engines": [{"engine": r[0], "slots": r[1], "chunks": r[2], "candidates_per_s": r[3],
+                            "best_generation_per_s": r[4], "scheduling_share": r[5],
+                            "same_bits": bool(np.array_equal(values[r[0]], ref))} for r in rows],
+               "dask_round_trip_ms": rt_ms, "candidate_compute_s": t_cand, "scheduling_per_generation_s": t_over,
+               "scheduling_per_generation_2_workers_s": by["Dask LocalCluster, 2 workers"][7],
+               "min_chunk_ticks": MIN_CHUNK_TICKS, "chunk_seconds": t_chunk, "predictions": predictions}
+    print(f"results written to {record('cluster', results, markdown(results))}")
+
+
+def markdown(res: dict) -> str:
+    """The docs' tables: the engines side by side, then the predictions for N machines."""
+    text = table(["engine", "slots", "chunks", "candidates/s", "best generation /s", "scheduling share",
+                  "same values"],
+                 [[e["engine"], e["slots"], e["chunks"], f"{e['candidates_per_s']:.1f}",
+                   f"{e['best_generation_per_s']:.1f}", f"{100 * e['scheduling_share']:.1f} %",
+                   "bit for bit" if e["same_bits"] else "NO"] for e in res["engines"]])
+    text += (f"\n\n{res['generations']} generations of {res['population']} candidates x "
+             f"{res['runs_per_candidate']} runs of {res['ticks']} ticks per engine. Dask's scheduling per generation "
+             f"(wall minus in-worker compute, 1 worker): {1e3 * res['scheduling_per_generation_s']:.0f} ms; an empty "
+             f"task's round trip {res['dask_round_trip_ms']:.0f} ms; one candidate on one slot "
+             f"{1e3 * res['candidate_compute_s']:.0f} ms of compute.")
+    names = list(res["predictions"])
+    rows = []
+    for k, n in enumerate(p["machines"] for p in res["predictions"][names[0]]):
+        cells = []
+        for name in names:
+            p = res["predictions"][name][k]
+            cells.append(f"{p['chunks']} chunks, {p['speedup']:.1f}x, scheduling {100 * p['scheduling_share']:.1f} %")
+        rows.append([n, *cells])
+    text += ("\n\nPredicted for N machines of 2 single-threaded workers, `T_gen = T_sched + ceil(pop / chunks) x "
+             "t_cand` with the measured T_sched and t_cand:\n\n" + table(["N machines", *names], rows))
+    return text
 
 if __name__ == "__main__":
     main()

@@ -18,7 +18,8 @@ Runs, for the built-in robot and the paper's gains:
 * the Cortex-M4F code size of the single-precision build (``arm-none-eabi-gcc -O2``).
 
 Usage: ``python benchmarks/bench_codegen.py [--reps 51]``.  Targets: <= 150 ns and <= 1,300
-instructions per call.
+instructions per call.  The numbers go to ``benchmarks/results/codegen.json`` and ``codegen.md``
+(:mod:`record`): every figure of one run, side by side.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+from record import record, table
 
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files
 from fjr_symbolic.defaults import SIM_NEWTON_CAP
@@ -168,10 +170,45 @@ def main() -> None:
               f"<= 1,300 instructions: {'met' if ok_i else 'NOT met'} ({i0:,.0f})" if i0 else "")
         print("\nCortex-M4F (arm-none-eabi-gcc -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard), "
               "fjr_controller.o text:")
+        sizes = {}
         for label, d, flags in (("single, -O2", single, ("-O2",)), ("single, -Os", single, ("-Os",)),
                                 ("double, -O2 (software double)", ours, ("-O2",))):
             size = m4_size(d, work, flags)
+            sizes[label] = size
             print(f"  {label:<32}{(f'{size:,} bytes' if size else 'n/a (arm-none-eabi-gcc not installed)')}")
+    results = {"reps": args.reps, "ticks": TICKS, "newton_iterations_histogram": hist.tolist(),
+               "newton_iterations_mean": float(iters.mean()), "load_average_during": load,
+               "torque_difference_between_caps_nm": dtau, "caps": list(caps),
+               "variants": [{"label": label, "median_ns": med, "min_ns": mn, "instructions": ir}
+                            for label, med, mn, ir in rows],
+               "targets": {"median_ns": 150, "instructions": 1300}, "m4_text_bytes": sizes}
+    print(f"results written to {record('codegen', results, markdown(results))}")
+
+
+def markdown(res: dict) -> str:
+    """The table of the docs: each variant's median and best ns and instructions per call, the ratios, M4 sizes."""
+    v = res["variants"]
+    base = v[0]
+    rows = []
+    for x in v:
+        ratio_t = "1" if x is base else f"{x['median_ns'] / base['median_ns']:.2f}"
+        ratio_i = "1" if x is base else (f"{x['instructions'] / base['instructions']:.2f}"
+                                         if x["instructions"] and base["instructions"] else "n/a")
+        rows.append([x["label"], f"{x['median_ns']:.1f}", f"{x['min_ns']:.1f}",
+                     f"{x['instructions']:,.0f}" if x["instructions"] else "n/a", ratio_t, ratio_i])
+    text = table(["`fjr_step` variant (gcc -O2, generic x86-64)", "median [ns/call]", "best [ns/call]",
+                  "instructions/call (callgrind)", "time / generated", "instructions / generated"], rows)
+    t = res["targets"]
+    ok_t = base["median_ns"] <= t["median_ns"]
+    ok_i = bool(base["instructions"]) and base["instructions"] <= t["instructions"]
+    text += (f"\n\nTargets: median <= {t['median_ns']} ns ({'met' if ok_t else 'not met'}), <= "
+             f"{t['instructions']:,} instructions per call ({'met' if ok_i else 'not met'}). {res['ticks']} ticks of "
+             f"a 3 s step response replayed {res['reps']} times (mean {res['newton_iterations_mean']:.2f} Newton "
+             f"iterations per tick); the naive variants are CasADi's own code of the law with Newton unrolled to "
+             f"the cap, their torques within {res['torque_difference_between_caps_nm']:.1e} Nm of each other.")
+    sizes = [[k, f"{b:,}" if b else "n/a (no arm-none-eabi-gcc)"] for k, b in res["m4_text_bytes"].items()]
+    text += "\n\n" + table(["Cortex-M4F `fjr_controller.o`", "text [bytes]"], sizes)
+    return text
 
 
 if __name__ == "__main__":

@@ -15,7 +15,15 @@ and prints the wall times and the accuracy (M, g relative, worst over 300 random
 through the regressor so that the baseline's estimate, which need not be a valid robot, is
 measured the same way; K, J, viscous friction relative, worst joint) side by side.
 
-    .venv/bin/python benchmarks/bench_identify.py [--repeat N]
+Then the accuracy on the three held-out robots of ``tests/data/identify/`` (the experiment of
+``tests/identify/test_identify_accuracy.py``: a fitting and a separate validation log each), beside
+the issue's tolerances.  The logs come from the workbench's own plant model (the same model class as
+the identification: tanh Coulomb friction of the same width, rigid links, linear springs), so these
+figures bound nothing for a real arm whose friction, links or springs differ.
+
+    .venv/bin/python benchmarks/bench_identify.py [--repeat N] [--no-held-out]
+
+The numbers go to ``benchmarks/results/identify.json`` and ``identify.md`` (:mod:`record`).
 """
 
 from __future__ import annotations
@@ -29,11 +37,12 @@ from pathlib import Path
 
 import numpy as np
 import scipy.signal
+from record import record, table
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
 
-from identify_helpers import DATA, excitation_log  # noqa: E402 (tests/ on the path above)
+from identify_helpers import DATA, excitation_log, model_errors  # noqa: E402 (tests/ on the path above)
 
 from fjr_symbolic.identify import (  # noqa: E402
     base_parameters,
@@ -41,10 +50,15 @@ from fjr_symbolic.identify import (  # noqa: E402
     identify,
     lumped_parameters,
     read_log,
+    validate,
 )
 from fjr_symbolic.robot import load_robot  # noqa: E402
 
 LIMIT = 20.0
+HELD_OUT = ("heldout_2dof", "heldout_3dof_a", "heldout_3dof_b")
+TOLERANCES = {"M": 0.02, "g": 0.01, "stiffness": 0.01, "motor_inertia": 0.04, "motor_viscous": 0.20,
+              "link_viscous": 0.20, "validation_nrmse": 0.05}
+"""The issue's tolerances, as ``tests/identify/test_identify_accuracy.py`` asserts them [-]."""
 
 
 def baseline(prior, path):
@@ -99,9 +113,28 @@ def errors(pi, true, prior):
     return em, eg, rel("stiffness"), rel("motor_inertia"), rel("motor_viscous"), rel("link_viscous")
 
 
+def held_out_accuracy(name: str, folder: Path) -> dict[str, float]:
+    """The accuracy test's experiment on one held-out robot: worst relative errors and validation NRMSE [-]."""
+    true, prior = load_robot(DATA / f"{name}.toml"), load_robot(DATA / f"{name}_prior.toml")
+    reg = build_regressor(prior)
+    fit = excitation_log(prior, true, folder / f"{name}_fit.csv", seed=0, regressor=reg)
+    check = excitation_log(prior, true, folder / f"{name}_validate.csv", seed=1, regressor=reg)
+    result = identify(prior, [fit], regressor=reg)
+    validation = validate(result, [check], regressor=reg)
+    err_m, err_g = model_errors(result.robot, true)
+    pt = lumped_parameters(true)
+    out = {"M": err_m, "g": err_g}
+    for kind in ("stiffness", "motor_inertia", "motor_viscous", "link_viscous"):
+        idx = [result.base.names.index(f"{kind}_{i + 1}") for i in range(true.n)]
+        out[kind] = float(np.max(np.abs(result.pi[idx] - pt[idx]) / pt[idx]))
+    out["validation_nrmse"] = max(float(tr.nrmse.max()) for tr in validation)
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=1, help="runs of each method (the best is reported)")
+    parser.add_argument("--no-held-out", action="store_true", help="skip the accuracy on the three held-out robots")
     args = parser.parse_args()
     true = load_robot(DATA / "heldout_3dof_a.toml")
     prior_path = DATA / "heldout_3dof_a_prior.toml"
@@ -141,6 +174,33 @@ def main() -> None:
           f"{'b_m [%]':>8s} {'b_l [%]':>8s}")
     for label, wall, e in rows:
         print(f"{label:34s} {wall:9.2f} {wall / LIMIT:7.3f} " + " ".join(f"{100 * x:8.3f}" for x in e))
+    keys = ("M", "g", "stiffness", "motor_inertia", "motor_viscous", "link_viscous")
+    out: dict[str, object] = {"limit_s": LIMIT, "repeat": args.repeat,
+                              "timing": [{"method": label, "wall_s": wall, **dict(zip(keys, e))}
+                                         for label, wall, e in rows]}
+    md = table(["method (30 s, 3-joint, 1 kHz log of heldout_3dof_a)", "wall [s]", "M [%]", "g [%]", "K [%]",
+                "J [%]", "motor viscous [%]", "link viscous [%]"],
+               [[label, f"{wall:.2f}", *(f"{100 * x:.3g}" for x in e)] for label, wall, e in rows])
+    md += f"\n\nLimit for `fjr identify`: {LIMIT:.0f} s. Errors: worst relative, M and g over 300 random q."
+    parts = {"": md}
+    if not args.no_held_out:
+        with tempfile.TemporaryDirectory() as tmp:
+            acc = {name: held_out_accuracy(name, Path(tmp)) for name in HELD_OUT}
+        for name, e in acc.items():
+            print(f"{name:16s} " + ", ".join(f"{k} {100 * v:.3g} %" for k, v in e.items()))
+        out["held_out"] = acc
+        cols = ("M", "g", "stiffness", "motor_inertia", "motor_viscous", "link_viscous", "validation_nrmse")
+        heads = ("M(q)", "g(q)", "K", "J", "motor viscous", "link viscous", "torque NRMSE, validation log")
+        rows_md = [[name, *(f"{100 * e[k]:.3g}" for k in cols)] for name, e in acc.items()]
+        rows_md.append(["tolerance (the test's)", *(f"{100 * TOLERANCES[k]:.3g}" for k in cols)])
+        parts["accuracy"] = (table(["held-out robot (worst relative error [%])", *heads], rows_md) +
+                             "\n\nEach: an excitation designed on the robot's rough prior, rehearsed on the true "
+                             "robot by the motor-side PD, 30 s at 1 kHz, 65,536 link / 1.6e6 motor counts per "
+                             "revolution, 0.5 % torque noise, no velocity columns; validation on a second log. "
+                             "The logs come from the workbench's own plant model, the model class the "
+                             "identification assumes (tanh Coulomb friction of the same width, rigid links, linear "
+                             "springs).")
+    print(f"results written to {record('identify', out, parts)}")
 
 
 if __name__ == "__main__":

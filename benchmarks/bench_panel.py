@@ -29,7 +29,8 @@ process; on a loaded machine the wall time also holds the other processes' turns
    the worst case, when every move changes the axis limits.
 
 Run: ``.venv/bin/python benchmarks/bench_panel.py [--events N]``.  Other processes slow every
-number; the load average is printed at the start and the end.
+number; the load average is printed at the start and the end.  The numbers go to
+``benchmarks/results/panel.json`` and ``panel.md`` (:mod:`record`).
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ import os
 import time
 
 import numpy as np
+from record import record, table
 
 from fjr_symbolic import load_robot, paper_gains
 from fjr_symbolic.gains import LawName
@@ -166,10 +168,18 @@ def stats(label: str, wall: np.ndarray, cpu: np.ndarray) -> str:
             f"{verdict} {TARGET_MS:.0f} ms")
 
 
+def summary(wall: np.ndarray, cpu: np.ndarray) -> dict[str, float]:
+    """Median and 95th percentile of the wall and CPU times [s], and the event count."""
+    return {"events": int(wall.size), "wall_median_s": float(np.median(wall)),
+            "wall_p95_s": float(np.percentile(wall, 95)), "cpu_median_s": float(np.median(cpu)),
+            "cpu_p95_s": float(np.percentile(cpu, 95))}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--events", type=int, default=200, help="slider events per variant (default 200)")
     args = ap.parse_args()
+    load0 = [round(x, 2) for x in os.getloadavg()]
     print(f"load average at start: {', '.join(f'{x:.2f}' for x in os.getloadavg())} ({os.cpu_count()} CPUs)")
     robot = load_robot(None)
     t0 = time.perf_counter()
@@ -196,6 +206,20 @@ def main() -> None:
     print(f"speed-up of the panel (2b) over the baseline, median wall: "
           f"{np.median(bw) / np.median(rows['2b. panel, jumps'][0]):.1f}x")
     print(f"load average at end: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    variants = {"1. baseline: rebuild simulator + new pyplot figure": summary(bw, bc)}
+    variants.update({label: {**summary(w, c), "parts_median_s": {k: float(v) for k, v in parts.items()}}
+                     for label, (w, c, parts) in rows.items()})
+    out = {"events": args.events, "target_s": TARGET_MS / 1e3, "load_average_start": load0, "variants": variants}
+    md = table(["variant", "events", "wall median / p95 [ms]", "CPU median / p95 [ms]", "p95 wall vs the target"],
+               [[label, v["events"], f"{1e3 * v['wall_median_s']:.1f} / {1e3 * v['wall_p95_s']:.1f}",
+                 f"{1e3 * v['cpu_median_s']:.1f} / {1e3 * v['cpu_p95_s']:.1f}",
+                 f"{'under' if v['wall_p95_s'] < out['target_s'] else 'over'} {TARGET_MS:.0f} ms"]
+                for label, v in variants.items()])
+    md += ("\n\nFrom the slider assignment to the callback's return with the new PNG in the `Image` widget "
+           "(runs, indexes, modes, line data, Agg render, PNG encode; not the browser's decode and paint), "
+           "PBC-LSE with PBC beside it; drags move a slider 1/200 of its range per event, jumps click anywhere "
+           "on a slider or a switch.")
+    print(f"results written to {record('panel', out, md)}")
 
 
 if __name__ == "__main__":

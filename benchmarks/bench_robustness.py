@@ -14,6 +14,7 @@ The issue's target: under 2 minutes on this 2-core machine.  The machine is shar
 average is printed; on a loaded machine the times are upper bounds.
 
 Run: ``.venv/bin/python benchmarks/bench_robustness.py [--count 1000] [--baseline 50] [--no-dask]``
+The numbers go to ``benchmarks/results/robustness.json`` and ``robustness.md`` (:mod:`record`).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import os
 import time
 
 import numpy as np
+from record import record, table
 
 from fjr_symbolic.gains import paper_gains
 from fjr_symbolic.robot import load_robot
@@ -84,6 +86,24 @@ def main() -> None:
     print(f"  load average after: {os.getloadavg()[0]:.2f} (before {load0:.2f})"
           + ("  -- measured on a LOADED machine" if max(load0, os.getloadavg()[0]) > (os.cpu_count() or 2) else ""))
     print("\n" + "\n".join(limits_lines([ref])))
+    runs = args.count * len(study.scenarios)
+    engines = [{"engine": label, "seconds": t_run, "with_drawing_s": t_draw + t_run, "engine_start_s": t_open,
+                "runs_per_s": runs / t_run, "vs_loop": per * args.count / t_run,
+                "same_bits": all(np.array_equal(v, res.evaluation.indexes[k]) for k, v in base.items())}
+               for label, (res, t_run, t_open) in results.items()]
+    out = {"robots": args.count, "scenarios": len(study.scenarios), "duration_s": study.duration, "drawing_s": t_draw,
+           "engines": engines, "loop_robots": args.baseline, "loop_s": t_loop, "loop_extrapolated_s": per * args.count,
+           "loop_agrees": bool(agree), "target_s": 120.0, "load_average_before": load0}
+    md = table(["engine", "seconds (robots drawn included)", "runs/s", "vs the sequential loop", "engine start [s]",
+                "same values"],
+               [[e["engine"], f"{e['with_drawing_s']:.1f}", f"{e['runs_per_s']:.0f}", f"{e['vs_loop']:.1f}x",
+                 f"{e['engine_start_s']:.1f}", "bit for bit" if e["same_bits"] else "NO"] for e in engines])
+    md += (f"\n\n{args.count:,} robots x {len(study.scenarios)} scenarios of {study.duration:g} s (the shipped "
+           f"study, the paper's gains), target under {out['target_s']:.0f} s; drawing the robots "
+           f"{t_draw:.1f} s. The sequential loop of `Simulator.run` + `metrics` over {args.baseline} robots took "
+           f"{t_loop:.1f} s ({per * args.count:.0f} s extrapolated to {args.count:,}); its indexes agree with the "
+           f"batch: {'yes' if agree else 'NO'}.")
+    print(f"results written to {record('robustness', out, md)}")
 
 
 if __name__ == "__main__":

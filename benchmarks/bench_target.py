@@ -18,7 +18,8 @@ fault, every return code as documented, no non-finite torque), the host link's s
 tick (semihosting console against the byte-wise UART) and a 1 s PIL run.
 
 Usage: ``python benchmarks/bench_target.py [--faults 100000]``.  Skips (exit 0, a message)
-without qemu-system-arm or arm-none-eabi-gcc.
+without qemu-system-arm or arm-none-eabi-gcc.  The numbers go to ``benchmarks/results/target.json``
+and ``target.md`` (:mod:`record`; the CPI ranges and clocks from ``fjr_symbolic.target.measure``).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from record import record, table
 
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files
 from fjr_symbolic.gains import paper_gains
@@ -57,6 +59,7 @@ def main() -> None:
     header = (f"{'robot':<24}{'board':<11}{'real':<8}{'instr rest':>11}{'instr worst':>12}{'cycles worst':>18}"
               f"{'% of 1 kHz':>14}{'stack static':>13}{'painted':>9}{'flash':>8}{'RAM':>6}")
     print(header)
+    rows: list[dict[str, object]] = []
     with tempfile.TemporaryDirectory(prefix="bench_target_") as tmp:
         work = Path(tmp)
         m4_fw = None
@@ -75,6 +78,12 @@ def main() -> None:
                           f"{c.instructions_rest:>11,}{c.instructions_worst:>12,}{f'{clo:,.0f}-{chi:,.0f}':>18}"
                           f"{f'{100 * slo:.1f}-{100 * shi:.1f}':>14}{c.stack_static:>13}{c.stack_painted:>9}"
                           f"{c.controller_flash():>8}{c.controller_ram():>6}")
+                    rows.append({"robot": robot.name, "joints": robot.n, "board": board.value,
+                                 "real": "float" if c.single else "double", "instructions_rest": c.instructions_rest,
+                                 "instructions_worst": c.instructions_worst, "cycles_worst": [clo, chi],
+                                 "tick_share_worst": [slo, shi], "clock_hz": CLOCK_HZ[board],
+                                 "stack_static": c.stack_static, "stack_painted": c.stack_painted,
+                                 "flash": c.controller_flash(), "ram": c.controller_ram()})
         print("(rest: q = theta = 0 after one warm-up tick, 1 Newton iteration; worst: a moving arm, newton_tol 1e-30, "
               "the Newton cap of 8; stack in bytes below the caller; flash/RAM in bytes: controller + libm, libc, "
               "libgcc from the link map, the firmware harness excluded)")
@@ -84,10 +93,13 @@ def main() -> None:
         with TargetSession(m4_fw, timeout=600) as target:
             report = target.campaign(args.faults, seed=20191007)
         dt = time.perf_counter() - t0
+        campaign = {"calls": args.faults, "seconds": dt, "codes": {str(k): v for k, v in dict(report["codes"]).items()},
+                    "violations": report["violations"], "stack": report["stack"]}
         print(f"Fault campaign on the Cortex-M4F, {args.faults:,} calls of fjr_step ({dt:.1f} s): "
               f"return codes {report['codes']}, contract violations {report['violations']} "
               f"(no hard fault: the firmware answered), painted stack {report['stack']} bytes")
 
+        links = {}
         for transport in Transport:
             fw = build_firmware(m4_fw.work.parent / "2_single", work / f"link_{transport.value}", Board.CORTEX_M4,
                                 transport)
@@ -97,6 +109,7 @@ def main() -> None:
                 for _ in range(1000):
                     target.step(np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2))
                 per_tick = (time.perf_counter() - t0) / 1000
+            links[transport.value] = per_tick
             print(f"host link {transport.value:<12}: "
                   f"{1e6 * per_tick:8.1f} us per tick (send 4n reals, fjr_step, receive tau), 2 joints")
 
@@ -111,6 +124,40 @@ def main() -> None:
         print(f"PIL, planar-3dof, 1 s (1001 ticks) on the Cortex-M4F over semihosting: {dt:.2f} s wall "
               f"including the firmware build and the host simulation (load average {load:.2f}); "
               f"max |q_PIL - q_host| = [{diff}] rad per joint")
+        pil = {"robot": robot.name, "duration_s": scenario.duration, "wall_s": dt, "load_average": load,
+               "max_q_difference_rad": [float(d) for d in result.max_q_difference]}
+    results = {"cpi": {b.value: list(v) for b, v in CPI.items()}, "clock_hz": {b.value: v for b, v in CLOCK_HZ.items()},
+               "rows": rows, "fault_campaign": campaign, "host_link_s_per_tick": links, "pil": pil}
+    print(f"results written to {record('target', results, markdown(results))}")
+
+
+def markdown(res: dict) -> str:
+    """The docs' table of the cost on the target, the fault campaign, the host link and the PIL run."""
+    rows = []
+    for r in res["rows"]:
+        lo, hi = r["cycles_worst"]
+        slo, shi = r["tick_share_worst"]
+        rows.append([r["robot"], r["board"], r["real"], f"{r['instructions_rest']:,} / {r['instructions_worst']:,}",
+                     f"{lo:,.0f}-{hi:,.0f}", f"{100 * slo:.1f}-{100 * shi:.1f} ({r['clock_hz'] / 1e6:.0f} MHz)",
+                     f"{r['stack_static']:,} / {r['stack_painted']:,}", f"{r['flash']:,} / {r['ram']:,}"])
+    cpi = ", ".join(f"{b} {lo}-{hi}" for b, (lo, hi) in res["cpi"].items())
+    text = table(["robot", "board", "fjr_real", "instructions rest / worst", "worst cycles (estimate)",
+                  "% of a 1 kHz tick", "stack static / painted [B]", "flash / RAM [B]"], rows)
+    text += (f"\n\nRest: warm-started at rest, 1 Newton iteration; worst: the Newton cap. Cycles = instructions x "
+             f"a stated CPI range ({cpi}; an estimate, not a measurement).")
+    f = res["fault_campaign"]
+    codes = ", ".join(f"{k}: {v:,}" for k, v in f["codes"].items())
+    link = ", ".join(f"{k} {1e6 * v:.1f} us" for k, v in res["host_link_s_per_tick"].items())
+    p = res["pil"]
+    diff = ", ".join(f"{d:.2g}" for d in p["max_q_difference_rad"])
+    text += "\n\n" + table(["", "measured"], [
+        ["fault campaign on the Cortex-M4F", f"{f['calls']:,} calls in {f['seconds']:.1f} s; return codes {codes}; "
+         f"{f['violations']} contract violations; painted stack {f['stack']} B"],
+        ["host link per tick (2 joints)", link],
+        [f"PIL run, {p['robot']}, {p['duration_s']:g} s on the Cortex-M4F over semihosting",
+         f"{p['wall_s']:.2f} s wall with the firmware build and the host simulation; max abs(q_PIL - q_host) "
+         f"= [{diff}] rad"]])
+    return text
 
 
 if __name__ == "__main__":

@@ -10,16 +10,21 @@ short search in-process against a local process pool of 2.
 
 Run: ``.venv/bin/python benchmarks/bench_tune.py [--budget N] [--executor]``
 (the issue's requirement: the PBC-LSE study under 3 minutes on the 2-core machine).
+The numbers go to ``benchmarks/results/tune.json`` and ``tune.md`` (:mod:`record`; the docs'
+table of the shipped study, with whether the tuned gains equal the committed
+``tuning/paper_2dof_tuned_gains.toml``).
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
+from record import record, table
 
-from fjr_symbolic.gains import LawName, paper_gains
+from fjr_symbolic.gains import LawName, load_gains, paper_gains
 from fjr_symbolic.robot import load_robot
 from fjr_symbolic.tune import load_study, vector_from_gains
 from fjr_symbolic.tune.objective import TuneProblem
@@ -36,6 +41,63 @@ def _joint1(o: TuneOutcome, which: str, index: str) -> list[float]:
         h = o.evaluations[f"{which}/held-out"].indexes[index][0, :, s, 0]
         out += [float(t[0]), float(t.max()), float(h.max())]
     return out
+
+
+COMMITTED = Path(__file__).resolve().parents[1] / "tuning" / "paper_2dof_tuned_gains.toml"
+
+
+def summary(o: TuneOutcome) -> dict[str, object]:
+    """What the docs' table of the shipped study shows for one law (paper gains -> tuned gains)."""
+    out: dict[str, object] = {"seconds": o.seconds, "evaluations": o.result.evaluations}
+    for which in ("tuning", "held-out"):
+        out[f"objective_{which}"] = [float(o.evaluations[f"{w}/{which}"].objective[0]) for w in ("start", "tuned")]
+        out[f"improvement_{which}"] = o.improvement(which)
+    rates = {w: o.linear[f"{w}/held-out"].spectral_rates for w in ("start", "tuned")}
+    out["held_out_stable"] = [int(np.sum(rates[w] > 0)) for w in ("start", "tuned")]
+    out["held_out_robots"] = int(rates["start"].size)
+    slow = o.linear["tuned/tuning"].modes[0]
+    out["slowest_mode_tuned"] = {"where": slow.dominant, "decay_rate": slow.decay_rate, "frequency": slow.frequency}
+    certs = [o.linear[f"{w}/tuning"].certificate for w in ("start", "tuned")]
+    out["certified_decay_tuning"] = [c.decay_rate if c.certified else None for c in certs]
+    for index in ("amp", "overshoot", "chatter"):
+        held = [o.evaluations[f"{w}/held-out"].indexes[index][0, :, :, 0] for w in ("start", "tuned")]
+        nominal = [o.evaluations[f"{w}/tuning"].indexes[index][0, 0, :, 0] for w in ("start", "tuned")]
+        out[f"{index}_joint1_worst_held_out"] = [float(np.max(v)) for v in held]
+        out[f"{index}_joint1_nominal"] = [float(np.max(v)) for v in nominal]
+    committed = load_gains(COMMITTED).for_law(o.study.law)
+    out["equals_committed_file"] = bool(np.allclose(vector_from_gains(o.study, committed), o.x_tuned,
+                                                    rtol=1e-12, atol=0))
+    return out
+
+
+def markdown(base_desc: str, res: dict[str, dict]) -> str:
+    """The docs' table of the shipped study, one column per law."""
+    laws = list(res)
+
+    def pair(key: str, fmt: str, scale: float = 1.0) -> list[str]:
+        return [" -> ".join("not certified" if v is None else format(scale * v, fmt) for v in res[lw][key])
+                for lw in laws]
+
+    rows = [
+        ["objective, tuning set (paper -> tuned)", *(f"{a} ({100 * res[lw]['improvement_tuning']:.1f} % better)"
+                                                     for a, lw in zip(pair("objective_tuning", ".4g"), laws))],
+        ["objective, held-out set (paper -> tuned)", *(f"{a} ({100 * res[lw]['improvement_held-out']:.1f} % better)"
+                                                       for a, lw in zip(pair("objective_held-out", ".4g"), laws))],
+        ["held-out robots whose linearised loop is stable (paper / tuned)",
+         *(" / ".join(f"{k} of {res[lw]['held_out_robots']}" for k in res[lw]["held_out_stable"]) for lw in laws)],
+        ["slowest mode, nominal robot (tuned)",
+         *(f"{res[lw]['slowest_mode_tuned']['where']}, {res[lw]['slowest_mode_tuned']['decay_rate']:.3g} 1/s"
+           for lw in laws)],
+        ["certified decay rate, tuning set (paper -> tuned) [1/s]", *pair("certified_decay_tuning", ".3g")],
+        ["joint 1 Amp, worst held-out robot (paper -> tuned) [mrad]", *pair("amp_joint1_worst_held_out", ".3g", 1e3)],
+        ["joint 1 overshoot, worst held-out robot (paper -> tuned) [%]",
+         *pair("overshoot_joint1_worst_held_out", ".3g")],
+        ["joint 1 chatter, nominal robot (paper -> tuned) [Nm/s]", *pair("chatter_joint1_nominal", ".3g")],
+        ["wall time [s]", *(f"{res[lw]['seconds']:.0f}" for lw in laws)],
+        ["tuned gains equal the committed `tuning/paper_2dof_tuned_gains.toml`",
+         *("yes" if res[lw]["equals_committed_file"] else "no" for lw in laws)],
+    ]
+    return base_desc + "\n\n" + table(["", *laws], rows)
 
 
 def _row(label: str, values: list[str]) -> None:
@@ -103,6 +165,13 @@ def main() -> None:
                   f"({res.evaluations / dt:.1f} /s), best {res.fun:.5g}")
     best = {lw: np.round(outcomes[lw].x_tuned, 4).tolist() for lw in laws}
     print(f"\n  tuned scalars: {best}")
+    res = {lw.value: summary(outcomes[lw]) for lw in laws}
+    desc = (f"The shipped study `{base.name}` (budget {base.budget}, seed {base.seed}, "
+            f"{base.uncertainty.tuning_robots} tuning robots, {base.uncertainty.held_out_robots} held-out robots, "
+            f"{len(base.scenarios)} scenarios of {base.duration:g} s), each law tuned in this process with the "
+            f"same budget, scenarios and robots:")
+    doc = {"study": base.name, "budget": base.budget, "laws": res}
+    print(f"results written to {record('tune', doc, markdown(desc, res))}")
 
 
 if __name__ == "__main__":

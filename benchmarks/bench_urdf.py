@@ -12,7 +12,8 @@ Prints, beside the built-in 2-joint planar robot where a comparison means someth
   recorded 3 s closed loop and callgrind instructions per call (as bench_codegen.py), and
   the Cortex-M4F code size (single precision, -O2 and -Os).
 
-Usage: ``python benchmarks/bench_urdf.py [--reps 21]``.
+Usage: ``python benchmarks/bench_urdf.py [--reps 21]``.  The numbers go to
+``benchmarks/results/urdf.json`` and ``urdf.md`` (:mod:`record`).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+from record import record, table
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from urdf_helpers import PANDA_URDF, package_urdf, write_panda_robot  # noqa: E402
@@ -111,11 +113,16 @@ def main() -> None:
         print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (times inflate under load; "
               "instruction counts do not)\n")
         print(f"{'model build [s]':<44}{'Panda (7, URDF)':>18}{'planar 2-dof':>16}")
+        md_rows: list[list[str]] = []
         for label, kw in (("build_model(robot)", {}), ("build_model(robot, symbolic=True)", {"symbolic": True})):
             a = timed(lambda kw=kw: build_model(panda, **kw))
             b = timed(lambda kw=kw: build_model(planar, **kw))
             print(f"{label:<44}{a:>18.2f}{b:>16.2f}")
+            md_rows.append([f"`{label}` [s]", f"{a:.2f}", f"{b:.2f}"])
         ours, pin_us = eval_times(panda)
+        md_rows.append(["one M(q) + g(q) evaluation from Python: our model as CasADi-generated C / Pinocchio `crba` + "
+                        "`computeGeneralizedGravity` [us]", f"{ours:.2f} / " + (f"{pin_us:.2f}" if pin_us else "n/a"),
+                        ""])
         print(f"\nM(q) + g(q) of the Panda, one evaluation [us]: CasADi-generated C (-O2) {ours:.2f}, "
               f"Pinocchio crba + computeGeneralizedGravity {pin_us:.2f}" if pin_us else f"{ours:.2f} (no Pinocchio)")
 
@@ -123,6 +130,9 @@ def main() -> None:
         pa, pb = sim_numbers(panda, pg, PANDA_QD, PANDA_Q0), sim_numbers(planar, bg, (0.6, 0.5), (0.0, 0.0))
         print(f"{'horizon build incl. C compile [s]':<44}{pa[0]:>18.1f}{pb[0]:>16.1f}")
         print(f"{'real-time factor [-]':<44}{pa[1]:>18.1f}{pb[1]:>16.1f}")
+        md_rows.append(["simulator build, horizon and C compile [s]", f"{pa[0]:.1f}", f"{pb[0]:.1f}"])
+        md_rows.append(["simulation real-time factor (PBC-LSE, 2 s at 1 kHz, compiled) [-]", f"{pa[1]:.1f}",
+                        f"{pb[1]:.1f}"])
 
         print(f"\n{'generated C (PBC-LSE)':<44}{'Panda (7, URDF)':>18}{'planar 2-dof':>16}")
         rows: dict[str, list[str]] = {k: [] for k in ("gcc -O2 compile [s]", "fjr_step median [ns]",
@@ -150,6 +160,14 @@ def main() -> None:
                 rows[key].append(f"{size:,}" if size else "n/a")
         for key, (a, b) in rows.items():
             print(f"{key:<44}{a:>18}{b:>16}")
+            md_rows.append([f"generated C: {key}", a, b])
+        load = [round(x, 2) for x in os.getloadavg()]
+    out = {"reps": args.reps, "rows": md_rows, "load_average_end": load}
+    md = table(["quantity", "Panda (7 joints, URDF)", "built-in planar 2-dof"], md_rows)
+    md += ("\n\nPanda of example-robot-data with the series-elastic drives of `tests/urdf_helpers.py` and the "
+           "gains `tests/data/urdf/panda_gains.toml`; the generated C's time and instructions per `fjr_step` on a "
+           "recorded 3 s closed loop (gcc -O2, generic x86-64, callgrind).")
+    print(f"results written to {record('urdf', out, md)}")
 
 
 if __name__ == "__main__":

@@ -61,7 +61,15 @@ from fjr_symbolic.sim.compare import (
 )
 from fjr_symbolic.sim.compiled import Backend, BackendStatus, LoadInfo, backend_status
 from fjr_symbolic.sim.excitation import PDGains, read_reference, rehearse
-from fjr_symbolic.sim.modes import Mode, check_matrices, law_modes, modes, modes_table, spectral_decay_rate
+from fjr_symbolic.sim.modes import (
+    Mode,
+    check_matrices,
+    largest_stable_period,
+    law_modes,
+    modes,
+    modes_table,
+    spectral_decay_rate,
+)
 from fjr_symbolic.sim.plant import simulation_plant
 from fjr_symbolic.sim.scenario import Case, Disturbance, Scenario
 from fjr_symbolic.sim.sensors import encoder
@@ -71,7 +79,8 @@ __all__ = ["LAW_ORDER", "PAPER_TABLES", "STATE_BLOCKS", "TABLES", "AblationRow",
            "BatchResult", "Case", "Disturbance", "LoadInfo", "Mode", "PDGains",
            "Scenario", "SimResult", "Simulator", "StateLayout", "Variant", "ablation_json", "ablation_variants",
            "backend_status", "build_horizon", "build_tick", "check_matrices", "disturbance_fidelity", "encoder",
-           "format_ablation", "format_changes", "format_tables", "gain_names", "gain_vector", "law_modes",
+           "format_ablation", "format_changes", "format_tables", "gain_names", "gain_vector", "largest_stable_period",
+           "law_modes",
            "mode_name", "modes", "modes_json", "modes_table",
            "plant_parameters", "plant_step", "read_reference", "rehearse", "resolution_vector", "run_ablation",
            "run_comparison", "simulate", "simulation_plant", "spectral_decay_rate", "table3_changes",

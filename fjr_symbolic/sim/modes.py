@@ -10,7 +10,8 @@ friction, exact zero-order hold, ideal sensors or the encoders' differences and 
 which states each mode lives in, from the participation factors
 ``p_k = |v_k w_k| / sum_k |v_k w_k|`` (``v``, ``w`` the right and left eigenvectors), summed
 over labelled state groups (motor, link, proxy, sensor).  :func:`law_modes` does it for one
-law on one robot; :func:`modes_table` prints them.  Like python-control's ``poles``/``damp``,
+law on one robot; :func:`modes_table` prints them; :func:`largest_stable_period` is the
+largest control period at which the sampled loop is still Schur stable.  Like python-control's ``poles``/``damp``,
 the analysis lives with the system (the simulation branch); the tuner only uses it.
 """
 
@@ -27,8 +28,8 @@ from fjr_symbolic.checks import API
 from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import LawGains, LawName
-from fjr_symbolic.laws import gain_vector
-from fjr_symbolic.linear import linearise, robot_loop
+from fjr_symbolic.laws import ProxyScheme, gain_vector
+from fjr_symbolic.linear import largest_stable_dt, linearise, robot_loop, spectral_radius
 from fjr_symbolic.model import parameter_vector
 from fjr_symbolic.robot import Robot
 
@@ -135,7 +136,8 @@ def modes_table(modes_by_name: dict[str, Sequence[Mode]], count: int = 6) -> str
 
 
 def law_modes(robot: Robot, law: LawName | str, gains: LawGains, qd: Sequence[float],
-              dt: float = CONTROL_PERIOD, sensors: bool = False) -> tuple[Mode, ...]:
+              dt: float = CONTROL_PERIOD, sensors: bool = False,
+              scheme: ProxyScheme | str = ProxyScheme.EXPLICIT) -> tuple[Mode, ...]:
     """Modes of one law's sampled closed loop on the nominal robot, linearised at its equilibrium.
 
     Parameters
@@ -151,6 +153,8 @@ def law_modes(robot: Robot, law: LawName | str, gains: LawGains, qd: Sequence[fl
         ``velocity_filter``; unquantised), as the simulator does without ``ideal_sensors``
         (EGC, which reads the exact state in the simulator, and a robot without
         ``[sensors]`` stay ideal).
+    scheme : ProxyScheme or str
+        The proxy update the firmware runs (explicit (25) or implicit).
 
     Returns
     -------
@@ -164,9 +168,40 @@ def law_modes(robot: Robot, law: LawName | str, gains: LawGains, qd: Sequence[fl
     """
     law = LawName(law)
     tf = robot.sensors.velocity_filter if sensors and robot.sensors is not None and law is not LawName.EGC else None
-    lin = linearise(robot_loop(robot, law), np.atleast_2d(np.asarray(qd, dtype=float)),
+    lin = linearise(robot_loop(robot, law, ProxyScheme(scheme)), np.atleast_2d(np.asarray(qd, dtype=float)),
                     gain_vector(law, gains, robot.n)[None], parameter_vector(robot)[None], dt,
                     robot.vector("torque_limit"), velocity_filter=tf)
     if not lin.ok[0]:
         raise FJRInputError(API, "qd", f"no unsaturated equilibrium of {law.value} found at q_d = {list(qd)}")
     return modes(lin.A[0], dt, lin.groups)
+
+
+def largest_stable_period(robot: Robot, law: LawName | str, gains: LawGains, qd: Sequence[float],
+                          sensors: bool = False, scheme: ProxyScheme | str = ProxyScheme.EXPLICIT) -> float:
+    """The largest control period dt at which the law's sampled loop is Schur stable on (0, dt] [s].
+
+    The loop is :func:`law_modes`' (plant (1) with viscous friction, exact zero-order hold, the
+    proxy updated as the firmware does it, ideal sensors or, with ``sensors``, the encoders'
+    differences and filter), linearised at its equilibrium for each dt; the limit is where its
+    spectral radius ``max |eig A(dt)|`` first reaches 1
+    (:func:`fjr_symbolic.linear.largest_stable_dt`: log scan, then bisection).  It is the
+    figure ``fjr verify`` reports for ``sampled_data_stable``; a step response simulated for a few
+    seconds can look well damped above it when the unstable mode grows slowly.
+
+    Returns
+    -------
+    float
+        The period [s]; 0 if the loop is unstable at 10 us, ``inf`` if stable up to 1 s.
+    """
+    law = LawName(law)
+    tf = robot.sensors.velocity_filter if sensors and robot.sensors is not None and law is not LawName.EGC else None
+    loop = robot_loop(robot, law, ProxyScheme(scheme))
+    columns = (np.atleast_2d(np.asarray(qd, dtype=float)), gain_vector(law, gains, robot.n)[None],
+               parameter_vector(robot)[None])
+
+    def radius(dt: float) -> float:
+        lin = linearise(loop, *columns, dt, robot.vector("torque_limit"), velocity_filter=tf)
+        A = lin.A[0]
+        return float(spectral_radius(A)) if lin.ok[0] and np.all(np.isfinite(A)) else math.inf
+
+    return largest_stable_dt(radius)
