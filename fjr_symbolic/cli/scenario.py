@@ -31,13 +31,15 @@ def add_scenario_args(p: argparse.ArgumentParser, case_choices: tuple[str, ...])
                    help="time constant of the low-pass on differenced velocities [s] (default: the robot file's "
                         "[sensors] velocity_filter, 0 if absent)")
     p.add_argument("--disturbance", choices=[d.value for d in Disturbance], default=Disturbance.JOINT.value,
-                   help="disturbance case: a torque on the last joint (joint, the default: it reproduces the "
-                        "paper's Table 3 changes of its joint 1 better, see the README) or a push on the end of the "
-                        "last link, J^T F (force)")
+                   help="disturbance case: joint (the default) = a torque across the last joint, between the last "
+                        "two links (generalised force (0, .., T)); couple = an external couple on the last link "
+                        "(T on every joint, relative angles); force = a push on the end of the last link, J^T F "
+                        "(the docs' comparison page says which reproduces the paper's Table 3 best)")
     p.add_argument("--disturbance-force", metavar="FX,FY", default=None,
                    help="force kind: the push [N], x horizontal, y up (default 5,0)")
     p.add_argument("--disturbance-torque", type=float, default=1.0, metavar="NM",
-                   help="joint kind: torque on the last joint [Nm] (default 1.0)")
+                   help="joint and couple kinds: the torque across the last joint, or the couple on the last link "
+                        "[Nm] (default 1.0)")
     backend(p)
 
 

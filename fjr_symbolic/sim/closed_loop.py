@@ -155,8 +155,10 @@ def build_tick(robot: Robot, law: LawName | str, scenario: Scenario,
     if scenario.n != n:
         raise ValueError(f"scenario has {scenario.n} joints, robot {n}")
     if isinstance(robot, UrdfRobotDescription) and scenario.case is Case.DISTURBANCE \
-            and scenario.disturbance is Disturbance.FORCE:
-        raise FJRInputError(scenario.source, "disturbance", "a push on the last link (force) needs a planar chain; "
+            and scenario.disturbance in (Disturbance.FORCE, Disturbance.COUPLE):
+        what = "a push on the last link (force)" if scenario.disturbance is Disturbance.FORCE else \
+            "a couple on a link (couple)"
+        raise FJRInputError(scenario.source, "disturbance", f"{what} needs a planar chain; "
                                                             "use the joint disturbance for a URDF arm")
     ideal = uses_ideal_sensors(robot, scenario)
     layout = StateLayout(n)

@@ -10,24 +10,28 @@ turns it, with a robot and a law, into the one-tick step function.  Fields split
   costs nothing.
 
 The disturbance (case 2 of the paper, section 5) is the workbench's choice; the paper
-says only "an external torque applied to the second link".  Two kinds
-(:class:`Disturbance`), both switched on at ``disturbance_start`` for
+says only "an external torque applied to the second link".  Three kinds
+(:class:`Disturbance`), each switched on at ``disturbance_start`` for
 ``disturbance_duration`` seconds during the transient, on the ticks with
-``start <= t_k < start + duration``:
+``start <= t_k < start + duration``.  With relative joint angles (link k's absolute angle
+is ``q_1 + ... + q_k``) they enter the plant (1) as different generalised forces:
 
-* ``force``: a Cartesian push ``F = disturbance_force`` [N] (x horizontal,
-  y up) at a point of the last link (``disturbance_point``, a fraction of its length),
-  entering the plant (1) as ``J_p(q)^T F`` with ``J_p`` the Jacobian of that point,
-  evaluated along the motion inside the RK4 steps; it loads every joint, as a hand
-  pushing link 2 does;
-* ``joint`` (the default): a constant torque of ``disturbance_torque`` Nm on one joint
-  (``disturbance_joint``, default the last), held over each period; it reaches the
-  other joints only through the inertia coupling M_12.
+* ``joint`` (the default): a torque ``T = disturbance_torque`` [Nm] *across* joint k
+  (``disturbance_joint``, default the last), acting on link k with its reaction on link
+  k - 1, like an extra motor at that joint: the generalised force ``T e_k``, e.g. (0, T)
+  for k = 2.  It reaches the other joints only through the inertia coupling M_12;
+* ``couple``: an external couple ``T`` on link k (a pure moment from outside the arm, e.g.
+  a hand twisting the link), with no reaction on the arm: by virtual work
+  ``T (dq_1 + ... + dq_k)``, the generalised force ``T`` on joints 1..k, e.g. (T, T) for
+  k = 2 (tested against the push model: a force pair on the link gives the same);
+* ``force``: a Cartesian push ``F = disturbance_force`` [N] (x horizontal, y up) at a point
+  of the last link (``disturbance_point``, a fraction of its length), entering as
+  ``J_p(q)^T F`` with ``J_p`` the Jacobian of that point, evaluated along the motion inside
+  the RK4 steps; it loads every joint, as a hand pushing link 2 does.
 
-Which reproduces the paper's Table 3 changes of joint 1 (case 2 minus case 1) better is
-measured by :func:`fjr_symbolic.sim.compare.disturbance_fidelity` (README, tested): the
-joint torque, at every magnitude tried (the simulated PBC-LSE's lightly damped link mode
-answers a push on link 2 with a large swing of joint 1, where the hardware hardly moved).
+The ``couple`` and ``force`` kinds need a planar chain.  Which reproduces the paper's
+Table 3 changes of joint 1 (case 2 minus case 1) best is measured by
+:func:`fjr_symbolic.sim.compare.disturbance_fidelity` (the docs' comparison page, tested).
 """
 
 from __future__ import annotations
@@ -61,7 +65,9 @@ class Disturbance(str, Enum):
     FORCE = "force"
     """A Cartesian push at a point of the last link, J_p(q)^T F."""
     JOINT = "joint"
-    """A torque on one joint."""
+    """A torque across joint k, between links k - 1 and k: the generalised force T e_k."""
+    COUPLE = "couple"
+    """An external couple on link k: the generalised force T on joints 1..k (relative angles)."""
 
 
 DEFAULT_SUBSTEPS: tuple[tuple[LawName, int], ...] = (
@@ -97,9 +103,11 @@ class Scenario:
     dt: float = CONTROL_PERIOD
     """Control period [s] (zero-order hold of the torque over each period)."""
     disturbance: Disturbance = Disturbance.JOINT
-    """Kind of external load in the disturbance case: a push on the last link or a joint torque."""
+    """Kind of external load in the disturbance case: a torque across a joint, a couple on a link or a push
+    on the last link (module docstring)."""
     disturbance_torque: float = 1.0
-    """``joint`` kind: external torque on ``disturbance_joint`` [Nm] (the workbench's choice)."""
+    """``joint`` kind: the torque across ``disturbance_joint``; ``couple`` kind: the couple on link
+    ``disturbance_joint`` [Nm] (the workbench's choice)."""
     disturbance_force: tuple[float, ...] = (5.0, 0.0)
     """``force`` kind: the push (F_x horizontal, F_y up) [N] (the workbench's choice: a firm 5 N
     horizontal push, chosen before any run was looked at)."""
@@ -110,7 +118,8 @@ class Scenario:
     disturbance_duration: float = 0.1
     """How long it stays on [s]."""
     disturbance_joint: int | None = None
-    """Joint (1-based) the external torque acts on; ``None`` = the last link, as in the paper."""
+    """``joint`` kind: the joint k (1-based) the torque acts across; ``couple`` kind: the link k the couple
+    acts on; ``None`` = the last (the paper's "second link")."""
     scheme: ProxyScheme = ProxyScheme.EXPLICIT
     """Discretisation of the proxy relation (24): explicit (25) or backward Euler resolved by sat."""
     ideal_sensors: bool = False
@@ -196,10 +205,14 @@ class Scenario:
         return np.zeros(self.n) if self.q0 is None else np.asarray(self.q0, dtype=float)
 
     def disturbance_vector(self) -> np.ndarray:
-        """External joint torque per joint while a ``joint`` disturbance is on [Nm] (zeros otherwise)."""
+        """The generalised force per joint while a ``joint`` or ``couple`` disturbance is on [Nm] (zeros
+        otherwise): ``T e_k`` for a torque across joint k, ``T`` on joints 1..k for a couple on link k."""
         out = np.zeros(self.n)
+        k = self.disturbance_joint or self.n
         if self.case is Case.DISTURBANCE and self.disturbance is Disturbance.JOINT:
-            out[(self.disturbance_joint or self.n) - 1] = self.disturbance_torque
+            out[k - 1] = self.disturbance_torque
+        elif self.case is Case.DISTURBANCE and self.disturbance is Disturbance.COUPLE:
+            out[:k] = self.disturbance_torque
         return out
 
     def push_vector(self) -> np.ndarray:
@@ -216,9 +229,14 @@ class Scenario:
                                self.push_vector()])
 
     def disturbance_label(self, robot_n: int) -> str:
-        """One phrase for tables and headers, e.g. ``push (5, 0) N at the end of link 2``."""
+        """One phrase for tables and headers, e.g. ``1 Nm across joint 2 (between links 1 and 2)``,
+        ``1 Nm couple on link 2``, ``push (5, 0) N at the end of link 2``."""
+        k = self.disturbance_joint or robot_n
         if self.disturbance is Disturbance.JOINT:
-            return f"{self.disturbance_torque:g} Nm on joint {self.disturbance_joint or robot_n}"
+            between = "the base and link 1" if k == 1 else f"links {k - 1} and {k}"
+            return f"{self.disturbance_torque:g} Nm across joint {k} (between {between})"
+        if self.disturbance is Disturbance.COUPLE:
+            return f"{self.disturbance_torque:g} Nm couple on link {k}"
         fx, fy = self.disturbance_force
         where = "the end" if self.disturbance_point == 1.0 else f"{self.disturbance_point:g} of the length"
         return f"push ({fx:g}, {fy:g}) N at {where} of link {robot_n}"

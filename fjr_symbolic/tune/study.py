@@ -355,6 +355,8 @@ def _check_scenarios(s: Study) -> None:
         if sc.case is Case.DISTURBANCE:
             if sc.disturbance is Disturbance.JOINT and sc.disturbance_torque == 0:
                 raise FJRInputError(src, f"{where}.torque", "must be non-zero for a disturbance scenario")
+            if sc.disturbance is Disturbance.COUPLE and sc.disturbance_torque == 0:
+                raise FJRInputError(src, f"{where}.couple", "must be non-zero for a disturbance scenario")
             if sc.disturbance is Disturbance.FORCE and not any(sc.disturbance_force):
                 raise FJRInputError(src, f"{where}.force", "must be non-zero for a disturbance scenario")
             if sc.disturbance_start > s.duration:

@@ -25,9 +25,11 @@ checked, and an error names the file, the field and the reason
     name = "nominal"
     kind = "nominal"             # nominal | disturbance (the Scenario's case)
     qd = [0.6, 0.5]              # set point [rad]
-    # disturbance only: start [s], length [s], and either joint (1-based) + torque [Nm]
-    # (a joint torque) or force = [F_x, F_y] [N] with optional point (fraction of the last
-    # link from its joint, default 1 = its end): a push on the last link, J^T F
+    # disturbance only: start [s], length [s], and one of
+    #   joint (1-based) + torque [Nm]: a torque across that joint (between links k-1 and k);
+    #   link (1-based) + couple [Nm]: an external couple on that link (T on joints 1..k);
+    #   force = [F_x, F_y] [N] with optional point (fraction of the last link from its
+    #   joint, default 1 = its end): a push on the last link, J^T F
 
     [uncertainty]                # relative spreads s: factor 1 + s u, u ~ U[-1, 1]
     link_mass = 0.1
@@ -83,7 +85,10 @@ _PULSE = {"joint": "disturbance_joint", "torque": "disturbance_torque", "start":
 _PUSH = {"force": "disturbance_force", "point": "disturbance_point", "start": "disturbance_start",
          "length": "disturbance_duration"}
 """Study-file key of a push (force) disturbance scenario -> :class:`~fjr_symbolic.sim.Scenario` field."""
-_KEYS = tuple(dict.fromkeys([*_PULSE, *_PUSH]))
+_COUPLE = {"link": "disturbance_joint", "couple": "disturbance_torque", "start": "disturbance_start",
+           "length": "disturbance_duration"}
+"""Study-file key of an external couple on a link -> :class:`~fjr_symbolic.sim.Scenario` field."""
+_KEYS = tuple(dict.fromkeys([*_PULSE, *_PUSH, *_COUPLE]))
 
 
 def _number_keys(tab: dict[str, Any], keys: tuple[str, ...], source: str, prefix: str) -> None:
@@ -109,23 +114,30 @@ def _scenario(tab: Any, i: int, dt: float, duration: float, source: str) -> Scen
                  for key, field in _PUSH.items() if key in tab}
         pulse["disturbance"] = Disturbance.FORCE
     elif case is Case.DISTURBANCE:
-        take(tab, tuple(tab), tuple(_PULSE), source, pre)
-        joint = tab["joint"]
-        if isinstance(joint, bool) or not isinstance(joint, int):
-            raise FJRInputError(source, pre + "joint", f"must be an integer joint number, got {joint!r}")
-        _number_keys(tab, ("torque", "start", "length"), source, pre)
+        couple = "couple" in tab or "link" in tab
+        keys, where, kind = (_COUPLE, "link", Disturbance.COUPLE) if couple else (_PULSE, "joint", Disturbance.JOINT)
+        take(tab, tuple(tab), tuple(keys), source, pre)
+        for key in ("joint", "torque") if couple else ("link", "couple"):
+            if key in tab:
+                raise FJRInputError(source, pre + key, "a scenario takes joint + torque (a torque across a joint) "
+                                                       "or link + couple (a couple on a link), not both")
+        k = tab[where]
+        if isinstance(k, bool) or not isinstance(k, int):
+            raise FJRInputError(source, pre + where, f"must be an integer {where} number, got {k!r}")
+        _number_keys(tab, ("couple" if couple else "torque", "start", "length"), source, pre)
         qd_len = len(tab["qd"]) if isinstance(tab["qd"], list) else 1
-        if not 1 <= joint <= qd_len:
-            raise FJRInputError(source, pre + "joint", f"must be a joint number in 1..{qd_len}, got {joint}")
-        pulse = {field: (tab[key] if key == "joint" else float(tab[key])) for key, field in _PULSE.items()}
-        pulse["disturbance"] = Disturbance.JOINT
+        if not 1 <= k <= qd_len:
+            raise FJRInputError(source, pre + where, f"must be a {where} number in 1..{qd_len}, got {k}")
+        pulse = {field: (tab[key] if key == where else float(tab[key])) for key, field in keys.items()}
+        pulse["disturbance"] = kind
     if not isinstance(tab["name"], str):
         raise FJRInputError(source, pre + "name", f"must be a non-empty, unique string, got {tab['name']!r}")
     try:
         return Scenario(qd=numbers(tab["qd"], source, pre + "qd"), name=tab["name"], case=case, dt=dt,
                         duration=duration, source=source, **pulse)
     except FJRInputError as exc:
-        key = {v: k for k, v in _PULSE.items()}.get(exc.field, exc.field)
+        names = _COUPLE if pulse.get("disturbance") is Disturbance.COUPLE else _PULSE
+        key = {v: k for k, v in names.items()}.get(exc.field, exc.field)
         raise relabel(FJRInputError(source, key, exc.reason), source, pre) from None
 
 
