@@ -25,10 +25,12 @@ from fjr_symbolic.sim import (
     ablation_json,
     format_ablation,
     format_changes,
+    format_orderings,
     format_tables,
     law_modes,
     modes_json,
     modes_table,
+    orderings,
     run_ablation,
     run_comparison,
     table3_changes,
@@ -70,6 +72,7 @@ def run(args: argparse.Namespace) -> int:
           f"disturbance {s0.disturbance_label(robot.n)} for t in "
           f"[{s0.disturbance_start}, {s0.disturbance_start + s0.disturbance_duration}) s; settling band 2 %")
     print(format_tables(metrics))
+    print(format_orderings(metrics))
     if len(cases) == 2:
         print(format_changes(table3_changes(metrics), s0.with_(case=Case.DISTURBANCE).disturbance_label(robot.n)))
     law_modes_by = {law: law_modes(robot, law, gains.for_law(law, robot.n), s0.qd, s0.dt) for law in LAW_ORDER}
@@ -87,6 +90,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         doc: dict[str, object] = {case.value: {law.value: metrics[case][law].to_dict() for law in LAW_ORDER}
                                   for case in cases}
+        doc["orderings"] = orderings(metrics)
         doc["modes"] = {law.value: modes_json(ms) for law, ms in law_modes_by.items()}
         doc["ablation"] = ablation_json(rows)
         if pil is not None:

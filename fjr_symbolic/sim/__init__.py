@@ -20,7 +20,8 @@
 
     fjr_symbolic.linear     the sampled closed loop linearised at its equilibrium (the package's
                             one linearisation, below the branches)  -->  modes.modes / law_modes / modes_table
-    compare.run_comparison  the paper's experiment: four laws, Tables 1-3, Figs. 2-9
+    compare.run_comparison  the paper's experiment: four laws, Tables 1-3, Figs. 2-9; orderings: the
+                            hardware's ordering of the laws per index beside the simulation's
     ablation.run_ablation   PBC-LSE vs PBC at the same proxy gains, K_H, rho -> 0, with modes
 
 Callers outside the branch import from this face.
@@ -54,7 +55,11 @@ from fjr_symbolic.sim.compare import (
     TABLES,
     disturbance_fidelity,
     format_changes,
+    format_orderings,
     format_tables,
+    ordering,
+    orderings,
+    pairs_as_on_hardware,
     run_comparison,
     table3_changes,
     write_plots,
@@ -79,9 +84,10 @@ __all__ = ["LAW_ORDER", "PAPER_TABLES", "STATE_BLOCKS", "TABLES", "AblationRow",
            "BatchResult", "Case", "Disturbance", "LoadInfo", "Mode", "PDGains",
            "Scenario", "SimResult", "Simulator", "StateLayout", "Variant", "ablation_json", "ablation_variants",
            "backend_status", "build_horizon", "build_tick", "check_matrices", "disturbance_fidelity", "encoder",
-           "format_ablation", "format_changes", "format_tables", "gain_names", "gain_vector", "largest_stable_period",
-           "law_modes",
-           "mode_name", "modes", "modes_json", "modes_table",
+           "format_ablation", "format_changes", "format_orderings", "format_tables", "gain_names", "gain_vector",
+           "largest_stable_period", "law_modes", "mode_name", "modes", "modes_json", "modes_table", "ordering",
+           "orderings",
+           "pairs_as_on_hardware",
            "plant_parameters", "plant_step", "read_reference", "rehearse", "resolution_vector", "run_ablation",
            "run_comparison", "simulate", "simulation_plant", "spectral_decay_rate", "table3_changes",
            "uses_ideal_sensors", "velocity_filter", "write_plots"]

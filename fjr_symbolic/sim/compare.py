@@ -10,7 +10,7 @@ tau_m2 for both cases, all four laws on one axis each, q_d marked).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from types import MappingProxyType
 
@@ -86,6 +86,61 @@ def format_tables(metrics: dict[Case, dict[LawName, RunMetrics]]) -> str:
             out.append(row)
         out.append("")
     return "\n".join(out)
+
+
+INDEXES = (("amp", "Amp"), ("e_ss", "e_q"), ("t_s", "t_s"), ("overshoot_pct", "mu"))
+"""The paper's indexes (metrics field, the paper's name); smaller is better for each."""
+
+
+def ordering(values: Mapping[LawName, float]) -> str:
+    """The laws from the smallest value to the largest, e.g. ``"pbc_lse < pbc < pid < egc"`` (``=`` for a tie)."""
+    laws = sorted(values, key=lambda law: (values[law], LAW_ORDER.index(law)))
+    out = laws[0].value
+    for a, b in zip(laws, laws[1:]):
+        out += (" = " if values[a] == values[b] else " < ") + b.value
+    return out
+
+
+def pairs_as_on_hardware(paper: Mapping[LawName, float], sim: Mapping[LawName, float]) -> tuple[int, int]:
+    """How many pairs of laws the simulation orders as the hardware does, of the pairs the hardware orders
+    (a tie on the hardware orders nothing)."""
+    laws = list(paper)
+    same = ordered = 0
+    for i, a in enumerate(laws):
+        for b in laws[i + 1:]:
+            if paper[a] == paper[b]:
+                continue
+            ordered += 1
+            same += (paper[a] < paper[b]) == (sim[a] < sim[b])
+    return same, ordered
+
+
+def orderings(metrics: dict[Case, dict[LawName, RunMetrics]]) -> list[dict[str, object]]:
+    """Per table of the paper and index: the hardware's ordering of the four laws, the simulation's, and the
+    pairs ordered alike (:func:`ordering`, :func:`pairs_as_on_hardware`)."""
+    out: list[dict[str, object]] = []
+    for key, case, joint, _ in TABLES:
+        if key is None or case not in metrics:
+            continue
+        for name, label in INDEXES:
+            if name not in PAPER_TABLES[key][LawName.EGC]:
+                continue
+            paper = {law: PAPER_TABLES[key][law][name] for law in LAW_ORDER}
+            sim = {law: float(getattr(metrics[case][law].joints[joint], name)) for law in LAW_ORDER}
+            same, of = pairs_as_on_hardware(paper, sim)
+            out.append({"table": key, "index": label, "paper": ordering(paper), "sim": ordering(sim),
+                        "pairs_as_on_hardware": same, "pairs": of})
+    return out
+
+
+def format_orderings(metrics: dict[Case, dict[LawName, RunMetrics]]) -> str:
+    """:func:`orderings` as a text table (the laws from the smallest index to the largest)."""
+    rows = orderings(metrics)
+    lines = ["Orderings, smallest first: the paper's hardware beside the simulation",
+             f"{'table':7s} {'index':5s} | {'paper':32s} | {'sim':32s} | pairs as on the hardware"]
+    lines += [f"{r['table']:7s} {r['index']:5s} | {r['paper']:32s} | {r['sim']:32s} | "
+              f"{r['pairs_as_on_hardware']} of {r['pairs']}" for r in rows]
+    return "\n".join(lines) + "\n"
 
 
 def table3_changes(metrics: dict[Case, dict[LawName, RunMetrics]],
