@@ -58,6 +58,14 @@ def run(args: argparse.Namespace) -> int:
         print("  M(q) [kg m^2] =\n    " + _fmt(np.array(out["M"])).replace("\n", "\n    "))
         print(f"  g(q) [Nm]     = {_fmt(np.array(out['g']).ravel())}")
     print(f"equilibrium  theta_d (51) = {_fmt(np.array(th(qd=qd)['theta_d']).ravel())} rad for q_d = {_fmt(qd)}")
+    fr = robot.friction
+    if fr.model.value == "stribeck":
+        peak, at = fr.breakaway_peak()
+        print(f"friction     stribeck: breakaway peak {peak:.3g} F_c at {at:.3g} rad/s (breakaway_ratio "
+              f"{fr.breakaway_ratio:g}, reached only for coulomb_width << stribeck_velocity: here "
+              f"{fr.coulomb_width:g} / {fr.stribeck_velocity:g} rad/s)")
+    else:
+        print(f"friction     coulomb: b v + F_c tanh(v / {fr.coulomb_width:g} rad/s)")
     limits = robot.vector("torque_limit")
     print(f"torque limit {_fmt(limits)} Nm")
     if robot.sensors is None:

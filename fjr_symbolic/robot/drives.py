@@ -45,8 +45,11 @@ class FrictionModel(str, Enum):
     COULOMB = "coulomb"
     """Viscous plus smooth Coulomb: ``b v + F_c tanh(v / w)``."""
     STRIBECK = "stribeck"
-    """Viscous plus smooth Stribeck: ``b v + F_c (1 + (r_s - 1) exp(-(v / v_s)^2)) tanh(v / w)``, a
-    breakaway (static) torque ``F_s = r_s F_c`` near rest falling to ``F_c`` above ``v_s``."""
+    """Viscous plus smooth Stribeck: ``b v + F_c (1 + (r_s - 1) exp(-(v / v_s)^2)) tanh(v / w)``: a
+    breakaway torque near rest falling to ``F_c`` above ``v_s``.  Its peak reaches ``r_s F_c`` only
+    when ``w << v_s`` (the tanh has risen before the exponential falls); with the defaults
+    (``w = 0.01``, ``v_s = 0.05`` rad/s, ``r_s = 1.5``) it is lower
+    (:meth:`FrictionSpec.breakaway_peak`)."""
 
 
 COULOMB_WIDTH = 0.01
@@ -81,6 +84,35 @@ class FrictionSpec:
                                            ("breakaway_ratio", 1.0, False, 100.0, ""),
                                            ("stribeck_velocity", 0.0, True, 100.0, "rad/s")):
             object.__setattr__(self, key, number(getattr(self, key), self.source, key, lo, lo_open, hi, unit))
+
+    def level(self, v: np.ndarray | float) -> np.ndarray:
+        """The friction torque per unit Coulomb level without the viscous term, ``f(v) / F_c`` for ``b = 0``:
+        ``tanh(v / w)`` (Coulomb) or ``(1 + (r_s - 1) exp(-(v / v_s)^2)) tanh(v / w)`` (Stribeck) [-]."""
+        v = np.asarray(v, dtype=float)
+        out = np.tanh(v / self.coulomb_width)
+        if self.model is FrictionModel.STRIBECK:
+            out = out * (1 + (self.breakaway_ratio - 1) * np.exp(-(v / self.stribeck_velocity) ** 2))
+        return out
+
+    def breakaway_peak(self) -> tuple[float, float]:
+        """The largest friction torque per unit Coulomb level and the velocity it is reached at: ``(max_v f(v) /
+        F_c, argmax)`` for ``b = 0`` [-, rad/s]; ``(1, inf)`` for the Coulomb model (approached as v grows).
+
+        The Stribeck curve's peak lies below ``r_s`` unless ``w << v_s``: the smooth sign ``tanh(v / w)`` has
+        not risen to 1 where ``exp(-(v / v_s)^2)`` already falls (with the defaults 1.38 at 0.022 rad/s, not
+        1.5).  Found on a log grid from ``w / 1000`` to ``10 (w + v_s)`` and refined by golden sections.
+        """
+        if self.model is FrictionModel.COULOMB or self.breakaway_ratio == 1.0:
+            return 1.0, math.inf
+        grid = np.geomspace(self.coulomb_width / 1000, 10 * (self.coulomb_width + self.stribeck_velocity), 4001)
+        k = int(np.argmax(self.level(grid)))
+        lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
+        ratio = (math.sqrt(5) - 1) / 2
+        for _ in range(80):
+            a, b = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
+            lo, hi = (lo, b) if self.level(a) > self.level(b) else (a, hi)
+        v = 0.5 * (lo + hi)
+        return float(self.level(v)), float(v)
 
 
 @dataclass(frozen=True)

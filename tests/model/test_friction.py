@@ -8,7 +8,10 @@ import dataclasses
 import casadi as ca
 import numpy as np
 import pytest
+from docs_figures import page, printed_tolerance, quoted
+from scipy.optimize import minimize_scalar
 
+from fjr_symbolic.cli import main
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.model import build_model, rk4_hold
 from fjr_symbolic.robot import FrictionModel, FrictionSpec, RobotDescription, builtin_robot_path, load_robot
@@ -110,3 +113,43 @@ def test_verify_proves_the_stribeck_model_dissipative(robot2):
     rep = verify(_with_friction(robot2, model=FrictionModel.STRIBECK, breakaway_ratio=2.0), samples=500)
     rec = rep["friction_dissipative"]
     assert rec.passed and rec.method.value == "proof" and "stribeck" in rec.detail
+
+
+def _stribeck_peak_by_hand(w: float, vs: float, rs: float) -> tuple[float, float]:
+    """The formula written in numpy and maximised by scipy (independent of FrictionSpec.breakaway_peak)."""
+    def level(v: float) -> float:
+        return float((1 + (rs - 1) * np.exp(-(v / vs) ** 2)) * np.tanh(v / w))
+
+    v = np.linspace(1e-6, 5 * (w + vs), 200_001)
+    k = int(np.argmax([level(x) for x in v[::100]])) * 100
+    best = minimize_scalar(lambda x: -level(x), bounds=(v[max(k - 100, 0)], v[min(k + 100, v.size - 1)]),
+                           method="bounded", options={"xatol": 1e-12})
+    return -best.fun, best.x
+
+
+def test_stribeck_peak_is_below_the_breakaway_ratio_unless_w_is_small() -> None:
+    """Issue 23: with the defaults the breakaway peak is 1.38 F_c at 0.022 rad/s, not r_s F_c = 1.5 F_c; the
+    docs page states it (and the rule for w) and the test derives both from the friction formula."""
+    spec = FrictionSpec(FrictionModel.STRIBECK)
+    peak, at = spec.breakaway_peak()
+    want_peak, want_at = _stribeck_peak_by_hand(spec.coulomb_width, spec.stribeck_velocity, spec.breakaway_ratio)
+    assert peak == pytest.approx(want_peak, rel=1e-9) and at == pytest.approx(want_at, rel=1e-4)
+    text = page("guide/robot-file.md")
+    doc_peak, doc_at = quoted(text, r"the peak is (\d\.\d+) F_c"), quoted(text, r"F_c at (\d\.\d+) rad/s")
+    assert peak == pytest.approx(float(doc_peak), abs=printed_tolerance(doc_peak))
+    assert at == pytest.approx(float(doc_at), abs=printed_tolerance(doc_at))
+    assert peak < 0.95 * spec.breakaway_ratio
+    ratio = float(quoted(text, r"`w <= v_s / (\d+)` gives a peak within 1 %"))
+    small = FrictionSpec(FrictionModel.STRIBECK, coulomb_width=spec.stribeck_velocity / ratio)
+    assert small.breakaway_peak()[0] == pytest.approx(_stribeck_peak_by_hand(small.coulomb_width, 0.05, 1.5)[0], rel=1e-9)
+    assert 0.99 * 1.5 < small.breakaway_peak()[0] < 1.5
+    twice = FrictionSpec(FrictionModel.STRIBECK, coulomb_width=2 * spec.stribeck_velocity / ratio)
+    assert twice.breakaway_peak()[0] < 0.99 * 1.5          # the rule is not loose by a factor of 2
+    assert FrictionSpec().breakaway_peak() == (1.0, float("inf"))
+
+
+def test_fjr_model_prints_the_stribeck_peak(tmp_path, capsys) -> None:
+    path = tmp_path / "r.toml"
+    path.write_text('friction_model = "stribeck"\n' + BUILTIN)
+    assert main(["model", "--robot", str(path)]) == 0
+    assert "breakaway peak 1.38 F_c at 0.0218 rad/s" in capsys.readouterr().out
