@@ -31,6 +31,8 @@ from fjr_symbolic.sim import (
     write_plots,
 )
 from fjr_symbolic.target import (
+    CLOCK_HZ,
+    CPI,
     Board,
     build_firmware,
     find_tool,
@@ -175,6 +177,14 @@ def compare_section(robot: Robot, gains: GainSet, qd: tuple[float, ...]) -> Sect
     return Section("The paper's comparison in simulation (fjr compare)", tuple(blocks))
 
 
+def cycle_label(board: Board) -> str:
+    """The report's label of the cycle estimate: the CPI range and the clock the estimate assumes (the
+    constants of :mod:`fjr_symbolic.target`, not literals)."""
+    lo, hi = CPI[board]
+    return (f"Cortex-M4F worst tick, cycle estimate (CPI {lo:g}-{hi:g}) / share of 1 kHz at "
+            f"{CLOCK_HZ[board] / 1e6:g} MHz")
+
+
 def target_rows(single: Path, work: Path) -> list[list[str]]:
     """Rows of the cost on the emulated Cortex-M4F (QEMU MPS2-AN386) of the single-precision build."""
     if missing_tools():
@@ -183,7 +193,7 @@ def target_rows(single: Path, work: Path) -> list[list[str]]:
     lo, hi = cost.tick_share()
     return [["Cortex-M4F (QEMU) instructions per fjr_step, at rest / Newton cap",
              f"{cost.instructions_rest:,} / {cost.instructions_worst:,}"],
-            ["Cortex-M4F worst tick, cycle estimate (CPI 1.1-1.6) / share of 1 kHz at 168 MHz",
+            [cycle_label(cost.board),
              f"{cost.cycles()[0]:,.0f}-{cost.cycles()[1]:,.0f} / {100 * lo:.1f}-{100 * hi:.1f} %"],
             ["Cortex-M4F stack, worst path / painted", f"{cost.stack_static} / {cost.stack_painted} bytes"],
             ["Cortex-M4F flash / static RAM (controller + libm, libc, libgcc)",
