@@ -132,3 +132,75 @@ def test_api_reference_covers_every_package_face() -> None:
     expected = {"fjr_symbolic", "fjr_symbolic.gains", "fjr_symbolic.energy"} | packages
     assert len(listed) == len(set(listed))
     assert set(listed) == expected
+
+
+PERFORMANCE = re.compile(r"(?<![\w./])\d[\d,.]*(?:\s*-\s*\d[\d,.]*)?\s*(?:ns|us|µs|ms|s|min|minutes|seconds|"
+                         r"KB|kB|MB|bytes|instructions|cycles)(?![\w(-])|(?<![\w./])\d[\d,.]*(?:x|/s)(?![\w-])")
+"""A time, size, instruction count, ratio (``40x``) or rate (``629/s``): the figures benchmarks measure."""
+SPECIFIED: dict[str, dict[str, str]] = {
+    "benchmarks.md": {"4 s": "the length of the benchmarked run", "3 s": "a study run's length",
+                      "100 ms": "the panel's target", "30 s": "the identification log's length"},
+    "comparison/simulation.md": {"1 ms": "the control period", "4 s": "the length of a compare run",
+                                 "2 ms": "the robot file's velocity filter", "3 s": "the step the chatter is measured on",
+                                 "2.4 s": "PBC-LSE's simulated t_s (Table 1, asserted with the table)",
+                                 "0.47 s": "the paper's t_s (Table 1)"},
+    "comparison/shipped-study.md": {"2 ms": "the robot file's velocity filter"},
+    "guide/commands.md": {"4x": "bench_cli's limit", "8x": "bench_cli's limit"},
+    "guide/firmware.md": {"1 s": "the length of the PIL run"},
+    "guide/identification.md": {"30 s": "the experiment's length"},
+    "guide/panel.md": {"4 s": "the panel's run length"},
+    "guide/robot-file.md": {"1 ms": "the control period", "4x": "quadrature decoding",
+                            "11 minutes": "why the URDF identities are sampled: SymPy had not finished (an "
+                                          "observation, not a benchmark of the code)"},
+    "guide/verify.md": {"1 ms": "the control period", "8.5 ms": "sampled-data limit (tests/test_docs_figures.py)",
+                        "18 ms": "sampled-data limit (tests/test_docs_figures.py)",
+                        "0.33 ms": "sampled-data limit (tests/test_docs_figures.py)"},
+    "theory/architecture.md": {"1 ms": "the control period"},
+}
+"""Per page, the figures with a benchmark's units that are specifications or analysis results, each with why."""
+
+
+def _prose(page: Path) -> str:
+    """A page's text without its code blocks (example output) and without decay rates ``... 1/s``."""
+    text = re.sub(r"```.*?```", "", page.read_text(), flags=re.S)
+    return re.sub(r"\s1/s\b", " per_second", text)
+
+
+@pytest.mark.parametrize("page", [p for p in _pages() if p.suffix == ".md"], ids=_docname)
+def test_no_benchmark_figure_is_typed_into_a_page(page: Path) -> None:
+    """Benchmark figures come from ``benchmarks/results/*.md`` through ``{include}``; a page that types one
+    (a time, size, count, ratio or rate) fails unless it is a listed specification."""
+    allowed = SPECIFIED.get(page.relative_to(DOCS).as_posix(), {})
+    typed = sorted({m.group(0) for m in PERFORMANCE.finditer(_prose(page))} - set(allowed))
+    assert not typed, f"{page.relative_to(REPO)} types benchmark figures {typed}: include benchmarks/results/*.md"
+
+
+def test_specified_figures_are_on_their_pages() -> None:
+    """Every listed specification still appears on its page (a stale list hides nothing)."""
+    for name, figures in SPECIFIED.items():
+        found = {m.group(0) for m in PERFORMANCE.finditer(_prose(DOCS / name))}
+        assert set(figures) <= found, f"docs/{name}: listed but not on the page: {set(figures) - found}"
+
+
+INCLUDE = re.compile(r"```\{include\} (\S+)\n```")
+
+
+@pytest.mark.parametrize("page", [p for p in _pages() if p.suffix == ".md"], ids=_docname)
+def test_included_results_exist_and_name_their_run(page: Path) -> None:
+    """An ``{include}`` of a benchmark's results names an existing file whose first line says which run
+    (``benchmarks/record.py``'s provenance: script, date, commit, machine, load)."""
+    for target in INCLUDE.findall(page.read_text()):
+        path = (page.parent / target).resolve()
+        assert path.is_file(), f"{page.relative_to(REPO)} includes {target}, which does not exist"
+        if "benchmarks/results" in path.as_posix():
+            first = path.read_text().splitlines()[0]
+            assert re.match(r"\*Measured by `benchmarks/bench_\w+\.py` on \d{4}-\d\d-\d\d, commit \w+", first), first
+
+
+def test_every_results_table_is_in_the_docs() -> None:
+    """Each ``benchmarks/results/*.md`` is included by some page (a benchmark whose figures nobody shows is
+    dead weight, or its page forgot it)."""
+    included = {(p.parent / t).resolve() for p in _pages() if p.suffix == ".md" for t in INCLUDE.findall(p.read_text())}
+    results = set((REPO / "benchmarks" / "results").glob("*.md"))
+    assert results, "no benchmark results committed"
+    assert results <= included, f"not shown in the docs: {sorted(r.name for r in results - included)}"

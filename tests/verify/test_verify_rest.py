@@ -159,7 +159,27 @@ def test_newton_guarantee_holds_for_an_independent_newton(robot3) -> None:
     b = newton_bounds(ctx)
     tol, dt, n = NEWTON_TOL, CONTROL_PERIOD, robot3.n
     speed = guaranteed_speed(b, tol, 2, dt, n)
-    assert needed_cap(b, tol, speed, dt, n) <= 2 < needed_cap(b, tol, 2 * speed, dt, n) + 1
+    c, kappa = b["c"], b["kappa"]
+
+    def holds(v: float, cap: int) -> bool:
+        """The certificate's defining property, by iterating its recurrence (not its closed form): from
+        e_0 = tol + kappa sqrt(n) |theta'| dt, cap steps of e <- c e^2 end within tol, and the stopping
+        rule's condition c e_0 <= 1 - sqrt(c tol) holds."""
+        e = e0 = tol + kappa * math.sqrt(n) * float(v) * dt
+        for _ in range(cap):
+            e = c * e * e
+        return e <= tol * (1 + 1e-9) and c * e0 <= 1 - math.sqrt(c * tol) + 1e-12
+
+    assert speed > 0 and holds(speed, 2) and not holds(1.01 * speed, 2)   # the largest speed with cap 2
+    caps = []
+    for v in np.geomspace(0.01 * speed, 100 * speed, 9):                 # the smallest cap covering a speed
+        cap = needed_cap(b, tol, v, dt, n)
+        caps.append(cap)
+        if math.isfinite(cap):
+            assert holds(v, int(cap)) and (cap == 1 or not holds(v, int(cap) - 1)), v
+        else:                                  # the stopping rule's bound on e_0 binds whatever the cap
+            assert not holds(v, 63)
+    assert caps == sorted(caps) and 1 in caps and any(math.isfinite(k) and k > 2 for k in caps)
     m = ctx.numeric
     qs = ca.SX.sym("q", n)
     r = ca.Function("r", [qs, m.theta], [ca.substitute(m.g, m.q, qs) - m.K * (m.theta - qs)])
