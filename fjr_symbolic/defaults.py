@@ -28,3 +28,7 @@ stopping rule ends after 1-2, and a test shows 3 gives the same run as 5 [-]."""
 SCHEDULER_TIMEOUT: Final[float] = 10.0
 """Seconds to reach a Dask scheduler (``--scheduler tcp://...``) and to see its first worker before
 giving up (``--timeout``) [s]."""
+
+DTHETA_MAX: Final[float] = 10.0
+"""Largest motor speed |theta'|_max the Newton-cap obligation (and the generated C's check of its
+premise) must cover [rad/s]."""

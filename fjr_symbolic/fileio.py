@@ -33,3 +33,9 @@ def atomic_write(path: str | Path, data: str | bytes, field: str = "<file>") -> 
         tmp.unlink(missing_ok=True)
         raise FJRInputError(str(target), field, f"cannot be written: {exc.strerror}") from None
     return target
+
+
+def cache_dir() -> Path:
+    """The workbench's disk cache: ``$FJR_CACHE_DIR`` or ``~/.cache/fjr-workbench`` (created by its users)."""
+    env = os.environ.get("FJR_CACHE_DIR")
+    return Path(env) if env else Path.home() / ".cache" / "fjr-workbench"

@@ -11,146 +11,62 @@ equation, and returns a :class:`VerificationReport`::
 
 Each obligation is checked exactly where the identity is exact (SymPy, with the physical
 parameters and gains as symbols), by a proof where an argument exists (certificates, case
-analysis, chains of passed obligations), and always numerically at seeded random points.
-Broken variants are injected through :class:`VerifyOptions` (a law builder, a model
-transform, or a replacement of one foundation function).
+analysis, closed-form bounds, chains of passed obligations), and always numerically at seeded
+random points; the method column says which (``exact``, ``proof``, ``local`` for one
+linearisation, ``sampled (N)``).  Which obligations a law requires, and which do not apply to
+it, is one table (:mod:`fjr_symbolic.verify.required`).  Broken variants are injected through
+:class:`VerifyOptions` (a law builder, a model transform, or a replacement of one foundation
+function).
 
-This package imports only robot, gains, model, energy, laws, functions and errors.
+The verdict (:mod:`fjr_symbolic.verify.verdict`) is the small record of one run -- robot and
+gains SHA-256, law, dt, precision, sensors, passed/failed obligations with their figures and
+fixes, findings -- cached by those keys, which ``fjr codegen``, ``fjr simulate --pil`` and
+``fjr report`` consult before they write anything.
+
+This package imports only robot, gains, model, energy, laws, linear, conditions, functions and errors.
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
-from typing import Any
-
-from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import GainSet, LawName, PBCGains, PBCLSEGains, paper_gains
-from fjr_symbolic.model import FJRModel, build_model
-from fjr_symbolic.robot import Robot, RobotDescription, UrdfRobotDescription
-from fjr_symbolic.verify.context import DEFAULT_SAMPLES, DTHETA_MAX, VERIFIED_LAWS, Context, VerifyOptions, load_gainset
-from fjr_symbolic.verify.discrete import DISCRETE_PROXY_NEWTON
-from fjr_symbolic.verify.law_checks import LAW_CHECKS, energy_rate_term_dissipative
-from fjr_symbolic.verify.model_checks import MODEL_CHECKS
-from fjr_symbolic.verify.precision import single_precision
-from fjr_symbolic.verify.proof_rest import PBC_V_CHECKS, REST_CHECKS
+from fjr_symbolic.gains import LawName
+from fjr_symbolic.verify.context import DEFAULT_SAMPLES, DTHETA_MAX, VERIFIED_LAWS, VerifyOptions
 from fjr_symbolic.verify.report import Method, ObligationResult, VerificationReport
-from fjr_symbolic.verify.sampled import sampled_data_stable
+from fjr_symbolic.verify.required import (
+    DISCRETE_CHECKS,
+    LAW_OBLIGATIONS,
+    LawObligations,
+    NotApplicable,
+    law_obligations,
+    not_applicable,
+)
+from fjr_symbolic.verify.run import assert_verified, verify
+from fjr_symbolic.verify.verdict import (
+    Verdict,
+    file_digest,
+    gains_digest,
+    robot_digest,
+    verdict,
+    verdict_from_report,
+)
 
-DISCRETE_CHECKS = DISCRETE_PROXY_NEWTON + (sampled_data_stable, single_precision)
-"""The obligations on the controller as the firmware runs it (``equation = "discrete"``)."""
-OBLIGATIONS = MODEL_CHECKS + LAW_CHECKS + REST_CHECKS + DISCRETE_CHECKS
+OBLIGATIONS = law_obligations(LawName.PBC_LSE).checks
 """Every obligation check for PBC-LSE (29), in the order of the argument."""
-PBC_OBLIGATIONS = (MODEL_CHECKS + tuple(c for c in LAW_CHECKS if c is not energy_rate_term_dissipative)
-                   + PBC_V_CHECKS + REST_CHECKS + DISCRETE_CHECKS)
-"""For PBC (28): every obligation that applies ((33) does not: PBC has no u), plus the chain of the
-Lyapunov function derived for PBC (``*_pbc``)."""
+PBC_OBLIGATIONS = law_obligations(LawName.PBC).checks
+"""The checks run for PBC (28): every obligation that applies (not the K_H chain of (29), listed as
+``n/a``), plus the chain of the Lyapunov function derived for PBC (``*_pbc``)."""
 
-__all__ = ["DEFAULT_SAMPLES", "DISCRETE_CHECKS", "DTHETA_MAX", "OBLIGATIONS", "PBC_OBLIGATIONS", "Method",
-           "ObligationResult", "VerificationReport", "VerifyOptions", "assert_verified", "obligation_names",
-           "obligations", "verify"]
+__all__ = ["DEFAULT_SAMPLES", "DISCRETE_CHECKS", "DTHETA_MAX", "LAW_OBLIGATIONS", "OBLIGATIONS", "PBC_OBLIGATIONS",
+           "VERIFIED_LAWS", "LawObligations", "Method", "NotApplicable", "ObligationResult", "Verdict",
+           "VerificationReport", "VerifyOptions", "assert_verified", "file_digest", "gains_digest", "law_obligations",
+           "not_applicable", "obligation_names", "obligations", "robot_digest", "verdict", "verdict_from_report",
+           "verify"]
 
 
 def obligations(law: LawName | str = LawName.PBC_LSE) -> tuple:
-    """The obligation checks run for ``law`` (PBC-LSE or PBC), in order."""
-    try:
-        name = LawName(law)
-    except ValueError:
-        name = None
-    if name not in VERIFIED_LAWS:
-        raise FJRInputError("<api>", "law_name", f"must be one of {[x.value for x in VERIFIED_LAWS]}, got {law!r}")
-    return PBC_OBLIGATIONS if name is LawName.PBC else OBLIGATIONS
+    """The obligation checks run for ``law`` (PBC-LSE or PBC), in order (the ``n/a`` rows are not among them)."""
+    return law_obligations(law).checks
 
 
 def obligation_names(law: LawName | str = LawName.PBC_LSE) -> tuple[str, ...]:
-    """Names of all obligations run for ``law``, in order."""
-    return tuple(f.obligation for f in obligations(law))
-
-
-def verify(robot_or_model: Robot | FJRModel, gains: GainSet | PBCLSEGains | PBCGains | None = None,
-           options: VerifyOptions | None = None, only: tuple[str, ...] | None = None,
-           **overrides: Any) -> VerificationReport:
-    """Check every proof obligation of section 5 for one robot and one set of PBC-LSE gains.
-
-    Parameters
-    ----------
-    robot_or_model : RobotDescription or FJRModel
-        A robot description (exact checks then use ``build_model(robot, symbolic=True)``),
-        or a model, e.g. from ``build_model_from_expressions`` (exact checks run on it as it is).
-    gains : GainSet, PBCLSEGains or PBCGains, optional
-        The gains (``GainSet.pbc_lse``, or ``.pbc`` with ``law_name=LawName.PBC``); default: the
-        paper's gains for n joints.
-    options : VerifyOptions, optional
-        Samples, seed, the law (``law_name``), the discrete-time settings (``dt``,
-        ``newton_max_iter``, ``dtheta_max``, ``scheme``) and the overrides for negative tests.
-    only : tuple of str, optional
-        Run only the obligations with these names (premises of a proof that were not run
-        count as not established).
-    **overrides
-        Shorthand for fields of :class:`VerifyOptions` (``samples=2000``, ``law=my_law``, ...).
-
-    Returns
-    -------
-    VerificationReport
-        ``.passed``, ``.failure_message()``, ``.table()``, ``.to_json()``.
-
-    Raises
-    ------
-    FJRInputError
-        For gains that do not match the robot, or bad options.
-    """
-    options = options or VerifyOptions()
-    if overrides:
-        try:
-            options = replace(options, **overrides)
-        except TypeError as exc:
-            raise FJRInputError("<api>", "options", str(exc)) from None
-    if isinstance(robot_or_model, UrdfRobotDescription):
-        # M(q) of a spatial chain (adam's CRBA) has hundreds of float-coefficient trig terms:
-        # SymPy's exact simplification does not finish in minutes for n >= 5, so the
-        # identities are checked numerically at the seeded samples (method "numeric").
-        options = replace(options, exact=False)
-    if isinstance(robot_or_model, (RobotDescription, UrdfRobotDescription)):
-        numeric, symbolic = build_model(robot_or_model), build_model(robot_or_model, symbolic=True)
-        name, source = robot_or_model.name, robot_or_model.source
-    elif isinstance(robot_or_model, FJRModel):
-        numeric = symbolic = robot_or_model
-        name, source = robot_or_model.name, "<api>"
-    else:
-        raise FJRInputError("<api>", "robot_or_model",
-                            f"must be a RobotDescription or FJRModel, got {type(robot_or_model).__name__}")
-    if options.model_variant is not None:
-        numeric, symbolic = options.model_variant(numeric), options.model_variant(symbolic)
-    gains = paper_gains(numeric.n) if gains is None else gains
-    ctx = Context(name=name, numeric=numeric, symbolic=symbolic,
-                  gains=load_gainset(gains, numeric.n, options.law_name), options=options)
-    names = obligation_names(options.law_name)
-    if only is not None:
-        unknown = sorted(set(only) - set(names))
-        if unknown:
-            raise FJRInputError("<api>", "only", f"unknown obligation {unknown[0]!r} "
-                                f"(known: {', '.join(names)})")
-    done: dict[str, ObligationResult] = {}
-    for check in obligations(options.law_name):
-        if only is None or check.obligation in only:
-            done[check.obligation] = check(ctx, done)
-    return VerificationReport(robot=name, obligations=tuple(done.values()), samples=options.samples,
-                              seed=options.seed, source=source)
-
-
-def assert_verified(robot_or_model: Robot | FJRModel,
-                    gains: GainSet | PBCLSEGains | PBCGains | None = None,
-                    options: VerifyOptions | None = None, **overrides: Any) -> VerificationReport:
-    """Raise ``AssertionError`` naming every failed obligation; return the report otherwise.
-
-    Takes the options of :func:`verify` (``law_name=``, ``dt=``, ``newton_max_iter=``, ...).
-    Assumptions that do not hold (A3 (44)) are findings and do not raise.
-
-    For a user's own test suite::
-
-        def test_my_robot_is_stable():
-            assert_verified(load_robot("my_arm.toml"), load_gains("my_gains.toml"))
-    """
-    report = verify(robot_or_model, gains, options, **overrides)
-    if not report.passed:
-        raise AssertionError(f"fjr verify failed for {report.robot}:\n{report.failure_message()}")
-    return report
+    """Names of every row of ``law``'s report, in order: the checks run and the rows that do not apply."""
+    return law_obligations(law).names

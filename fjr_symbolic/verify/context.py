@@ -13,12 +13,14 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields
+from typing import Protocol, cast
 
 import casadi as ca
 import numpy as np
 
 from fjr_symbolic import energy
-from fjr_symbolic.defaults import CONTROL_PERIOD
+from fjr_symbolic.conditions import LINK_COUNTS_PER_REV, Precision, PrecisionCriterion, Sensors
+from fjr_symbolic.defaults import CONTROL_PERIOD, DTHETA_MAX
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GainSet, LawName, PBCGains, PBCLSEGains, paper_gains
 from fjr_symbolic.laws import LawSignals, gain_symbols, sat
@@ -32,10 +34,8 @@ DEFAULT_SAMPLES = 10_000
 """Random points per numeric check (at least 10^4)."""
 RTOL = 1e-9
 """Relative tolerance of a numeric identity: ``|residual| <= RTOL (1 + scale)``."""
-DTHETA_MAX = 10.0
-"""Default largest motor speed |theta'|_max the Newton-cap obligation must cover [rad/s]."""
-LINK_COUNTS_PER_REV = 65536
-"""Link encoder resolution when the robot file has no ``[sensors]``: the paper's 65536 PPR (section 7)."""
+PRECISION_DURATION = 2.0
+"""Length of the reference step of ``single_precision`` (float32 against double in the closed loop) [s]."""
 VERIFIED_LAWS = (LawName.PBC_LSE, LawName.PBC)
 """The laws whose proof obligations ``verify`` runs."""
 
@@ -76,6 +76,13 @@ class VerifyOptions:
     """Largest motor speed ``|theta'|_max`` the Newton cap must cover [rad/s]."""
     qd: tuple[float, ...] | None = None
     """Set point of the step for A3 (44) [rad] (None: the paper's 0.6, 0.5, then -0.1 rad per joint)."""
+    precision: Precision = Precision.DOUBLE
+    """Floating-point type of the build the verdict is for: ``single_precision`` runs for ``single`` only."""
+    sensors: Sensors | None = None
+    """What the controller reads: ``None`` the robot file's ``[sensors]`` (exact state without them),
+    ``Sensors.EXACT`` the exact state; used by ``sampled_data_stable`` and ``single_precision``."""
+    precision_duration: float = PRECISION_DURATION
+    """Length of the reference step of ``single_precision`` [s]."""
 
     def __post_init__(self) -> None:
         if isinstance(self.samples, bool) or not isinstance(self.samples, int) or self.samples < 1:
@@ -92,7 +99,17 @@ class VerifyOptions:
         object.__setattr__(self, "law_name", law)
         if not isinstance(self.scheme, ProxyScheme):
             raise FJRInputError("<api>", "scheme", f"must be a ProxyScheme, got {self.scheme!r}")
-        for name in ("dt", "dtheta_max"):
+        try:
+            object.__setattr__(self, "precision", Precision(self.precision))
+        except ValueError:
+            raise FJRInputError("<api>", "precision", f"must be 'double' or 'single', got {self.precision!r}") from None
+        if self.sensors is not None:
+            try:
+                object.__setattr__(self, "sensors", Sensors(self.sensors))
+            except ValueError:
+                raise FJRInputError("<api>", "sensors",
+                                    f"must be 'exact' or 'encoders', got {self.sensors!r}") from None
+        for name in ("dt", "dtheta_max", "precision_duration"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
                 raise FJRInputError("<api>", name, f"must be a finite number > 0, got {v!r}")
@@ -175,11 +192,26 @@ class Context:
         return np.round(0.6 - 0.1 * np.arange(self.n), 10)
 
     @property
-    def link_resolution(self) -> np.ndarray:
-        """Link encoder count [rad] per joint (the robot's ``[sensors]``, else the paper's 65536 PPR)."""
+    def criterion(self) -> PrecisionCriterion:
+        """The precision criterion (:mod:`fjr_symbolic.conditions`): the robot's link encoders, else 65536 PPR."""
         sensors = self.numeric.sensors
-        counts = np.asarray(sensors.link_counts_per_rev, float) if sensors else np.full(self.n, LINK_COUNTS_PER_REV)
-        return 2 * np.pi / counts
+        counts = sensors.link_counts_per_rev if sensors else (LINK_COUNTS_PER_REV,) * self.n
+        return PrecisionCriterion(tuple(float(c) for c in counts), sensors is not None)
+
+    @property
+    def sensors(self) -> Sensors:
+        """The sensors the verdict is for (the option, else the robot's: encoders iff it has ``[sensors]``)."""
+        if self.options.sensors is not None:
+            if self.options.sensors is Sensors.ENCODERS and self.numeric.sensors is None:
+                raise FJRInputError("<api>", "sensors", "the robot has no [sensors] table: only 'exact' applies")
+            return self.options.sensors
+        return Sensors.EXACT if self.numeric.sensors is None else Sensors.ENCODERS
+
+    @property
+    def velocity_filter(self) -> float | None:
+        """The encoders' velocity filter T_f [s] for the linearised loop, ``None`` with the exact state."""
+        sensors = self.numeric.sensors
+        return None if self.sensors is Sensors.EXACT or sensors is None else float(sensors.velocity_filter)
 
     @property
     def newton(self) -> Callable:
@@ -290,21 +322,68 @@ def evaluate(exprs: Mapping[str, ca.SX], symbols: list, values: np.ndarray) -> d
     return {k: np.array(v) for k, v in zip(names, out)}
 
 
-def timed(name: str, equation: str, statement: str, required: bool = True) -> Callable:
-    """Decorator: run a check ``f(ctx, done) -> (method, max_residual, passed, detail)``, time it.
+@dataclass(frozen=True)
+class Outcome:
+    """What a check returns (a check may also return the tuple ``(method, residual, passed, detail
+    [, by_construction])``; a ``"sampled"`` tuple then counts ``ctx.options.samples`` points)."""
+
+    method: str
+    """A :class:`~fjr_symbolic.verify.report.Method` value."""
+    residual: float
+    """Largest residual or violation [units of the claim]."""
+    passed: bool
+    """Whether it holds."""
+    detail: str
+    """How it was checked and, on failure, why."""
+    samples: int = 0
+    """Points or ticks of a sampled check [-]."""
+    figure: str = ""
+    """The headline figure."""
+    fix: str = ""
+    """What to change when it fails."""
+    by_construction: bool = False
+    """See :attr:`~fjr_symbolic.verify.report.ObligationResult.by_construction`."""
+
+
+class Check(Protocol):
+    """An obligation check made by :func:`timed`: ``check(ctx, done) -> ObligationResult``, with its name."""
+
+    obligation: str
+    """The obligation's name."""
+    equation: str
+    """Its equation."""
+    statement: str
+    """What it claims."""
+    __name__: str
+
+    def __call__(self, ctx: Context, done: Mapping[str, ObligationResult]) -> ObligationResult: ...
+
+
+def timed(name: str, equation: str, statement: str, required: bool = True) -> Callable[[Callable], Check]:
+    """Decorator: run a check ``f(ctx, done) -> Outcome`` (or the tuple form), time it.
 
     ``required=False`` marks a reported assumption (see :attr:`ObligationResult.required`)."""
-    def wrap(f: Callable) -> Callable:
+    def wrap(f: Callable) -> Check:
         def run(ctx: Context, done: Mapping[str, ObligationResult]) -> ObligationResult:
             t0 = time.perf_counter()
             out = f(ctx, done)
-            method, res, ok, detail = out[:4]
-            return ObligationResult(name=name, equation=equation, statement=statement, method=Method(method),
-                                    max_residual=float(res), passed=bool(ok),
-                                    seconds=time.perf_counter() - t0, detail=detail, required=required,
-                                    by_construction=len(out) > 4 and bool(out[4]))
+            if not isinstance(out, Outcome):
+                method, res, ok, detail = out[:4]
+                method = "sampled" if method == "numeric" else method
+                out = Outcome(method, res, ok, detail, ctx.options.samples if method == "sampled" else 0,
+                              by_construction=len(out) > 4 and bool(out[4]))
+            method = Method(out.method)
+            na = method is Method.NOT_APPLICABLE
+            return ObligationResult(name=name, equation=equation, statement=statement, method=method,
+                                    max_residual=float(out.residual), passed=bool(out.passed) and not na,
+                                    seconds=time.perf_counter() - t0, detail=out.detail,
+                                    required=required and not na, by_construction=out.by_construction,
+                                    samples=out.samples if method is Method.SAMPLED else 0,
+                                    figure=out.figure, fix=out.fix)
         run.obligation = name  # type: ignore[attr-defined]
+        run.equation = equation  # type: ignore[attr-defined]
+        run.statement = statement  # type: ignore[attr-defined]
         run.__doc__ = f.__doc__
         run.__name__ = f.__name__
-        return run
+        return cast(Check, run)
     return wrap

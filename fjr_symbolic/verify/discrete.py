@@ -16,11 +16,19 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
+from fjr_symbolic.conditions import (
+    NewtonConstants,
+    explicit_proxy_fix,
+    explicit_proxy_limit,
+    guaranteed_speed,
+    needed_cap,
+    planar_lipschitz,
+)
 from fjr_symbolic.energy import static_residual
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.laws.common import ProxyScheme
 from fjr_symbolic.verify.cas import exact_zero, to_sympy
-from fjr_symbolic.verify.context import Context, entry_name, evaluate, timed
+from fjr_symbolic.verify.context import Context, Outcome, entry_name, evaluate, timed
 from fjr_symbolic.verify.model_checks import NEWTON_CHECK_CAP, _planar_form
 from fjr_symbolic.verify.report import ObligationResult
 
@@ -133,7 +141,7 @@ def proxy_discretisation(ctx: Context, done: Done):
     notes.append("factors 1 + dt lambda: unsaturated " + ", ".join(f"{x:.4g}" for x in fu) + "; saturated "
                  + ", ".join(f"{x:.4g}" for x in fs) + f"; contraction factor {worst:.4g} (must be < 1)")
     if scheme is ProxyScheme.EXPLICIT:
-        exact_dt = 2 * min(min(ctx.gains.S), min(kd / kp for kd, kp in zip(ctx.gains.Kd, ctx.gains.Kp)))
+        exact_dt = float(explicit_proxy_limit(ctx.gains.S, ctx.gains.Kd, ctx.gains.Kp).min())
         notes.append(f"largest safe dt = 2 min(S_i, Kd_i/Kp_i) = {exact_dt:.6g} s (bisection on the factors: "
                      f"{safe:.6g} s)")
         consistent = True
@@ -148,7 +156,12 @@ def proxy_discretisation(ctx: Context, done: Done):
         consistent, _ = exact_zero(ca.substitute(imp, s.dt, ca.SX(0)) - exp, positive=ctx.positive)
         notes.append("consistency: the implicit increment at dt = 0 is (25): " + ("exact" if consistent else "NO"))
     ok = ok_rates and consistent and worst < 1
-    return "proof", max(0.0, worst - 1), ok, "; ".join(notes)
+    fix = ""
+    if not ok:
+        fix = (explicit_proxy_fix(ctx.gains.S, ctx.gains.Kd, ctx.gains.Kp, dt) if scheme is ProxyScheme.EXPLICIT
+               else f"keep dt below {safe:.3g} s")
+    return Outcome("proof", max(0.0, worst - 1), ok, "; ".join(notes),
+                   figure=f"contraction factor {worst:.4g} at dt = {dt:g} s (must be < 1)", fix=fix)
 
 
 # ---------------------------------------------------------------------------------------------- Newton
@@ -176,7 +189,7 @@ def jg_lipschitz(ctx: Context) -> tuple[float, bool, str]:
     sampled = float(np.linalg.svd(mats, compute_uv=False)[:, 0].max())
     form_ok, c = _planar_form(ctx.symbolic) if ctx.options.exact else (None, None)
     if form_ok and c is not None:
-        L = float(sum(abs(ck) * (k + 1) * math.sqrt(float(np.sum(K[:k + 1] ** -2.0))) for k, ck in enumerate(c)))
+        L = planar_lipschitz(c, K)
         if sampled > L * (1 + 1e-9):
             return L, False, f"planar bound L_K = {L:.6g} is exceeded by a sample ({sampled:.6g}): not a certificate"
         return L, True, (f"L_K = sum_k |c_k| k |K^-1 a_k| = {L:.6g} 1/rad (planar chain, exact form; largest of "
@@ -197,36 +210,9 @@ def newton_bounds(ctx: Context) -> dict:
     ratio = float(m.jg_bound / K.min())
     L, cert, note = jg_lipschitz(ctx)
     a = 1 / (1 - ratio) if ratio < 1 else math.inf
+    certified = cert and m.jg_bound_method in ("vertex", "user")
     return {"c_K": float(K.min() - m.jg_bound), "a": a, "L": L, "c": a * L / 2, "kappa": a,
-            "certified": cert and m.jg_bound_method in ("vertex", "user"), "note": note}
-
-
-def guaranteed_speed(b: dict, tol: float, cap: int, dt: float, n: int) -> float:
-    """Largest |theta'|_max [rad/s] for which ``cap`` warm-started Newton steps reach ``tol``.
-
-    With the constants of :func:`newton_bounds` the Newton error obeys ``e_{k+1} <= c e_k^2``
-    (``x_{k+1} - x* = J_t(x_k)^{-1} int_0^1 (J_t(x_k) - J_t(x* + t (x_k - x*))) (x_k - x*) dt``).
-    Induction over ticks: the previous q_bar is within ``tol``, q_bar moves by at most
-    ``kappa sqrt(n) |theta'|_max dt``, so ``e_0 <= tol + kappa sqrt(n) |theta'|_max dt``; ``cap`` steps give
-    ``e_cap <= c^{2^cap - 1} e_0^{2^cap} <= tol``.  If the stopping rule (a step below tol)
-    ends earlier, ``e_{k-1} < tol / (1 - c e_0)`` and ``e_k <= c tol^2 / (1 - c e_0)^2 <= tol``
-    needs ``c e_0 <= 1 - sqrt(c tol)``.
-    """
-    c = b["c"]
-    if not math.isfinite(c) or c <= 0 or c * tol >= 1:
-        return 0.0 if c != 0 else math.inf
-    e0_cap = math.exp((math.log(tol) - (2 ** cap - 1) * math.log(c)) / 2 ** cap)
-    e0_stop = (1 - math.sqrt(c * tol)) / c
-    e0 = min(e0_cap, e0_stop)
-    return max(0.0, (e0 - tol) / (b["kappa"] * math.sqrt(n) * dt))
-
-
-def needed_cap(b: dict, tol: float, speed: float, dt: float, n: int) -> float:
-    """Smallest cap whose :func:`guaranteed_speed` covers ``speed`` (inf if none does)."""
-    for cap in range(1, 64):
-        if guaranteed_speed(b, tol, cap, dt, n) >= speed:
-            return cap
-    return math.inf
+            "certified": certified, "note": note, "constants": NewtonConstants(a=a, L=L, certified=certified)}
 
 
 @timed("newton_cap", "discrete",
@@ -248,9 +234,11 @@ def newton_cap(ctx: Context, done: Done):
              (f"min K - zeta_2 = {b['c_K']:.6g} Nm/rad, a = 1/(1 - zeta_2/min K) = {b['a']:.4g}, {b['note']}, "
               f"c = a L_K/2 = {b['c']:.4g}, ||J_qbar|| <= a")]
     if b["c_K"] <= 0:
-        return "proof", math.inf, False, "; ".join(notes + ["min K <= zeta_2 (A1 fails): no bound on J_t^{-1}"])
-    v_cap = guaranteed_speed(b, tol, cap, dt, n)
-    need = needed_cap(b, tol, speed, dt, n)
+        why = "min K <= zeta_2 (A1 fails): no bound on J_t^{-1}"
+        return Outcome("proof", math.inf, False, "; ".join([*notes, why]), figure="min K <= zeta_2 (A1 fails)",
+                       fix="stiffer springs (A1 (7))")
+    v_cap = guaranteed_speed(b["constants"], tol, cap, dt, n)
+    need = needed_cap(b["constants"], tol, speed, dt, n)
     notes.append(f"guaranteed |theta'|_max for cap {cap}: {v_cap:.6g} rad/s; cap needed for {speed:g} rad/s: "
                  + (f"{need}" if math.isfinite(need) else "none (the start is outside the convergence ball)"))
     cert_ok = v_cap >= speed
@@ -276,10 +264,14 @@ def newton_cap(ctx: Context, done: Done):
     sample_ok = worst <= tol
     notes.append(f"{th.shape[1]} sampled ticks at |theta'_i| = |theta'|_max: max ||q_bar - q_bar*|| after the "
                  f"cap {worst:.3g} rad (must be <= {tol:g})")
-    method = "proof" if b["certified"] else "numeric"
     if not b["certified"]:
         notes.append("bounds sampled: not a certificate")
-    return method, max(0.0, speed - v_cap), bool(cert_ok and sample_ok), "; ".join(notes)
+    ok = bool(cert_ok and sample_ok)
+    fix = "" if ok else (f"raise newton_max_iter to {need}" if math.isfinite(need) else
+                         "lower newton_tol or dt (the warm start is outside the convergence ball)")
+    return Outcome("proof" if b["certified"] else "sampled", max(0.0, speed - v_cap), ok, "; ".join(notes),
+                   samples=0 if b["certified"] else th.shape[1],
+                   figure=f"guaranteed |theta'|_max {v_cap:.4g} rad/s for cap {cap} (must be >= {speed:g})", fix=fix)
 
 
 DISCRETE_PROXY_NEWTON = (proxy_discretisation, newton_cap)

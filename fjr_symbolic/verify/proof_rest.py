@@ -27,7 +27,7 @@ from fjr_symbolic.energy import J_qbar, link_energy, lyapunov
 from fjr_symbolic.gains import LawName
 from fjr_symbolic.laws.common import ProxyScheme
 from fjr_symbolic.verify.cas import to_sympy
-from fjr_symbolic.verify.context import RTOL, Context, abstract_jqbar, entry_name, evaluate, timed
+from fjr_symbolic.verify.context import RTOL, Context, Outcome, abstract_jqbar, entry_name, evaluate, timed
 from fjr_symbolic.verify.identity import check_identity
 from fjr_symbolic.verify.law_checks import (
     _abs,
@@ -37,7 +37,8 @@ from fjr_symbolic.verify.law_checks import (
     nonincreasing,
     rate_identity,
 )
-from fjr_symbolic.verify.report import ObligationResult
+from fjr_symbolic.verify.model_checks import _param
+from fjr_symbolic.verify.report import Method, ObligationResult
 
 Done = Mapping[str, ObligationResult]
 
@@ -49,25 +50,34 @@ def chain(ctx: Context) -> tuple[str, str, str]:
     return "lyapunov_positive", "lyapunov_rate", "lyapunov_nonincreasing"
 
 
-def _inertia_floor(ctx: Context) -> tuple[float, str]:
-    """A constant m_M with M(q) >= m_M I for all q: lambda_min(L^T diag(I) L) if P1's certificate holds."""
+def inertia_floor(ctx: Context, done: Done | None = None) -> tuple[float, str, bool]:
+    """A constant m_M with M(q) >= m_M I for all q, its note, and whether it is a certificate.
+
+    lambda_min(L^T diag(I) L) for a planar chain, a certificate when P1's (``inertia_positive``,
+    method proof: M = Gram sum + L^T diag(I) L exactly) is among ``done``; otherwise the smallest
+    sampled eigenvalue of M (not a certificate)."""
     m = ctx.symbolic
     inertia = [float(v) for p, v in zip(m.param_names, m.param_values) if p.startswith("link_inertia")]
+    p1 = (done or {}).get("inertia_positive")
     if inertia:                     # a planar chain: the P1 certificate's constant
         n = len(inertia)
         L = np.tril(np.ones((n, n)))
         floor = float(np.linalg.eigvalsh(L.T @ np.diag(inertia) @ L).min())
-        return floor, f"m_M = lambda_min(L^T diag(I) L) = {floor:.4g} kg m^2 (P1 certificate)"
+        cert = p1 is not None and p1.passed and p1.method is Method.PROOF
+        return floor, (f"m_M = lambda_min(L^T diag(I) L) = {floor:.4g} kg m^2 ("
+                       + ("P1 certificate)" if cert else "P1's certificate not established)")), cert
     n_pts = min(ctx.options.samples, 4000)
     mn = ctx.numeric
     qs = ctx.rng(350).uniform(-np.pi, np.pi, (mn.n, n_pts))
     mats = evaluate({"M": mn.M}, [mn.q[i] for i in range(mn.n)], qs)["M"].T.reshape(n_pts, mn.n, mn.n)
     floor = float(np.linalg.eigvalsh(0.5 * (mats + np.transpose(mats, (0, 2, 1))))[:, 0].min())
-    return floor, f"m_M = sampled min lambda(M) = {floor:.4g} kg m^2 (not a certificate)"
+    return floor, f"m_M = sampled min lambda(M) = {floor:.4g} kg m^2 over {n_pts} q (not a certificate)", False
 
 
 def _positive(ctx: Context, done: Done, pbc_v: bool):
-    """V >= W at samples, W positive definite and radially unbounded (see the module docstring)."""
+    """V >= W term by term, W positive definite and radially unbounded (see the module docstring); V >= W
+    also sampled.  A proof when m_M is P1's certificate and c_U P4's; with a sampled m_M (a URDF arm, a model
+    from expressions) the method is ``sampled``."""
     premises = ("energy_nonnegative", "inertia_positive", "total_hessian_positive")
     ok_prem, why = _premises(done, premises)
     notes = [why] if why else ["premises (31), P1, P4 hold"]
@@ -77,7 +87,9 @@ def _positive(ctx: Context, done: Done, pbc_v: bool):
     K = np.array(ca.evalf(m.K)).ravel()
     J = np.array(ca.evalf(m.J)).ravel()
     c_U = float(K.min() - m.jg_bound)
-    m_M, note = _inertia_floor(ctx)
+    m_M, note, floor_cert = inertia_floor(ctx, done)
+    p4 = done.get("total_hessian_positive")
+    cu_cert = p4 is not None and p4.method is Method.PROOF
     ga = ctx.gain_values()
     H = link_energy(m, m.q, m.dq, m.theta, s.qbar)
     Hlow = 0.5 * m_M * ca.sumsqr(m.dq) + 0.5 * c_U * ca.sumsqr(m.q - s.qbar)
@@ -118,7 +130,10 @@ def _positive(ctx: Context, done: Done, pbc_v: bool):
               (f"{allv.shape[1]} points on (9) ({near.shape[1]} near q = q_bar): max relative violation of "
                f"V >= W and H >= H_low {viol:.3g} (tolerance {RTOL:g}); |V| at the equilibrium {v_eq:.3g} J")]
     ok = ok_prem and consts and viol <= RTOL and v_eq <= 1e-12
-    return "proof", viol, ok, "; ".join(notes)
+    if floor_cert and cu_cert:
+        return "proof", viol, ok, "; ".join(notes)
+    notes.append("m_M or c_U is not a certificate: V >= W rests on the samples")
+    return Outcome("sampled", viol, ok, "; ".join(notes), samples=allv.shape[1])
 
 
 @timed("lyapunov_positive", "(35)", "V of (35) is positive definite in the closed-loop error coordinates, "
@@ -176,30 +191,58 @@ def a3_assumption(ctx: Context, done: Done):
               + ", ".join(f"{x:.4g}" for x in at0) + " < gamma: " + str(bool(np.all(at0 < G)))
               + "; not a premise of any obligation: the LaSalle step closes through (48) and (49) without A3 "
               "(the paper uses it in (50))")
-    return "proof", max(0.0, -margin), margin > 0, detail
+    return Outcome("proof", max(0.0, -margin), margin > 0, detail,
+                   figure=f"margin min(gamma - lhs) = {margin:.4g} Nm (must be > 0)")
+
+
+def _strict_link_friction(ctx: Context, done: Done) -> tuple[bool | None, str]:
+    """Whether q'^T tau_fl(q') > 0 for every q' != 0 follows exactly: A2's certificate (friction_dissipative,
+    method proof: tau_fl,i = b_i v_i + F_i level(v_i) tanh(v_i / w), b, F >= 0, level >= 1) and b_i + F_i > 0
+    for every joint, since then v_i tau_fl,i = b_i v_i^2 + F_i level v_i tanh(v_i / w) > 0 for v_i != 0.
+    ``None`` when the certificate is not available (the strictness is then sampled)."""
+    fd = done.get("friction_dissipative")
+    if fd is None or not fd.passed or fd.method is not Method.PROOF:
+        return None, "A2's exact friction form not established"
+    b = np.asarray(_param(ctx.symbolic, "link_viscous")[1], dtype=float)
+    F = np.asarray(_param(ctx.symbolic, "link_coulomb")[1], dtype=float)
+    if b.size != ctx.n or F.size != ctx.n:
+        return None, "no link friction parameters"
+    strict = bool(np.all(b + F > 0))
+    return strict, ("link friction b v + F level(v) tanh(v/w) exactly (A2) with b + F = "
+                    + ", ".join(f"{x:.3g}" for x in b + F) + " Nm(s/rad) per joint: every v_i tau_fl,i > 0 for "
+                    f"v_i != 0, so q'^T tau_fl > 0 for q' != 0: {strict}")
 
 
 @timed("invariant_set_rest", "(45)", "on {V' = 0}: theta' = 0, e_p' = 0, q' = 0, hence p' = q_bar' = 0")
 def invariant_set_rest(ctx: Context, done: Done):
     """(45) from (42): each term of its right-hand side is <= 0 and vanishes only if theta' = 0 (Km > 0),
-    e_p' = 0 (Kd > 0), and H q'^T tau_fl = 0 (H = 0 gives q' = 0 by (31); q'^T tau_fl = 0 gives q' = 0 when
-    the link friction is strictly dissipative, sampled; for V_PBC the factor H is 1), and
-    then q_bar' = J_qbar theta' = 0 (13), p' = q_bar' + e_p' = 0."""
+    e_p' = 0 (Kd > 0), and H q'^T tau_fl = 0: H = 0 gives q' = 0 by (31), and q'^T tau_fl = 0 gives q' = 0
+    because every joint's link friction has b_i + F_i > 0 in A2's exact form (for V_PBC the factor H is 1);
+    then q_bar' = J_qbar theta' = 0 (13), p' = q_bar' + e_p' = 0.  Without A2's exact form the strictness
+    of the link friction is sampled (method ``sampled``)."""
     _, _, dec = chain(ctx)
     ok_prem, why = _premises(done, (dec, "friction_dissipative", "energy_nonnegative"))
     ga = ctx.gain_values()
     gains_ok = bool(ga["Km"].min() > 0 and ga["Kd"].min() > 0)
+    head = ((why + "; ") if why else f"premises {dec}, A2, (31) hold; ") + (
+        f"min Km {ga['Km'].min():.4g}, min Kd {ga['Kd'].min():.4g} > 0: {gains_ok}; ")
+    exact, note = _strict_link_friction(ctx, done)
+    if exact is not None:
+        detail = head + note + ("" if exact else "; without strictly dissipative link friction V' = 0 does not "
+                                "force q' = 0")
+        return Outcome("proof", 0.0 if exact else 1.0, ok_prem and gains_ok and exact, detail,
+                       fix="" if exact else "every joint needs link friction (link_viscous or link_coulomb > 0)")
     m = ctx.numeric
     rng = ctx.rng(45)
     v = np.hstack([rng.uniform(-3, 3, (m.n, ctx.options.samples)), rng.uniform(-1e-4, 1e-4, (m.n, 200))])
     p = evaluate({"p": ca.dot(m.dq, m.tau_fl)}, [m.dq[i] for i in range(m.n)], v)["p"].ravel()
     strict = bool(np.all(p > 0))
-    detail = ((why + "; ") if why else f"premises {dec}, A2, (31) hold; ") + (
-        f"min Km {ga['Km'].min():.4g}, min Kd {ga['Kd'].min():.4g} > 0: {gains_ok}; q'^T tau_fl(q') > 0 at "
-        f"{v.shape[1]} nonzero q' (200 within 1e-4 rad/s): {strict} (min {p.min():.3g} W)")
+    detail = head + (f"{note}: q'^T tau_fl(q') > 0 at {v.shape[1]} nonzero q' (200 within 1e-4 rad/s): {strict} "
+                     f"(min {p.min():.3g} W)")
     if not strict:
         detail += "; without strictly dissipative link friction V' = 0 does not force q' = 0"
-    return "proof", 0.0 if strict else float(max(0.0, -p.min())), ok_prem and gains_ok and strict, detail
+    return Outcome("sampled", 0.0 if strict else float(max(0.0, -p.min())), ok_prem and gains_ok and strict,
+                   detail, samples=v.shape[1])
 
 
 @timed("rest_balance", "(46)-(47)", "at rest on the invariant set q = q_bar and the motor equation with the law "
@@ -231,14 +274,19 @@ def rest_balance(ctx: Context, done: Done):
 
 @timed("sat_zero", "(48)", "J_qbar^T Gamma sat[...] = 0 implies sat[...] = 0, i.e. Kd S^-1 e_sigma + Kp e_p = 0")
 def sat_zero(ctx: Context, done: Done):
-    """(48): J_qbar = J_t^{-1} J_c is nonsingular (J_t > 0 by P4, J_c = diag(K) > 0 by (5)), Gamma > 0, and
-    sat (the clip, (26)) vanishes only at 0.  On the law itself: at rest on (9) with sat unsaturated, the
-    torque's Jacobian in q_d (which enters only through the sat argument) is J_qbar^T Kd S^-1; its
-    smallest singular value is sampled and must be > 0, so the sat term is recovered from the torque."""
+    """(48), exactly: J_qbar = J_t^{-1} J_c is nonsingular (J_t > 0 by P4's certificate, J_c = diag(K) with
+    K > 0 by (5)), Gamma > 0 is diagonal, so J_qbar^T Gamma y = 0 (the law at rest, (46)-(47)) gives y = 0;
+    and the code's sat is the clip (26), zero only at 0, so its argument Gamma^-1 (Kd S^-1 e_sigma + Kp e_p)
+    vanishes.  Cross-check on the law itself: at rest on (9), unsaturated, the torque's Jacobian in q_d
+    (which enters only through the sat argument) is J_qbar^T Kd S^-1; its smallest singular value over
+    sampled q_bar must be > 0."""
     ok_prem, why = _premises(done, ("rest_balance", "total_hessian_positive", "spring_hessian", "sat_sgn"))
     m = ctx.numeric
     n = m.n
     s = ctx.signals(m)
+    ga = ctx.gain_values()
+    K = np.array(ca.evalf(m.K)).ravel()
+    signs_ok = bool(K.min() > 0 and ga["Gamma"].min() > 0)
     tau = ctx.bind_gains(ctx.law_output(m, s).tau, s)
     zero = ca.SX.zeros(n)
     D = ca.jacobian(tau, s.qd)
@@ -246,15 +294,15 @@ def sat_zero(ctx: Context, done: Done):
     (D,) = _on_static_manifold(m, s.qbar, D)
     rng = ctx.rng(48)
     qb = rng.uniform(-np.pi, np.pi, (n, ctx.options.samples))
-    ga = ctx.gain_values()
     small = 0.5 * (ga["Gamma"] * ga["S"] / ga["Kd"])[:, None] * rng.uniform(-1, 1, qb.shape)  # |sat arg| <= 0.5
     syms = [*(s.qbar[i] for i in range(n)), *(s.qd[i] for i in range(n))]
     mats = evaluate({"D": D}, syms, np.vstack([qb, qb + small]))["D"].T.reshape(-1, n, n)
     smin = float(np.linalg.svd(mats, compute_uv=False)[:, -1].min()) if np.all(np.isfinite(mats)) else 0.0
-    K = np.array(ca.evalf(m.K)).ravel()
-    ok = ok_prem and smin > 1e-9 and K.min() > 0
+    ok = ok_prem and smin > 1e-9 and signs_ok
     return "proof", max(0.0, -smin), ok, (((why + "; ") if why else "premises (46)-(47), P4, (5), (26) hold; ")
-                                          + f"min sigma(d tau / d q_d) at rest, unsaturated, over {qb.shape[1]} "
+                                          + f"min K {K.min():.4g} Nm/rad, min Gamma {ga['Gamma'].min():.4g} Nm > 0: "
+                                          f"{signs_ok}; J_qbar^T Gamma nonsingular, sat = 0 only at 0; cross-check: "
+                                          f"min sigma(d tau / d q_d) at rest, unsaturated, over {qb.shape[1]} "
                                           f"q_bar on (9): {smin:.4g} Nm/rad (must be > 0)")
 
 

@@ -12,8 +12,10 @@ with the law's own e_p' (explicit (25) or the implicit scheme).
 Friction is linearised with its **viscous part only** (the slope of tau_f far outside the
 Coulomb transition, :func:`fjr_symbolic.linear.viscous_matrices`): the Coulomb term's slope
 F / w at rest is the smoothing of stiction, not a damper, and the margins below never count
-on it.  The result is a local, small-signal statement about the linear loop with ideal
-sensors; it says nothing about the Coulomb and Stribeck terms themselves.
+on it.  With the robot's encoders (the verdict's sensors) the law reads the differenced,
+low-pass-filtered velocities (unquantised); with the exact state, the state.  The result is a
+local, small-signal statement about the linear loop at one set point (method ``local``); it
+says nothing about large deviations or about the Coulomb and Stribeck terms themselves.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from fjr_symbolic.linear import (
     linearise,
     spectral_radius,
 )
-from fjr_symbolic.verify.context import Context, timed
+from fjr_symbolic.verify.context import Context, Outcome, timed
 from fjr_symbolic.verify.report import ObligationResult
 
 Done = Mapping[str, ObligationResult]
@@ -49,7 +51,8 @@ def verified_loop(ctx: Context) -> LinearLoop:
 def loop_at(ctx: Context, loop: LinearLoop, dt: float) -> Linearisation:
     """:func:`fjr_symbolic.linear.linearise` of the verified loop at ``ctx.qd`` and control period dt (one column)."""
     gains = gain_vector(LawName.PBC_LSE, ctx.gains, ctx.n)
-    return linearise(loop, ctx.qd[None], gains[None], None, dt, np.asarray(ctx.numeric.torque_limit, float))
+    return linearise(loop, ctx.qd[None], gains[None], None, dt, np.asarray(ctx.numeric.torque_limit, float),
+                     velocity_filter=ctx.velocity_filter)
 
 
 @timed("sampled_data_stable", "discrete",
@@ -81,8 +84,11 @@ def sampled_data_stable(ctx: Context, done: Done):
     unsat = bool(np.all(np.abs(tau) < limit))
     offset = float(np.max(np.abs(lin.x_eq[0, :n] - qd)))
     states = "q, theta, q', theta'" + (", e_p" if loop.law_state else "")
+    vf = ctx.velocity_filter
+    reads = "the exact state" if vf is None else f"the encoders' differenced velocities (filter T_f = {vf:g} s)"
     notes = [(f"q_d = {np.round(qd, 6).tolist()} rad, dt = {dt:g} s, scheme {ctx.options.scheme.value}, "
-              f"{lin.A.shape[1]} states ({states})"),
+              f"{lin.A.shape[1]} states ({states}{', sensor memory' if vf is not None else ''}), the law reads "
+              f"{reads}"),
              (f"equilibrium found (|q - q_d| = {offset:.3g} rad)" if found
               else "no equilibrium with a finite linearisation found by Newton from (51)"),
              "friction linearised viscous only (link " + ", ".join(f"{b:.3g}" for b in lin.viscous[0, :n]) +
@@ -94,4 +100,9 @@ def sampled_data_stable(ctx: Context, done: Done):
              f"continuous-time loop: largest real part of the eigenvalues {re:.4g} 1/s",
              f"|tau| at the equilibrium {np.abs(tau).max():.4g} Nm, below the torque limit: {unsat}"]
     ok = found and rho < 1 and unsat
-    return "proof", max(0.0, rho - 1), ok, "; ".join(notes)
+    fix = ""
+    if not ok:
+        fix = (f"lower dt below {dt_max:.3g} s or change the gains (more damping on the slow mode)" if found and unsat
+               and math.isfinite(dt_max) else "change the gains or the set point (no unsaturated equilibrium)")
+    return Outcome("local", max(0.0, rho - 1), ok, "; ".join(notes),
+                   figure=f"spectral radius {rho:.9f} at dt = {dt:g} s (must be < 1)", fix=fix)
