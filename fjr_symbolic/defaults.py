@@ -32,3 +32,8 @@ giving up (``--timeout``) [s]."""
 DTHETA_MAX: Final[float] = 10.0
 """Largest motor speed |theta'|_max the Newton-cap obligation (and the generated C's check of its
 premise) must cover [rad/s]."""
+
+
+def default_setpoint(n: int) -> tuple[float, ...]:
+    """The paper's set point q_d = (0.6, 0.5) rad, continued by steps of -0.1 rad for n > 2 joints [rad]."""
+    return tuple(round(0.6 - 0.1 * i, 10) for i in range(n))

@@ -1,4 +1,10 @@
-"""``fjr codegen``: write the C controller (header, wrapper, Makefile, README) for a robot."""
+"""``fjr codegen``: write the C controller (header, wrapper, Makefile, README) for a robot.
+
+Before anything is generated or written, the gains are put through ``fjr verify``'s verdict for
+this robot, law, ``--dt``, ``--precision`` and sensors (:mod:`fjr_symbolic.cli.gate`): refused
+with exit status 2 when it fails (``--allow-unverified`` writes, marked UNVERIFIED); the header
+carries the record either way.
+"""
 
 from __future__ import annotations
 
@@ -12,7 +18,9 @@ from pathlib import Path
 from fjr_symbolic.cli import options
 from fjr_symbolic.cli.commands import help_of
 from fjr_symbolic.cli.common import load_inputs, setpoint
+from fjr_symbolic.cli.gate import consult
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files
+from fjr_symbolic.conditions import sensors_of
 from fjr_symbolic.defaults import NEWTON_CAP
 from fjr_symbolic.gains import LawName
 from fjr_symbolic.target import Board, build_firmware, format_cost, measure_cost, require_tools
@@ -23,12 +31,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("codegen", help=help_of("codegen"),
                        description="Write DIR/fjr_controller.h, DIR/fjr_controller.c, a Makefile and a README: "
                                    "the robot's model baked in, the gains as run-time parameters with the "
-                                   "--gains values as defaults.")
+                                   "--gains values as defaults. The gains must pass fjr verify for this robot, law, "
+                                   "--dt, --precision and sensors (else exit status 2 and nothing is written, unless "
+                                   "--allow-unverified).")
     options.robot(p)
     options.gains(p)
     options.out_dir(p, "the controller's files", default=None, default_text="codegen/<robot name>")
-    p.add_argument("--precision", choices=("double", "single"), default="double",
-                   help="fjr_real type: double (default) or single (float math only, e.g. Cortex-M4F)")
+    options.precision(p)
     options.law(p, choices=(LawName.PBC_LSE, LawName.PBC))
     p.add_argument("--newton-cap", type=int, default=None, metavar="N",
                    help=f"FJR_NEWTON_CAP, the generation-time worst case of Newton (11) iterations per solve "
@@ -38,6 +47,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     options.qd(p)
     options.dt(p, what="default control period baked into the C (the firmware may pass another)")
     options.clamp_tolerance(p)
+    options.ideal(p)
+    options.allow_unverified(p)
     p.add_argument("--measure", action="store_true",
                    help="also build the controller for the emulated Cortex-M4F (MPS2-AN386) and Cortex-M3 "
                         "(MPS2-AN385) and print instructions per fjr_step, a cycle estimate, stack, flash and RAM "
@@ -58,9 +69,11 @@ def run(args: argparse.Namespace) -> int:
                           source="<command line>")
     if args.measure:
         require_tools("--measure")
+    _, stamp = consult("codegen", robot, gains, args.law, args.dt, args.precision, sensors_of(robot, args.ideal), qd,
+                       args.allow_unverified)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        generated = generate(robot, gains, opts)
+        generated = generate(robot, gains, opts, stamp=stamp)
     for w in caught:
         print(f"fjr codegen: warning: {w.message}", file=sys.stderr)
     out = args.out or f"codegen/{_slug(robot.name)}"

@@ -6,6 +6,7 @@ import argparse
 import math
 
 from fjr_symbolic.cli.options import CLI
+from fjr_symbolic.defaults import default_setpoint
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GainSet, load_gains, paper_gains
 from fjr_symbolic.robot import Robot, RobotDescription, load_robot
@@ -30,11 +31,6 @@ def parse_vector(text: str | None, n: int, option: str, default: tuple[float, ..
     if len(values) != n or not all(math.isfinite(v) for v in values):
         raise FJRInputError(CLI, option, f"must be {n} comma-separated finite numbers, got {text!r}")
     return values
-
-
-def default_setpoint(n: int) -> tuple[float, ...]:
-    """The paper's set point q_d = (0.6, 0.5) rad, continued by steps of -0.1 rad for n > 2."""
-    return tuple(round(0.6 - 0.1 * i, 10) for i in range(n))
 
 
 def setpoint(args: argparse.Namespace, n: int) -> tuple[float, ...]:

@@ -158,11 +158,27 @@ def ideal(p: Parser) -> None:
     p.add_argument("--ideal", action="store_true", help="exact state measurement (no encoder model)")
 
 
+def precision(p: Parser) -> None:
+    """``--precision double|single``: the floating-point type of the controller build."""
+    p.add_argument("--precision", choices=("double", "single"), default="double",
+                   help="floating-point type of the controller build (fjr_real): double (default) or single (float "
+                        "math only, e.g. Cortex-M4F); a single build must meet the precision criterion "
+                        "(fjr verify's single_precision)")
+
+
 def clamp_tolerance(p: Parser) -> None:
     """``--clamp-tolerance``: raise an unreachable newton_tol instead of refusing it."""
     p.add_argument("--clamp-tolerance", action="store_true",
                    help="raise a newton_tol below what the precision can reach to the reachable value (with a "
                         "warning) instead of refusing it")
+
+
+def allow_unverified(p: Parser) -> None:
+    """``--allow-unverified``: write even when ``fjr verify``'s verdict fails (marked UNVERIFIED)."""
+    p.add_argument("--allow-unverified", action="store_true",
+                   help="write even when fjr verify rejects the gains for this robot, dt, precision and sensors: "
+                        "the failed obligations go into an UNVERIFIED banner at the top of fjr_controller.h and of "
+                        "the generated README (default: refuse with exit status 2, nothing written)")
 
 
 def logs(p: Parser, required: bool = False) -> None:

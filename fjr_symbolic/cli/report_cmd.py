@@ -28,6 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     options.budget(p)
     options.qd(p)
     options.logs(p)
+    options.allow_unverified(p)
     p.set_defaults(func=run)
 
 
@@ -43,6 +44,7 @@ def run(args: argparse.Namespace) -> int:
         raise FJRInputError(CLI, "--validate", "needs at least one --log")
     report_backend()
     page, md = build_report(ReportInputs(robot=robot, gains=gains, study=study, qd=qd, out_dir=out,
-                                         logs=tuple(args.log), validation_logs=tuple(args.validate)))
+                                         logs=tuple(args.log), validation_logs=tuple(args.validate),
+                                         allow_unverified=args.allow_unverified))
     print(f"report written: {page.resolve()}\n               {md.resolve()}")
     return 0

@@ -8,10 +8,11 @@ import sys
 from fjr_symbolic.cli import options
 from fjr_symbolic.cli.commands import help_of
 from fjr_symbolic.cli.common import load_inputs, setpoint
+from fjr_symbolic.conditions import Precision, sensors_of
 from fjr_symbolic.fileio import atomic_write
 from fjr_symbolic.gains import LawName
 from fjr_symbolic.laws import ProxyScheme
-from fjr_symbolic.verify import DEFAULT_SAMPLES, DTHETA_MAX, VerifyOptions, verify
+from fjr_symbolic.verify import DEFAULT_SAMPLES, DTHETA_MAX, VerifyOptions, verdict, verify
 
 LAW_LABEL = {LawName.PBC_LSE: "PBC-LSE (29)", LawName.PBC: "PBC (28)"}
 
@@ -25,7 +26,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "by a proof where an argument exists, and numerically at seeded random points; and "
                     "the discrete-time controller the firmware runs (proxy update, Newton cap, sampled-data "
                     "loop, single precision) at --dt. Exit status 0 only if every required obligation "
-                    "passes; an assumption that does not hold (A3 (44)) is reported as a finding.")
+                    "passes; an assumption that does not hold (A3 (44), the actuator bound) is reported as a "
+                    "finding. The verdict is recorded (robot and gains SHA-256, law, dt, precision, sensors) for "
+                    "fjr codegen, simulate --pil and report, which refuse gains it rejects.")
     options.robot(p)
     options.gains(p)
     options.law(p, choices=(LawName.PBC_LSE, LawName.PBC),
@@ -39,6 +42,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"largest motor speed the Newton cap must cover [rad/s] (default {DTHETA_MAX:g})")
     options.scheme(p)
     options.qd(p)
+    options.precision(p)
+    options.ideal(p)
     options.json_file(p, "the report", stdout=True)
     p.add_argument("--samples", type=int, default=DEFAULT_SAMPLES, metavar="N", action=options.Checked,
                    check=options.at_least(1), help=f"random points per numeric check (default {DEFAULT_SAMPLES})")
@@ -50,15 +55,23 @@ def run(args: argparse.Namespace) -> int:
     """Run the obligations, print the table, write JSON; 0 if all required ones pass, 1 otherwise."""
     robot, gains = load_inputs(args)
     law = LawName(args.law)
+    qd = setpoint(args, robot.n)
+    sensors = sensors_of(robot, args.ideal)
     opts = VerifyOptions(samples=args.samples, seed=args.seed, law_name=law, scheme=ProxyScheme(args.scheme),
                          dt=args.dt, newton_max_iter=args.newton_max_iter, dtheta_max=args.dtheta_max,
-                         qd=setpoint(args, robot.n))
+                         qd=qd, precision=Precision(args.precision), sensors=sensors)
     report = verify(robot, gains, opts)
+    # the record every command that needs it reads (fjr codegen, simulate --pil, report): the same answer
+    record = verdict(robot, gains, law=law, dt=args.dt, precision=args.precision, sensors=sensors,
+                     scheme=args.scheme, qd=qd, samples=args.samples, seed=args.seed,
+                     newton_max_iter=args.newton_max_iter, dtheta_max=args.dtheta_max, report=report)
     # with --json -, stdout carries the JSON alone and the table goes to stderr
     table_out = sys.stderr if args.json == "-" else sys.stdout
     print(f"robot {robot.name} ({robot.source}), {LAW_LABEL[law]} gains from {gains.source}, dt {opts.dt:g} s, "
-          f"{opts.scheme.value} proxy", file=table_out)
+          f"{opts.scheme.value} proxy, {opts.precision.value} precision, sensors {sensors.value}", file=table_out)
     print(report.table(), file=table_out)
+    print(f"verdict: {record.result}; robot file SHA-256 {record.robot_sha256}, gains file SHA-256 "
+          f"{record.gains_sha256} (the record fjr codegen, simulate --pil and report consult)", file=table_out)
     if report.findings:
         print("\nassumptions not met (findings, not failures):", file=sys.stderr)
         print(report.findings_message(), file=sys.stderr)

@@ -22,15 +22,16 @@ template there plus one ``render.render(name, values)`` call.
 Building and running the C (host harness, the emulated board, PIL, the target cost) is
 the target branch, :mod:`fjr_symbolic.target`, which sits on top of this package.
 
-This package imports only the foundation (robot, gains, model, energy, laws, functions,
-errors, defaults), never ``verify`` or ``sim``.
+This package imports only the foundation (robot, gains, model, energy, laws, conditions, functions,
+errors, defaults), never ``verify`` or ``sim``: the verdict of ``fjr verify`` reaches the files as a
+:class:`VerdictStamp` (its record's lines), which the caller passes to :func:`generate`.
 """
 
 from fjr_symbolic.codegen.generator import FILES, GeneratedController, generate, write_files
 from fjr_symbolic.codegen.layout import ParamLayout, param_layout
-from fjr_symbolic.codegen.options import CodegenOptions, Precision
+from fjr_symbolic.codegen.options import CodegenOptions, Precision, VerdictStamp
 from fjr_symbolic.codegen.render import fill, render, template_text
 from fjr_symbolic.codegen.tolerance import check_newton_tol
 
-__all__ = ["FILES", "CodegenOptions", "GeneratedController", "ParamLayout", "Precision", "check_newton_tol", "fill",
-           "generate", "param_layout", "render", "template_text", "write_files"]
+__all__ = ["FILES", "CodegenOptions", "GeneratedController", "ParamLayout", "Precision", "VerdictStamp",
+           "check_newton_tol", "fill", "generate", "param_layout", "render", "template_text", "write_files"]

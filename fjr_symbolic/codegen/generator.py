@@ -17,17 +17,26 @@ import casadi as ca
 import numpy as np
 
 from fjr_symbolic.codegen.emit import generate_kernels
-from fjr_symbolic.codegen.layout import ParamLayout, Source, param_layout
-from fjr_symbolic.codegen.options import CodegenOptions
+from fjr_symbolic.codegen.layout import ParamLayout, Source, has_proxy, param_layout
+from fjr_symbolic.codegen.options import CodegenOptions, VerdictStamp
 from fjr_symbolic.codegen.render import render
-from fjr_symbolic.codegen.templates import LAW_TITLES, HeaderInfo, banner_values, cmake_lists, header
+from fjr_symbolic.codegen.templates import (
+    LAW_TITLES,
+    HeaderInfo,
+    banner_values,
+    cmake_lists,
+    header,
+    readme_banner,
+    record_lines,
+)
 from fjr_symbolic.codegen.tolerance import check_newton_tol
 from fjr_symbolic.codegen.wrapper_c import wrapper
+from fjr_symbolic.conditions import newton_drift, planar_newton_constants
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write
 from fjr_symbolic.gains import GainSet, PBCGains, PBCLSEGains
 from fjr_symbolic.model import FJRModel, build_model
-from fjr_symbolic.robot import Robot
+from fjr_symbolic.robot import Robot, RobotDescription
 from fjr_symbolic.version import __version__
 
 FILES = ("fjr_controller.h", "fjr_controller.c", "Makefile", "README.md", "CMakeLists.txt")
@@ -59,7 +68,8 @@ def _makefile(info: HeaderInfo) -> str:
 def _readme(info: HeaderInfo) -> str:
     short, _, eq = LAW_TITLES[info.law]
     return render("README.in.md", {**banner_values(info), "LAW": f"{short} {eq}",
-                                   "NEWTON_CAP": str(info.newton_cap), "PRECISION_NOTE": _PRECISION_NOTES[info.c_type]})
+                                   "NEWTON_CAP": str(info.newton_cap), "PRECISION_NOTE": _PRECISION_NOTES[info.c_type],
+                                   "BANNER_MD": readme_banner(info), "RECORD_MD": "\n".join(record_lines(info))})
 
 
 def _default_values(layout: ParamLayout, robot: Robot, g: PBCLSEGains | PBCGains,
@@ -82,7 +92,19 @@ def _default_values(layout: ParamLayout, robot: Robot, g: PBCLSEGains | PBCGains
     return out
 
 
-def build_info(robot: Robot, gains: GainSet, options: CodegenOptions) -> HeaderInfo:
+def newton_check(robot: Robot, options: CodegenOptions, layout_has_proxy: bool) -> tuple[float | None, float]:
+    """The Newton certificate's ``c`` and drift coefficient for the C's check, when they are closed forms
+    (a planar chain: :func:`fjr_symbolic.conditions.planar_newton_constants`); ``(None, 0)`` otherwise."""
+    if not (layout_has_proxy and isinstance(robot, RobotDescription)):
+        return None, 0.0
+    k = planar_newton_constants(robot.gravity_coefficients(), robot.vector("stiffness"), robot.gravity_hessian_bound())
+    if not k.certified:
+        return None, 0.0
+    return k.c, newton_drift(k, options.dtheta_max, 1.0, robot.n)
+
+
+def build_info(robot: Robot, gains: GainSet, options: CodegenOptions,
+               stamp: VerdictStamp | None = None) -> HeaderInfo:
     """The non-kernel content of the files: defaults, versions, names.
 
     Raises
@@ -103,15 +125,17 @@ def build_info(robot: Robot, gains: GainSet, options: CodegenOptions) -> HeaderI
     defaults = _default_values(param_layout(options.law), robot, g, options)
     defaults["newton_tol"] = (check_newton_tol(robot, float(g.newton_tol), options.precision, options.tolerance_policy,
                                                g.source),)
+    c, drift = newton_check(robot, options, has_proxy(param_layout(options.law)))
     return HeaderInfo(
         robot_name=robot.name.replace("*/", "* /").replace('"', "'"),
         robot_source=os.path.basename(robot.source) if robot.source != "<api>" else "<api>",
         n=n, law=options.law, c_type=options.precision.c_type, newton_cap=cap,
-        versions=f"fjr-workbench {__version__}, CasADi {ca.__version__}", defaults=defaults)
+        versions=f"fjr-workbench {__version__}, CasADi {ca.__version__}", defaults=defaults, stamp=stamp,
+        newton_c=c, newton_drift=drift, dtheta_max=float(options.dtheta_max))
 
 
 def generate(robot: Robot, gains: GainSet, options: CodegenOptions | None = None,
-             model: FJRModel | None = None) -> GeneratedController:
+             model: FJRModel | None = None, stamp: VerdictStamp | None = None) -> GeneratedController:
     """Generate the C controller for ``robot`` with ``gains`` as the run-time defaults.
 
     Parameters
@@ -125,13 +149,17 @@ def generate(robot: Robot, gains: GainSet, options: CodegenOptions | None = None
     model : FJRModel, optional
         The model to bake in; default ``build_model(robot)``.  (Tests pass a deliberately
         broken variant to show that the checks catch it.)
+    stamp : VerdictStamp, optional
+        ``fjr verify``'s verdict for these gains (``fjr codegen`` passes it): its record goes into the
+        first comment block of ``fjr_controller.h`` and the README, with an UNVERIFIED banner on top
+        when it failed.  Without one the files say that no record was given.
 
     Returns
     -------
     GeneratedController
     """
     options = options or CodegenOptions()
-    info = build_info(robot, gains, options)
+    info = build_info(robot, gains, options, stamp)
     kernels = generate_kernels(model if model is not None else build_model(robot), options)
     info = dataclasses.replace(info, n_angles=kernels.n_angles)
     files = {

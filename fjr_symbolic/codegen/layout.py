@@ -8,8 +8,11 @@ torque_limit``.  Everything that lists the fields reads this object:
 
 * ``fjr_controller.h``: the struct declaration and the documented gains (:func:`c_fields`,
   :func:`c_gain_docs`);
-* ``fjr_controller.c``: ``fjr_check_params`` (:func:`c_checks`) and ``fjr_default_params``
-  (:func:`c_defaults`);
+* ``fjr_controller.c``: ``fjr_check_params`` (:func:`c_checks`: each field's rule, and for a law
+  with the proxy gains the explicit proxy bound of :mod:`fjr_symbolic.conditions`) and
+  ``fjr_default_params`` (:func:`c_defaults`);
+* the header's list of what the C checks itself and what only ``fjr verify`` covers
+  (:func:`c_conditions`);
 * :mod:`fjr_symbolic.target.host`: ``param_fields`` and the ctypes ``Params`` structure;
 * :func:`fjr_symbolic.codegen.generator.build_info`: where each default comes from (``source``).
 
@@ -19,6 +22,7 @@ loops; the lines are one-statement patterns of one field each).
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from enum import Enum
@@ -178,10 +182,22 @@ def c_gain_docs(layout: ParamLayout) -> str:
     return "\n".join(f" *   {f.name:<13}{f.doc} [{f.unit}], > 0" for f in layout.gains)
 
 
+PROXY_GAINS = ("Kp", "Kd", "S")
+"""The per-joint gains of the proxy (25): a law with all three gets the explicit proxy bound checked in C."""
+
+
+def has_proxy(layout: ParamLayout) -> bool:
+    """Whether the law has the proxy gains (Kp, Kd, S per joint) and the run-time ``dt``."""
+    vec = {f.name for f in layout.gains if f.vector}
+    return set(PROXY_GAINS) <= vec and "dt" in layout.names
+
+
 def c_checks(layout: ParamLayout) -> dict[str, str]:
     """``fjr_check_params``: ``INT_CHECKS`` (the initial ``ok``), ``VECTOR_CHECKS`` (inside the
     joint loop, index ``i``) and ``SCALAR_CHECKS``.  ``acc`` sums ``x - x`` (0 iff finite),
-    ``mn`` keeps the smallest value that must be > 0, ``ok`` the other rules."""
+    ``mn`` keeps the smallest value that must be > 0, ``ok`` the other rules.  A law with the proxy
+    gains also gets ``dt < 2 S_i`` and ``dt Kp_i < 2 Kd_i`` per joint, i.e. the explicit proxy
+    bound ``dt < 2 min(S_i, Kd_i / Kp_i)`` (:func:`fjr_symbolic.conditions.explicit_proxy_limit`)."""
     vec, sca, ints = [], [], []
     for f in layout.fields:
         k = f.name
@@ -195,7 +211,35 @@ def c_checks(layout: ParamLayout) -> dict[str, str]:
             vec.append(f"        ok &= p->{k}[i] > 0;")
         else:  # scalar, POSITIVE (the only other combination ParamField allows)
             sca.append(f"    x = p->{k}; acc += x - x; mn = x < mn ? x : mn;")
+    if has_proxy(layout):
+        vec.append("        ok &= (p->dt < 2 * p->S[i]) & (p->dt * p->Kp[i] < 2 * p->Kd[i]);  /* proxy bound */")
     return {"INT_CHECKS": " & ".join(ints) or "1", "VECTOR_CHECKS": "\n".join(vec), "SCALAR_CHECKS": "\n".join(sca)}
+
+
+def c_conditions(layout: ParamLayout, newton_speed: float | None) -> str:
+    """Comment lines of the header: what ``fjr_check_params`` refuses itself, and what only ``fjr verify`` covers.
+
+    ``newton_speed``: the |theta'|_max [rad/s] whose Newton certificate premise the C checks (a closed form
+    of the arm), or ``None`` when the C does not check it."""
+    rules = ["every gain, dt and newton_tol finite and > 0; qd finite; torque_limit > 0 (INFINITY allowed);",
+             "newton_max_iter in 1..FJR_NEWTON_CAP;"]
+    if has_proxy(layout):
+        rules.append("the explicit proxy bound dt < 2 min(S_i, Kd_i/Kp_i): the update e_p += dt e_p' of (25) is a "
+                     "contraction;")
+    if newton_speed is not None:
+        rules.append("the Newton certificate's premise (fjr verify's newton_cap; a closed form of this chain): "
+                     "newton_tol, newton_max_iter and dt reach newton_tol every tick while |theta'| <= "
+                     f"{newton_speed:g} rad/s.")
+    only = ["the proof obligations (4)-(51)", "the sampled-data stability at dt", "the precision criterion (float)",
+            "the actuator bound on {V <= V(0)}", "A3 (44)"]
+    if newton_speed is None and has_proxy(layout):
+        only.insert(1, "the Newton certificate (no closed form for this arm)")
+    lines = [" * What fjr_check_params refuses with FJR_E_PARAM (the C checks it on every call):"]
+    for rule in rules:
+        lines += textwrap.wrap(rule, 104, initial_indent=" *   ", subsequent_indent=" *     ")
+    lines += textwrap.wrap("Only `fjr verify` covers (see the record above): " + ", ".join(only) + ".", 104,
+                           initial_indent=" * ", subsequent_indent=" *   ")
+    return "\n".join(lines)
 
 
 def c_defaults(layout: ParamLayout, values: Mapping[str, tuple[float, ...]], literal: Callable[[float], str]) -> str:

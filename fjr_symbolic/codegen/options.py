@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from enum import Enum
 from typing import Literal
 
-from fjr_symbolic.defaults import CONTROL_PERIOD, NEWTON_CAP
+from fjr_symbolic.conditions import Precision
+from fjr_symbolic.defaults import CONTROL_PERIOD, DTHETA_MAX, NEWTON_CAP
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.robot import MAX_JOINTS
 
@@ -25,19 +25,33 @@ MAX_NEWTON_CAP = 50
 """Largest generation-time Newton cap accepted (the gains file allows up to 50 iterations)."""
 
 
-class Precision(str, Enum):
-    """Floating-point type of the generated controller (``fjr_real``)."""
+__all__ = ["MAX_NEWTON_CAP", "CodegenLaw", "CodegenOptions", "Precision", "VerdictStamp"]
 
-    DOUBLE = "double"
-    """IEEE binary64 (``typedef double fjr_real``)."""
-    SINGLE = "single"
-    """IEEE binary32 (``typedef float fjr_real``): float math functions and literals only,
-    for FPUs without double support such as the Cortex-M4F."""
 
-    @property
-    def c_type(self) -> str:
-        """The C type name."""
-        return "double" if self is Precision.DOUBLE else "float"
+@dataclass(frozen=True)
+class VerdictStamp:
+    """What the generated files say about ``fjr verify``'s verdict (the caller has it; codegen only prints it).
+
+    Raises
+    ------
+    ValueError
+        For an empty record, a line that would end a C comment, or an unverified stamp without failures.
+    """
+
+    lines: tuple[str, ...]
+    """The verdict record, one line each (robot and gains SHA-256 in hex, law, dt, precision, result)."""
+    verified: bool
+    """Every required obligation holds."""
+    failures: tuple[str, ...] = ()
+    """One line per failed obligation (name, figure, fix): the UNVERIFIED banner."""
+
+    def __post_init__(self) -> None:
+        if not self.lines or not all(isinstance(x, str) for x in (*self.lines, *self.failures)):
+            raise ValueError("a verdict stamp needs its record lines (text)")
+        if any("*/" in x or "\n" in x for x in (*self.lines, *self.failures)):
+            raise ValueError("a verdict stamp's lines must be single lines without '*/'")
+        if not self.verified and not self.failures:
+            raise ValueError("an unverified stamp names its failed obligations")
 
 
 @dataclass(frozen=True)
@@ -62,6 +76,9 @@ class CodegenOptions:
     """Default control period baked into ``fjr_default_params`` [s] (the paper's 1 ms)."""
     qd: tuple[float, ...] | None = None
     """Default set point q_d baked into ``fjr_default_params`` [rad]; ``None`` = all zero."""
+    dtheta_max: float = DTHETA_MAX
+    """Largest motor speed the generated C's check of the Newton certificate's premise covers [rad/s]
+    (``fjr verify --dtheta-max``)."""
     tolerance_policy: str = "refuse"
     """What to do with a gains file's ``newton_tol`` below what ``precision`` can reach for
     the robot (:func:`fjr_symbolic.codegen.tolerance.reachable_newton_tol`): ``"refuse"``
@@ -84,9 +101,10 @@ class CodegenOptions:
         cap = self.newton_cap
         if cap is not None and (isinstance(cap, bool) or not isinstance(cap, int) or not 1 <= cap <= MAX_NEWTON_CAP):
             raise FJRInputError(src, "newton_cap", f"must be an integer in [1, {MAX_NEWTON_CAP}], got {cap!r}")
-        if isinstance(self.dt, bool) or not isinstance(self.dt, (int, float)) or not math.isfinite(self.dt) \
-                or self.dt <= 0:
-            raise FJRInputError(src, "dt", f"must be a finite number > 0 s, got {self.dt!r}")
+        for name in ("dt", "dtheta_max"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                raise FJRInputError(src, name, f"must be a finite number > 0, got {v!r}")
         if self.qd is not None:
             if not isinstance(self.qd, tuple) or not self.qd:
                 raise FJRInputError(src, "qd", "must be a non-empty tuple of numbers")

@@ -13,7 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from fjr_symbolic.codegen.layout import ParamLayout, c_fields, c_gain_docs, param_layout
+from fjr_symbolic.codegen.layout import ParamLayout, c_conditions, c_fields, c_gain_docs, param_layout
+from fjr_symbolic.codegen.options import VerdictStamp
 from fjr_symbolic.codegen.render import render
 
 LAW_TITLES = {"pbc_lse": ("PBC-LSE", "PBC-LSE, proxy-based sliding mode control with link-side energy feedback",
@@ -44,6 +45,15 @@ class HeaderInfo:
     """``fjr_params`` field -> default values (scalars as 1-tuples), every field of :attr:`layout`."""
     n_angles: int = 0
     """Number of trigonometric arguments (``FJR_NA``) [-]."""
+    stamp: VerdictStamp | None = None
+    """``fjr verify``'s verdict for these defaults (``None``: generated without one)."""
+    newton_c: float | None = None
+    """The Newton certificate's ``c`` [1/rad] when it is a closed form of the arm (the C then checks the
+    premise), else ``None``."""
+    newton_drift: float = 0.0
+    """``kappa sqrt(n) |theta'|_max`` of the certificate [rad/s]."""
+    dtheta_max: float = 0.0
+    """The |theta'|_max the C's Newton check covers [rad/s]."""
 
     @property
     def layout(self) -> ParamLayout:
@@ -72,6 +82,34 @@ def banner_values(info: HeaderInfo) -> dict[str, str]:
             "CTYPE": info.c_type}
 
 
+def record_lines(info: HeaderInfo) -> list[str]:
+    """The verdict record's lines (or the note that there is none)."""
+    if info.stamp is None:
+        return ["fjr verify record: none (generated through fjr_symbolic.codegen.generate without a verdict;",
+                "  `fjr codegen` consults `fjr verify` and prints its record here)"]
+    return list(info.stamp.lines)
+
+
+def banner_lines(info: HeaderInfo) -> list[str]:
+    """The UNVERIFIED banner (empty for verified gains or without a record)."""
+    if info.stamp is None or info.stamp.verified:
+        return []
+    return ["UNVERIFIED: fjr verify rejects these gains (generated with --allow-unverified); failed:",
+            *(f"  {x}" for x in info.stamp.failures)]
+
+
+def header_banner(info: HeaderInfo) -> str:
+    """The banner at the top of the header's first comment block (ends with the line break before the title)."""
+    lines = banner_lines(info)
+    return "\n * ".join(lines) + "\n *\n * " if lines else ""
+
+
+def readme_banner(info: HeaderInfo) -> str:
+    """The banner at the top of the generated README (Markdown quote, blank line after)."""
+    lines = banner_lines(info)
+    return "".join(f"> {'**' + x + '**' if i == 0 else x}\n" for i, x in enumerate(lines)) + ("\n" if lines else "")
+
+
 def header(info: HeaderInfo) -> str:
     """``fjr_controller.h``: the public API (a contract: firmware links against it)."""
     _, title, eq = LAW_TITLES[info.law]
@@ -79,7 +117,9 @@ def header(info: HeaderInfo) -> str:
     return render("fjr_controller.in.h", {
         **banner_values(info), "LAW_TITLE": title, "EQ": eq, "NEWTON_CAP": str(info.newton_cap),
         "LAW_UPPER": info.law.upper(), "NA": str(info.n_angles), "GAIN_DOCS": c_gain_docs(layout),
-        "PARAM_FIELDS": c_fields(layout)})
+        "PARAM_FIELDS": c_fields(layout), "BANNER": header_banner(info),
+        "RECORD": "\n".join(f" * {x}".rstrip() for x in record_lines(info)),
+        "CONDITIONS": c_conditions(layout, info.dtheta_max if info.newton_c is not None else None)})
 
 
 def cmake_lists(info: HeaderInfo) -> str:

@@ -11,25 +11,27 @@ takes ``A = n pi`` (the absolute angle of the last link for joint angles in [-pi
 safety factor :data:`SAFETY` of rounding errors; the tests show that the controller built
 with this value converges at random states of that range, and that 1e-12 in single
 precision never converges.
+
+The same floor is held against the one precision criterion (:mod:`fjr_symbolic.conditions`):
+a type whose rounding of q_bar alone (the floor) reaches N = 1 link-encoder count cannot
+resolve the link position to the arm's encoder, so that build is refused whatever the
+tolerance policy (``--precision double`` is the fix); e.g. float on a 2^24-count encoder.
 """
 
 from __future__ import annotations
 
 import math
-import sys
 import warnings
 from enum import Enum
 
-import numpy as np
-
-from fjr_symbolic.codegen.options import Precision
+from fjr_symbolic.conditions import Precision, precision_criterion
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.robot import Robot
 
 SAFETY = 4.0
 """Units of rounding (ulps of the largest angle) the Newton step may keep at the solution [-]."""
 
-EPSILON = {Precision.SINGLE: float(np.finfo(np.float32).eps), Precision.DOUBLE: sys.float_info.epsilon}
+EPSILON = {p: p.epsilon for p in Precision}
 """Machine epsilon of ``fjr_real`` per precision [-]."""
 
 
@@ -62,12 +64,19 @@ def check_newton_tol(robot: Robot, newton_tol: float, precision: Precision | str
     Raises
     ------
     FJRInputError
-        If ``newton_tol`` is below :func:`reachable_newton_tol` and ``policy`` is REFUSE.
+        If ``newton_tol`` is below :func:`reachable_newton_tol` and ``policy`` is REFUSE, or if that
+        floor itself reaches N link counts of the arm (the precision criterion; any policy).
     """
     floor = reachable_newton_tol(robot, precision)
+    precision = Precision(precision)
+    criterion = precision_criterion(robot)
+    counts = floor / float(criterion.resolution.min())
+    if counts >= criterion.n_counts:
+        raise FJRInputError(source, "precision", f"{precision.value} precision resolves q_bar only to {floor:.2g} rad, "
+                            f"{counts:.3g} link counts of this arm's finest link encoder (the precision criterion: "
+                            f"< {criterion.n_counts:g}); use --precision double")
     if newton_tol >= floor:
         return float(newton_tol)
-    precision = Precision(precision)
     text = (f"{newton_tol:g} rad is below what {precision.value} precision can reach for this robot "
             f"(about {SAFETY:g} ulps of angles up to {angle_range(robot):.3g} rad: {floor:.2g} rad); Newton would "
             f"run the full cap every tick and return FJR_E_NEWTON")

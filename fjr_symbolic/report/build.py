@@ -5,6 +5,12 @@ the prior and every later stage uses the identified robot); the robot and its as
 (verify), the paper's comparison (sim), the gain tuning (sim -> tune), the generated C
 (codegen, for the tuned gains).  Each stage prints its progress and its wall time, and the
 report ends with a table of the stage times.
+
+Before any stage runs, the given gains go through ``fjr verify``'s verdict (PBC-LSE, the
+control period of the comparison, double precision, the robot's sensors): a failed verdict is
+refused (:class:`~fjr_symbolic.errors.FJRInputError` naming each failed obligation, nothing
+written) unless ``allow_unverified``; the generated C of the last stage carries the verdict
+record of the tuned gains (and the UNVERIFIED banner when that one fails and it is allowed).
 """
 
 from __future__ import annotations
@@ -15,14 +21,18 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from fjr_symbolic.codegen import VerdictStamp
+from fjr_symbolic.conditions import Precision, sensors_of
+from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import GainSet
+from fjr_symbolic.gains import GainSet, LawName
 from fjr_symbolic.report.document import Report, Section, table, write_report
 from fjr_symbolic.report.identification import identification_section
 from fjr_symbolic.report.stages import codegen_section, compare_section, robot_section, verify_section
 from fjr_symbolic.report.tuning import tuning_section
 from fjr_symbolic.robot import Robot, RobotDescription
 from fjr_symbolic.tune import Study
+from fjr_symbolic.verify import Verdict, VerifyOptions, verdict, verify
 
 
 @dataclass(frozen=True)
@@ -43,6 +53,18 @@ class ReportInputs:
     """Experiment logs: if given, ``robot`` is the prior and the report runs on the identified robot."""
     validation_logs: tuple[str, ...] = ()
     """Validation logs of the identification."""
+    allow_unverified: bool = False
+    """Go on when ``fjr verify`` rejects the gains (the generated C is then marked UNVERIFIED)."""
+
+
+def _record(robot: Robot, gains: GainSet, qd: tuple[float, ...], precision: Precision,
+            allow: bool, what: str) -> tuple[Verdict, VerdictStamp]:
+    """The verdict of PBC-LSE ``gains`` (cached), refused when it fails and ``allow`` is False."""
+    v = verdict(robot, gains, law=LawName.PBC_LSE, dt=CONTROL_PERIOD, precision=precision,
+                sensors=sensors_of(robot), qd=qd)
+    if not v.passed and not allow:
+        raise FJRInputError(gains.source, what, v.refusal())
+    return v, VerdictStamp(*v.stamp_fields())
 
 
 def build_report(inputs: ReportInputs, log: Callable[[str], None] | None = None) -> tuple[Path, Path]:
@@ -69,12 +91,25 @@ def build_report(inputs: ReportInputs, log: Callable[[str], None] | None = None)
         say(f"[0] identify done in {seconds:.1f} s")
         sections.append(Section(section.title, section.blocks, seconds))
         timings.append(("identify", seconds))
+    # the gate: the given gains' verdict before any stage (the identified robot's, with logs)
+    options = VerifyOptions(qd=qd, sensors=sensors_of(robot))
+    checked = verify(robot, inputs.gains, options)
+    record = verdict(robot, inputs.gains, qd=qd, sensors=sensors_of(robot), report=checked)
+    if not record.passed and not inputs.allow_unverified:
+        raise FJRInputError(inputs.gains.source, "pbc_lse", record.refusal())
+
+    def codegen_stage() -> Section:
+        _, stamp = _record(robot, tuned["gains"], qd, Precision.DOUBLE, inputs.allow_unverified, "tuned pbc_lse")
+        single = verdict(robot, tuned["gains"], dt=CONTROL_PERIOD, precision=Precision.SINGLE,
+                         sensors=sensors_of(robot), qd=qd)
+        return codegen_section(robot, tuned["gains"], qd, stamp, VerdictStamp(*single.stamp_fields()))
+
     stages += [
         ("robot", lambda: robot_section(robot, qd)),
-        ("verify", lambda: verify_section(robot, inputs.gains)),
+        ("verify", lambda: verify_section(checked, record)),
         ("compare", lambda: compare_section(robot, inputs.gains, qd)),
         ("tune", tune_stage),
-        ("codegen", lambda: codegen_section(robot, tuned["gains"], qd)),
+        ("codegen", codegen_stage),
     ]
     for i, (name, stage) in enumerate(stages, start=1):
         say(f"[{i}/{len(stages)}] {name} ...")

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fjr_symbolic.codegen import CodegenOptions, Precision, generate, write_files
+from fjr_symbolic.codegen import CodegenOptions, Precision, VerdictStamp, generate, write_files
 from fjr_symbolic.energy import energy_functions
 from fjr_symbolic.gains import GainSet
 from fjr_symbolic.metrics import RunMetrics
@@ -39,7 +39,7 @@ from fjr_symbolic.target import (
     measure_cost,
     missing_tools,
 )
-from fjr_symbolic.verify import verify
+from fjr_symbolic.verify import Verdict, VerificationReport
 
 _INDEXES = (("amp", "Amp [rad]", "{:.4f}"), ("e_ss", "e_q [rad]", "{:.4f}"), ("t_s", "t_s [s]", "{:.3f}"),
             ("overshoot_pct", "mu [%]", "{:.3f}"))
@@ -106,22 +106,26 @@ def _urdf_robot_section(robot: UrdfRobotDescription, model: FJRModel, qd: tuple[
     return Section("The robot and its assumptions", tuple(blocks))
 
 
-def verify_section(robot: Robot, gains: GainSet) -> Section:
-    """The proof obligations of section 5 (``fjr verify``)."""
-    report = verify(robot, gains)
-    rows = [[o.name, o.equation, o.method.value, f"{o.max_residual:.3g}",
-             "pass" if o.passed else ("FAIL" if o.required else "not met"), f"{o.seconds:.2f}"]
+def verify_section(report: VerificationReport, record: Verdict) -> Section:
+    """The proof obligations of section 5 (``fjr verify``) and the verdict record the report's C carries."""
+    rows = [[o.name, o.equation, o.label, f"{o.max_residual:.3g}" if o.applies else "-",
+             ("pass" if o.passed else ("FAIL" if o.required else "not met")) if o.applies else "n/a",
+             f"{o.seconds:.2f}"]
             for o in report.obligations]
     verdict = ("All obligations pass." if report.passed else
                f"{len(report.failed)} obligation(s) FAILED:\n" + report.failure_message())
     if report.findings:
         verdict += "\nAssumptions not met (findings, not failures):\n" + report.findings_message()
+    if report.scope_note():
+        verdict += "\nScope: " + report.scope_note() + "."
     return Section("Verification of the stability proof (fjr verify)", (
-        Paragraph(f"Every identity and inequality the proof of PBC-LSE rests on ((4)-(51)), and the discrete-time "
-                  f"controller the firmware runs (equation 'discrete': proxy update, Newton cap, sampled-data loop "
-                  f"at the exact zero-order hold, single precision), for this robot and the PBC-LSE gains; numeric "
-                  f"checks use {report.samples} seeded points. {verdict}"),
-        table(["obligation", "equation", "method", "max residual", "result", "seconds"], rows)))
+        Paragraph(f"Every identity and inequality the proof of PBC-LSE rests on ((4)-(51)), the actuator bound on "
+                  f"{{V <= V(0)}}, and the discrete-time controller the firmware runs (equation 'discrete': proxy "
+                  f"update, Newton cap, sampled-data loop at the exact zero-order hold, single precision), for this "
+                  f"robot and the PBC-LSE gains; sampled checks use {report.samples} seeded points. {verdict}"),
+        table(["obligation", "equation", "method", "max residual", "result", "seconds"], rows),
+        Paragraph("The verdict record (fjr codegen, simulate --pil and this report consult it before they write):"),
+        Code("\n".join(record.record_lines()))))
 
 
 def _comparison_tables(metrics: dict[Case, dict]) -> list[Block]:
@@ -206,14 +210,17 @@ def ablation_blocks(robot: Robot, gains: GainSet, qd: tuple[float, ...]) -> list
         table(head, body, caption="Ablation")]
 
 
-def codegen_section(robot: Robot, gains: GainSet, qd: tuple[float, ...]) -> Section:
-    """The generated C: files, sizes, Cortex-M4F code size, ns and instructions per fjr_step."""
+def codegen_section(robot: Robot, gains: GainSet, qd: tuple[float, ...], stamp: VerdictStamp | None = None,
+                    single_stamp: VerdictStamp | None = None) -> Section:
+    """The generated C: files, sizes, Cortex-M4F code size, ns and instructions per fjr_step (the headers carry
+    the verdict records ``stamp`` (double) and ``single_stamp`` (the float build))."""
     blocks: list[Block] = []
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         double, single = work / "double", work / "single"
-        paths = write_files(generate(robot, gains, CodegenOptions(qd=qd)), double)
-        write_files(generate(robot, gains, CodegenOptions(qd=qd, precision=Precision.SINGLE)), single)
+        paths = write_files(generate(robot, gains, CodegenOptions(qd=qd), stamp=stamp), double)
+        write_files(generate(robot, gains, CodegenOptions(qd=qd, precision=Precision.SINGLE), stamp=single_stamp),
+                    single)
         blocks.append(table(["file", "bytes"], [[p.name, p.stat().st_size] for p in paths],
                             caption="fjr codegen output (double precision)"))
         header = (double / "fjr_controller.h").read_text()

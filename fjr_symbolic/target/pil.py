@@ -17,7 +17,10 @@ exact state with ``--ideal``), rounds it to ``fjr_real`` and sends it; the targe
 ``fjr_step`` and returns the (saturated) torque, held over [t_k, t_k + dt) while the host
 integrates the plant with the simulator's RK4 substeps and disturbance.  The comparison
 is with :class:`~fjr_symbolic.sim.Simulator` on the same scenario (double precision, its
-own Newton cap), so the difference measures the target's arithmetic and code, not the model.
+own Newton cap), so the difference measures the target's arithmetic and code, not the model;
+it is judged by the one precision criterion (:mod:`fjr_symbolic.conditions`): a match is a
+largest ``|q_PIL - q_host|`` below N = 1 link-encoder count on every joint, the criterion that
+``fjr verify``'s ``single_precision`` applies to its float32 replay of the same step.
 """
 
 from __future__ import annotations
@@ -30,7 +33,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from fjr_symbolic.codegen import CodegenOptions, Precision, check_newton_tol, generate, write_files
+from fjr_symbolic.codegen import CodegenOptions, Precision, VerdictStamp, check_newton_tol, generate, write_files
+from fjr_symbolic.conditions import PrecisionCriterion, precision_criterion
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.gains import GainSet, LawName
@@ -53,8 +57,9 @@ from fjr_symbolic.target.session import TargetSession
 PIL_LAWS = (LawName.PBC_LSE, LawName.PBC)
 """Laws the C generator (and so the PIL target) supports."""
 
-MATCH_TOLERANCE = 1e-3
-"""Largest ``|q_PIL - q_host|`` on any joint and tick for a PIL run to count as matching [rad]."""
+def match_tolerance(robot: Robot) -> np.ndarray:
+    """Largest ``|q_PIL - q_host|`` per joint for a PIL run to match: N link counts of the precision criterion [rad]."""
+    return precision_criterion(robot).tolerance
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,6 +78,8 @@ class PILResult:
     """``fjr_step``'s return code at each tick, shape (T,) [-]."""
     newton_iterations: np.ndarray
     """Newton iterations of each ``fjr_step`` on the target, shape (T,) [-]."""
+    criterion: PrecisionCriterion
+    """The precision criterion the match is judged by (the robot's link encoders, N counts)."""
 
     @property
     def max_q_difference(self) -> np.ndarray:
@@ -80,17 +87,27 @@ class PILResult:
         diff = np.abs(self.target.q - self.host.q)
         return np.where(np.isfinite(diff).all(axis=1), diff.max(axis=1, initial=0.0), np.nan)
 
-    def matches(self, tolerance: float = MATCH_TOLERANCE) -> bool:
-        """Whether every joint stayed within ``tolerance`` [rad] of the host simulation."""
-        d = self.max_q_difference
-        return bool(np.all(np.isfinite(d)) and np.all(d <= tolerance))
+    @property
+    def tolerance(self) -> np.ndarray:
+        """The largest admissible difference per joint: N link counts [rad]."""
+        return self.criterion.tolerance
+
+    @property
+    def counts(self) -> np.ndarray:
+        """:attr:`max_q_difference` in link-encoder counts per joint [-]."""
+        return self.criterion.in_counts(self.max_q_difference)
+
+    def matches(self) -> bool:
+        """Whether every joint stayed within N link counts of the host simulation (the precision criterion)."""
+        return self.criterion.accepts(self.max_q_difference)
 
     def to_dict(self) -> dict[str, object]:
         """JSON-ready summary of the comparison."""
         codes, counts = np.unique(self.codes, return_counts=True)
         return {"board": self.board.value, "precision": self.precision.value,
                 "max_abs_q_difference": [float(x) for x in self.max_q_difference],
-                "tolerance": MATCH_TOLERANCE, "matches": self.matches(),
+                "link_counts": [float(x) for x in self.counts], "criterion": self.criterion.statement(),
+                "tolerance": [float(x) for x in self.tolerance], "matches": self.matches(),
                 "return_codes": {int(c): int(k) for c, k in zip(codes, counts)},
                 "mean_newton_iterations": float(self.newton_iterations.mean())}
 
@@ -129,7 +146,8 @@ def check_tolerance(robot: Robot, gains: GainSet, law: LawName, precision: Preci
 def run_pil(robot: Robot, gains: GainSet, law: LawName | str, scenario: Scenario,
             board: Board | str = Board.CORTEX_M4, precision: Precision | str = Precision.SINGLE,
             target_gains: GainSet | None = None, work: str | Path | None = None,
-            tolerance_policy: str = "refuse", transport: Transport | str = Transport.SEMIHOSTING) -> PILResult:
+            tolerance_policy: str = "refuse", transport: Transport | str = Transport.SEMIHOSTING,
+            stamp: VerdictStamp | None = None) -> PILResult:
     """Run ``scenario`` with the generated controller on the emulated ``board`` and on the host.
 
     Parameters
@@ -149,6 +167,9 @@ def run_pil(robot: Robot, gains: GainSet, law: LawName | str, scenario: Scenario
         For a ``newton_tol`` below what ``precision`` reaches (as ``fjr codegen``).
     transport : Transport
         Semihosting console (default; one call per frame) or the board's UART (byte-wise).
+    stamp : VerdictStamp, optional
+        ``fjr verify``'s verdict, printed into the generated controller's header (``fjr simulate --pil``
+        consults it first).
 
     Raises
     ------
@@ -170,7 +191,7 @@ def run_pil(robot: Robot, gains: GainSet, law: LawName | str, scenario: Scenario
                                  source=scenario.source)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # check_newton_tol above has warned once
-            generated = generate(robot, compiled, options)
+            generated = generate(robot, compiled, options, stamp=stamp)
         write_files(generated, base / "controller")
         firmware = build_firmware(base / "controller", base / "firmware", board, transport)
         with TargetSession(firmware) as target:
@@ -180,7 +201,7 @@ def run_pil(robot: Robot, gains: GainSet, law: LawName | str, scenario: Scenario
     sat = np.abs(tau) >= robot.vector("torque_limit")[:, None]
     result = SimResult(law, scenario, np.arange(T) * scenario.dt, traj[:n], traj[n:2 * n], traj[2 * n:3 * n],
                        traj[3 * n:], tau, sat, np.asarray(scenario.qd, dtype=float), scenario.q0_array())
-    return PILResult(board, precision, result, host, codes, iters)
+    return PILResult(board, precision, result, host, codes, iters, precision_criterion(robot))
 
 
 def _closed_loop(robot: Robot, law: LawName, scenario: Scenario, target: TargetSession

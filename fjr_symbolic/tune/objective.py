@@ -25,6 +25,11 @@ residual amplitude is 0 -- does not look good).  The candidate's objective is th
   eigenvalue rate is an upper bound of the LMI-certified rate (a common Lyapunov function
   cannot decay faster than the slowest mode), cheap enough for every candidate; the LMI
   itself certifies the result (:func:`fjr_symbolic.tune.report.select_certified`).
+
+What the optimiser minimises (calling the problem) is that objective only for candidates that
+meet ``fjr verify``'s gain-dependent discrete obligations (:mod:`fjr_symbolic.tune.constraints`:
+the explicit proxy bound, the Newton certificate, the sampled-data stability at the study's dt);
+the others are not simulated and get ``INFEASIBLE`` plus their violations.
 """
 
 from __future__ import annotations
@@ -46,6 +51,7 @@ from fjr_symbolic.sim import (
     resolution_vector,
     spectral_decay_rate,
 )
+from fjr_symbolic.tune.constraints import search_values, violations
 from fjr_symbolic.tune.perturb import param_matrix
 from fjr_symbolic.tune.space import gains_from_vector, set_points
 from fjr_symbolic.tune.study import Study
@@ -90,7 +96,9 @@ class Evaluation:
 class TuneProblem:
     """The study's objective on a set of robots; picklable, so it runs in any Executor's worker.
 
-    Calling it with physical candidates ``X`` of shape (C, d) returns their objective (C,).
+    Calling it with physical candidates ``X`` of shape (C, d) returns what the search minimises (C,):
+    the objective of the candidates that meet the constraints, ``INFEASIBLE`` plus the violations of
+    the others (not simulated).
     """
 
     robot: Robot
@@ -107,7 +115,21 @@ class TuneProblem:
     """Largest number of runs in one simulator call (memory bound)."""
 
     def __call__(self, X: np.ndarray) -> np.ndarray:
-        return self.evaluate(X).objective
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        G = self.gain_vectors(X)
+        rates = self.decay_rates(G)
+        viol = violations(self, X, G, rates)
+        values = search_values(np.zeros(len(X)), viol)
+        feasible = values == 0
+        if feasible.any():
+            values[feasible] = score(self.study, self.simulate(G[feasible]), rates[feasible]).objective
+        return values
+
+    def constraint_violations(self, X: np.ndarray) -> dict[str, np.ndarray]:
+        """Per constraint of :mod:`fjr_symbolic.tune.constraints` the violation of each candidate, (C,)."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        G = self.gain_vectors(X)
+        return violations(self, X, G, self.decay_rates(G))
 
     def gain_vectors(self, X: np.ndarray) -> np.ndarray:
         """The simulator's gain vectors of the candidates, (C, G)."""

@@ -8,7 +8,8 @@
     objective.TuneProblem (tuning set) ──> optimise.optimise (DE, Executor, checkpoint)
                          │
                          v
-    report.select_certified (LMI over the tuning set) ──> tuned gains
+    report.select_certified (LMI over the tuning set, among the candidates that meet
+                             fjr verify's discrete obligations: tune.constraints) ──> tuned gains
                          │
                          v
     paper vs tuned on the tuning and the held-out set (objective, indexes, certificates, modes)
@@ -33,6 +34,7 @@ from fjr_symbolic.robot import Robot, UrdfRobotDescription
 from fjr_symbolic.sim import modes_table
 from fjr_symbolic.tune.certificate import CERTIFICATE_SCOPE
 from fjr_symbolic.tune.cluster import Engine, SchedulerSpec, chunk_count, external_engine, open_engine
+from fjr_symbolic.tune.constraints import binding_report, is_feasible
 from fjr_symbolic.tune.objective import Evaluation, TuneProblem
 from fjr_symbolic.tune.optimise import ExecutorLost, OptimResult, SearchSpace, optimise, population_size
 from fjr_symbolic.tune.perturb import RobotSets, robot_sets
@@ -161,7 +163,12 @@ def tune(robot: Robot, study: Study, start: LawGains, checkpoint: str | Path | N
         res, problem = _search(robot, study, start, sets, engine, checkpoint, resume, progress, chunks)
         cores = os.cpu_count() or 2
         local = dataclasses.replace(problem, threads=min(2, cores))
-        x_t, _, rep_t, rank = select_certified(local, res.X, res.F, res.x, res.fun)
+        ok = is_feasible(res.F)
+        if not ok.any():  # nothing the search saw meets fjr verify's discrete obligations: say why, write nothing
+            raise FJRInputError(study.source, "tune", binding_report(local, res.X, local.constraint_violations(res.X)))
+        best, best_f = (res.x, res.fun) if is_feasible(np.array([res.fun]))[0] else \
+            (res.X[ok][np.argmin(res.F[ok])], float(np.min(res.F[ok])))
+        x_t, _, rep_t, rank = select_certified(local, res.X[ok], res.F[ok], best, best_f)
         tuned = gains_from_vector(study, start, x_t)
         x_start = vector_from_gains(study, start)
         evals, linear, robust = {}, {}, {}
@@ -191,7 +198,7 @@ def _search(robot: Robot, study: Study, start: LawGains, sets: RobotSets, engine
         res = optimise(problem, space, study.optimiser, study.budget, study.seed,
                        x0=vector_from_gains(study, start), executor=engine.executor, workers=k,
                        checkpoint=checkpoint, resume=resume, progress=progress,
-                       run_id=f"{study.fingerprint()}:{robot.name}:{hash_robot(robot)}")
+                       run_id=f"{study.fingerprint()}:{robot.name}:{hash_robot(robot)}:verify-constraints")
     except ExecutorLost as exc:
         raise ExecutorLost(engine.label, exc.field, exc.reason) from None
     return res, problem
@@ -209,9 +216,13 @@ def outcome_summary(o: TuneOutcome) -> list[str]:
     """Headline lines of a tuning run: objective before/after on both sets, the certificate."""
     s = o.study
     ev = o.evaluations
+    broke = int(np.sum(~is_feasible(o.result.F)))
     lines = [f"## {s.law.value}: study {s.name!r}, budget {s.budget}, seed {s.seed}",
              f"evaluations {o.result.evaluations} ({o.result.replayed} replayed from the checkpoint), "
              f"wall time {o.seconds:.1f} s",
+             f"{broke} of {len(o.result.F)} candidates broke fjr verify's discrete obligations (explicit proxy bound, "
+             "Newton certificate, sampled-data stability at dt: constraints of the search, not simulated); the tuned "
+             "gains meet them",
              f"objective on the tuning set   ({len(o.sets.tuning)} robots x {len(s.scenarios)} scenarios): "
              f"start {float(ev['start/tuning'].objective[0]):.4g} -> tuned {float(ev['tuned/tuning'].objective[0]):.4g}"
              f"  ({100 * o.improvement('tuning'):.1f} % better)"]

@@ -182,6 +182,10 @@ class Verdict:
             lines.append("  not applicable: " + ", ".join(self.not_applicable))
         return lines
 
+    def stamp_fields(self) -> tuple[tuple[str, ...], bool, tuple[str, ...]]:
+        """``(record lines, verified, failed lines)``: the fields of :class:`fjr_symbolic.codegen.VerdictStamp`."""
+        return tuple(self.record_lines()), self.passed, tuple(f.line() for f in self.failed)
+
     def refusal(self) -> str:
         """One message naming each failed obligation, its figure and its fix (for a refused command)."""
         return (f"the gains are not verified for {self.robot} ({self.keys_line()}): "

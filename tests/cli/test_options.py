@@ -25,7 +25,9 @@ SHARED = {
     "--timeout": {"tune", "robustness"},
     "--qd": {"model", "verify", "simulate", "compare", "codegen", "report"},
     "--scheme": {"verify", "simulate", "compare"},
-    "--ideal": {"simulate", "compare"},
+    "--ideal": {"simulate", "compare", "codegen", "verify"},
+    "--precision": {"verify", "codegen"},
+    "--allow-unverified": {"simulate", "compare", "codegen", "report"},
     "--clamp-tolerance": {"simulate", "compare", "codegen"},
     "--validate": {"identify", "report"},
 }
