@@ -331,6 +331,12 @@ static int fjr_cg_law(const fjr_real** arg, fjr_real** res, int* iw, fjr_real* w
 #define FJR_SHIFT_SMALL 0.03125f
 #define FJR_SHIFT_MAX 0.25f
 #define FJR_TRIG_REFRESH 16
+/* The Newton certificate's premise (fjr_symbolic.conditions.guaranteed_speed): FJR_NEWTON_CHECK 1 when this
+ * arm's constants are closed forms; c = FJR_NEWTON_C [1/rad] bounds e_{k+1} <= c e_k^2, and q_bar moves by at
+ * most FJR_NEWTON_DRIFT * dt [rad] per tick at the largest motor speed 10 rad/s. */
+#define FJR_NEWTON_CHECK 1
+#define FJR_NEWTON_C 0.29962134254349027f
+#define FJR_NEWTON_DRIFT 22.806643112213134f
 
 /* 0 iff every entry is finite: x - x is 0 for finite x and NaN for inf or NaN (no libm). */
 static fjr_real fjr_nonfinite(const fjr_real x[FJR_NJ])
@@ -365,7 +371,8 @@ static void fjr_copy_a(fjr_real dst[FJR_NA], const fjr_real src[FJR_NA])
 }
 
 /* Gains, dt, newton_tol finite and > 0; qd finite; torque_limit > 0 (+inf allowed);
- * 1 <= newton_max_iter <= FJR_NEWTON_CAP.  acc (x - x summed) is 0 iff all are finite, mn is
+ * 1 <= newton_max_iter <= FJR_NEWTON_CAP; and the conditions the header lists (the explicit proxy
+ * bound, the Newton certificate's premise).  acc (x - x summed) is 0 iff all are finite, mn is
  * the smallest gain: no branch but the result. */
 static int fjr_check_params(const fjr_params *p)
 {
@@ -380,10 +387,21 @@ static int fjr_check_params(const fjr_params *p)
         x = p->rho[i]; acc += x - x; mn = x < mn ? x : mn;
         acc += p->qd[i] - p->qd[i];
         ok &= p->torque_limit[i] > 0;
+        ok &= (p->dt < 2 * p->S[i]) & (p->dt * p->Kp[i] < 2 * p->Kd[i]);  /* proxy bound */
     }
     x = p->KH; acc += x - x; mn = x < mn ? x : mn;
     x = p->dt; acc += x - x; mn = x < mn ? x : mn;
     x = p->newton_tol; acc += x - x; mn = x < mn ? x : mn;
+#if FJR_NEWTON_CHECK
+    {   /* with e0 = newton_tol + FJR_NEWTON_DRIFT dt: (c e0)^(2^newton_max_iter) <= c newton_tol (the cap reaches
+         * newton_tol) and c e0 <= 1 - sqrt(c newton_tol) (so does an earlier stop); multiplications only */
+        const fjr_real ct = FJR_NEWTON_C * p->newton_tol;
+        const fjr_real e = FJR_NEWTON_C * (p->newton_tol + FJR_NEWTON_DRIFT * p->dt);
+        fjr_real y = e;
+        for (i = 0; i < FJR_NEWTON_CAP && i < p->newton_max_iter; ++i) y = y * y;
+        ok &= (y <= ct) & (e < 1) & ((1 - e) * (1 - e) >= ct);
+    }
+#endif
     return ok && mn > 0 && acc == 0 ? FJR_OK : FJR_E_PARAM;
 }
 

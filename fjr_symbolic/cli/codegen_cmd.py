@@ -19,7 +19,7 @@ from fjr_symbolic.cli import options
 from fjr_symbolic.cli.commands import help_of
 from fjr_symbolic.cli.common import load_inputs, setpoint
 from fjr_symbolic.cli.gate import consult
-from fjr_symbolic.codegen import CodegenOptions, generate, write_files
+from fjr_symbolic.codegen import CodegenOptions, check_inputs, generate, write_files
 from fjr_symbolic.conditions import sensors_of
 from fjr_symbolic.defaults import NEWTON_CAP
 from fjr_symbolic.gains import LawName
@@ -69,6 +69,9 @@ def run(args: argparse.Namespace) -> int:
                           source="<command line>")
     if args.measure:
         require_tools("--measure")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # generate() below warns (a clamped tolerance) once, for real
+        check_inputs(robot, gains, opts)  # bad input is refused before fjr verify runs
     _, stamp = consult("codegen", robot, gains, args.law, args.dt, args.precision, sensors_of(robot, args.ideal), qd,
                        args.allow_unverified)
     with warnings.catch_warnings(record=True) as caught:

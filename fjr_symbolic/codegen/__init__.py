@@ -27,11 +27,12 @@ errors, defaults), never ``verify`` or ``sim``: the verdict of ``fjr verify`` re
 :class:`VerdictStamp` (its record's lines), which the caller passes to :func:`generate`.
 """
 
-from fjr_symbolic.codegen.generator import FILES, GeneratedController, generate, write_files
+from fjr_symbolic.codegen.generator import FILES, GeneratedController, check_inputs, generate, write_files
 from fjr_symbolic.codegen.layout import ParamLayout, param_layout
 from fjr_symbolic.codegen.options import CodegenOptions, Precision, VerdictStamp
 from fjr_symbolic.codegen.render import fill, render, template_text
 from fjr_symbolic.codegen.tolerance import check_newton_tol
 
 __all__ = ["FILES", "CodegenOptions", "GeneratedController", "ParamLayout", "Precision", "VerdictStamp",
-           "check_newton_tol", "fill", "generate", "param_layout", "render", "template_text", "write_files"]
+           "check_inputs", "check_newton_tol", "fill", "generate", "param_layout", "render", "template_text",
+           "write_files"]

@@ -134,6 +134,18 @@ def build_info(robot: Robot, gains: GainSet, options: CodegenOptions,
         newton_c=c, newton_drift=drift, dtheta_max=float(options.dtheta_max))
 
 
+def check_inputs(robot: Robot, gains: GainSet, options: CodegenOptions) -> None:
+    """Refuse what :func:`generate` would refuse about the inputs (joints, the law's table, the Newton cap, the
+    tolerance the precision reaches), cheaply: callers check before they consult ``fjr verify``.
+
+    Raises
+    ------
+    FJRInputError
+        As :func:`build_info`.
+    """
+    build_info(robot, gains, options)
+
+
 def generate(robot: Robot, gains: GainSet, options: CodegenOptions | None = None,
              model: FJRModel | None = None, stamp: VerdictStamp | None = None) -> GeneratedController:
     """Generate the C controller for ``robot`` with ``gains`` as the run-time defaults.

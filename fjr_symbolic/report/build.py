@@ -32,7 +32,7 @@ from fjr_symbolic.report.stages import codegen_section, compare_section, robot_s
 from fjr_symbolic.report.tuning import tuning_section
 from fjr_symbolic.robot import Robot, RobotDescription
 from fjr_symbolic.tune import Study
-from fjr_symbolic.verify import Verdict, VerifyOptions, verdict, verify
+from fjr_symbolic.verify import Verdict, VerifyOptions, verdict, verdict_and_report, verify
 
 
 @dataclass(frozen=True)
@@ -92,11 +92,11 @@ def build_report(inputs: ReportInputs, log: Callable[[str], None] | None = None)
         sections.append(Section(section.title, section.blocks, seconds))
         timings.append(("identify", seconds))
     # the gate: the given gains' verdict before any stage (the identified robot's, with logs)
-    options = VerifyOptions(qd=qd, sensors=sensors_of(robot))
-    checked = verify(robot, inputs.gains, options)
-    record = verdict(robot, inputs.gains, qd=qd, sensors=sensors_of(robot), report=checked)
+    record, checked = verdict_and_report(robot, inputs.gains, qd=qd, sensors=sensors_of(robot))
     if not record.passed and not inputs.allow_unverified:
         raise FJRInputError(inputs.gains.source, "pbc_lse", record.refusal())
+    if checked is None:  # the record came from the cache: the table needs the full report
+        checked = verify(robot, inputs.gains, VerifyOptions(qd=qd, sensors=sensors_of(robot)))
 
     def codegen_stage() -> Section:
         _, stamp = _record(robot, tuned["gains"], qd, Precision.DOUBLE, inputs.allow_unverified, "tuned pbc_lse")

@@ -46,6 +46,7 @@ from fjr_symbolic.verify.verdict import (
     gains_digest,
     robot_digest,
     verdict,
+    verdict_and_report,
     verdict_from_report,
 )
 
@@ -58,8 +59,8 @@ PBC_OBLIGATIONS = law_obligations(LawName.PBC).checks
 __all__ = ["DEFAULT_SAMPLES", "DISCRETE_CHECKS", "DTHETA_MAX", "LAW_OBLIGATIONS", "OBLIGATIONS", "PBC_OBLIGATIONS",
            "VERIFIED_LAWS", "LawObligations", "Method", "NotApplicable", "ObligationResult", "Verdict",
            "VerificationReport", "VerifyOptions", "assert_verified", "file_digest", "gains_digest", "law_obligations",
-           "not_applicable", "obligation_names", "obligations", "robot_digest", "verdict", "verdict_from_report",
-           "verify"]
+           "not_applicable", "obligation_names", "obligations", "robot_digest", "verdict", "verdict_and_report",
+           "verdict_from_report", "verify"]
 
 
 def obligations(law: LawName | str = LawName.PBC_LSE) -> tuple:

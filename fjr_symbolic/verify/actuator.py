@@ -68,7 +68,8 @@ def closed_form_bound(ctx: Context, done: Done, V0: float) -> tuple[np.ndarray, 
     a = 1 / (1 - zeta / K.min()) if zeta < K.min() else math.inf
     pbc = ctx.law_name is LawName.PBC
     H_max = V0 if pbc else math.sqrt(2 * V0 / float(ga["KH"][0]))
-    dth = np.sqrt(2 * V0 / J)
+    with np.errstate(invalid="ignore"):
+        dth = np.sqrt(2 * V0 / J)
     dq2 = 2 * H_max / m_M if m_M > 0 else math.inf
     defl = math.sqrt(2 * H_max / c_U) if c_U > 0 else math.inf
     terms = {"g(q_bar)": G, "J_qbar^T Gamma y": np.full(n, a * float(np.linalg.norm(ga["Gamma"]))),
@@ -161,7 +162,7 @@ def actuator_bound(ctx: Context, done: Done):
     c_U = float(K.min() - m.jg_bound)
     scales = {"dq_rel": np.full(m.n, math.sqrt(2 * H_max / c_U) if c_U > 0 else 1.0),
               "dq": np.full(m.n, math.sqrt(2 * H_max / m_M) if m_M > 0 else 1.0),
-              "es": V0 / ga["Gamma"], "dtheta": np.sqrt(2 * V0 / J), "ep": np.sqrt(2 * V0 / ga["Kp"])}
+              "es": V0 / ga["Gamma"], "dtheta": np.sqrt(2 * V0 / np.abs(J)), "ep": np.sqrt(2 * V0 / ga["Kp"])}
     peak, state, kept = sampled_search(ctx, V0, scales)
     smargin = float(np.min(lim - peak))
     ok = kept > 0 and smargin >= 0

@@ -49,7 +49,8 @@ class Digest:
     sha256: str
     """64 hex digits."""
     what: str
-    """``"file <path>"`` or ``"canonical text (not a file)"``."""
+    """``"file <base name>"`` or ``"canonical ... (not a file)"`` (no directories: generated files stay
+    the same wherever the inputs live)."""
 
 
 def file_digest(path: str | Path) -> str:
@@ -66,7 +67,7 @@ def gains_digest(gains: GainSet) -> Digest:
     src = Path(gains.source)
     try:
         if src.is_file() and load_gains(src) == gains:
-            return Digest(file_digest(src), f"file {src}")
+            return Digest(file_digest(src), f"file {src.name}")
     except (FJRInputError, OSError):
         pass
     return Digest(_text_digest(gains.to_toml()), "canonical gains TOML (not a file)")
@@ -79,7 +80,7 @@ def robot_digest(robot: Robot) -> Digest:
     try:
         if src.is_file() and load_robot(src) == robot:
             extra = f", URDF {robot.digest}" if isinstance(robot, UrdfRobotDescription) else ""
-            return Digest(file_digest(src), f"file {src}{extra}")
+            return Digest(file_digest(src), f"file {src.name}{extra}")
     except (FJRInputError, OSError):
         pass
     return Digest(_text_digest(repr(robot)), "canonical robot description (not a file)")
@@ -272,6 +273,18 @@ def verdict(robot: Robot, gains: GainSet, law: LawName | str = LawName.PBC_LSE, 
     FJRInputError
         For gains that do not fit the robot, or bad options (as :func:`~fjr_symbolic.verify.verify`).
     """
+    return verdict_and_report(robot, gains, law, dt, precision, sensors, scheme, qd, samples, seed, newton_max_iter,
+                              dtheta_max, cache, report)[0]
+
+
+def verdict_and_report(robot: Robot, gains: GainSet, law: LawName | str = LawName.PBC_LSE,
+                       dt: float = CONTROL_PERIOD,
+            precision: Precision | str = Precision.DOUBLE, sensors: Sensors | str | None = None,
+            scheme: ProxyScheme | str = ProxyScheme.EXPLICIT, qd: tuple[float, ...] | None = None,
+            samples: int = DEFAULT_SAMPLES, seed: int = 0, newton_max_iter: int | None = None,
+            dtheta_max: float = DTHETA_MAX, cache: bool = True,
+            report: VerificationReport | None = None) -> tuple[Verdict, VerificationReport | None]:
+    """:func:`verdict`, and the full report when one was computed (``None`` when the record came from the cache)."""
     options = VerifyOptions(samples=samples, seed=seed, law_name=LawName(law), dt=dt, precision=Precision(precision),
                             sensors=None if sensors is None else Sensors(sensors), scheme=ProxyScheme(scheme),
                             newton_max_iter=newton_max_iter, dtheta_max=dtheta_max, qd=qd)
@@ -282,7 +295,7 @@ def verdict(robot: Robot, gains: GainSet, law: LawName | str = LawName.PBC_LSE, 
     path = cache_dir() / VERDICT_DIR / f"{_key(robot, gains, options, qd, resolved)}.json"
     if cache and report is None and path.is_file():
         try:
-            return Verdict.from_dict(json.loads(path.read_text(encoding="utf-8")))
+            return Verdict.from_dict(json.loads(path.read_text(encoding="utf-8"))), None
         except (OSError, KeyError, ValueError, TypeError):
             pass                                           # a damaged record is recomputed
     rep = report if report is not None else verify(robot, gains, options)
@@ -293,4 +306,4 @@ def verdict(robot: Robot, gains: GainSet, law: LawName | str = LawName.PBC_LSE, 
             atomic_write(path, json.dumps(out.to_dict(), indent=1) + "\n", "<verdict cache>")
         except (OSError, FJRInputError):
             pass                                           # an unwritable cache only costs time
-    return out
+    return out, rep

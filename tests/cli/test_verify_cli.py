@@ -28,7 +28,8 @@ def test_cli_table_and_json(tmp_path: Path, capsys: pytest.CaptureFixture) -> No
         assert f"\n{name} " in text
     assert "nankai-2dof: PASSED" in text
     doc = json.loads(out.read_text())
-    assert list(doc) == ["robot", "obligations", "passed", "findings", "by_construction"] and doc["passed"] is True
+    assert list(doc)[:5] == ["robot", "obligations", "passed", "findings", "by_construction"] and doc["passed"] is True
+    assert doc["not_applicable"] == ["single_precision"] and doc["unlimited_actuator_only"] is True
     assert [r["name"] for r in doc["obligations"]] == list(obligation_names())
     eq34 = next(r for r in doc["obligations"] if r["equation"] == "(34)")
     assert eq34["method"] == "exact" and eq34["passed"] is True and eq34["max_residual"] == 0.0
@@ -57,7 +58,8 @@ def test_cli_exit_status_1_on_failure(monkeypatch: pytest.MonkeyPatch, tmp_path:
     assert doc["passed"] is False
     assert {r["name"] for r in doc["obligations"] if not r["passed"]} == {
         "proxy_solves_implicit", "lyapunov_rate", "lyapunov_nonincreasing", "proxy_discretisation", "proxy_rest",
-        "bounded_signals", "invariant_set_rest", "lasalle_equilibrium", "a3_assumption"}
+        "bounded_signals", "invariant_set_rest", "lasalle_equilibrium", "a3_assumption", "actuator_bound",
+        "single_precision"}        # the last three: two findings and the n/a row of a double build
 
 
 @pytest.mark.parametrize("argv, field", [
@@ -103,17 +105,29 @@ def test_cli_discrete_options_and_exit_status(tmp_path: Path, capsys: pytest.Cap
     assert main(["verify", "--robot", robot, "--gains", gains, "--dt", "0.001", "--samples", "300",
                  "--json", str(out)]) == 0
     doc = json.loads(out.read_text())
-    assert doc["passed"] is True and doc["findings"] == ["a3_assumption"]
+    assert doc["passed"] is True and doc["findings"] == ["a3_assumption", "actuator_bound"]
     err = capsys.readouterr().err
     assert "assumptions not met" in err and "A3 (44)" in err
     assert main(["verify", "--newton-max-iter", "1", "--dtheta-max", "1000", "--samples", "300",
                  "--json", str(out)]) == 1
     assert [r["name"] for r in json.loads(out.read_text())["obligations"] if not r["passed"]] == [
-        "a3_assumption", "newton_cap"]
+        "a3_assumption", "actuator_bound", "newton_cap", "single_precision"]
 
 
 def test_cli_law_pbc(capsys: pytest.CaptureFixture) -> None:
-    assert main(["verify", "--law", "pbc", "--samples", "300"]) == 1
+    """Issue 25: --law pbc verifies PBC's own chain; PBC-LSE's K_H rows are shown as not applicable."""
+    assert main(["verify", "--law", "pbc", "--samples", "300"]) == 0
     captured = capsys.readouterr()
-    assert "PBC (28) gains" in captured.out and "lyapunov_rate_pbc" in captured.out
-    assert "lyapunov_rate FAILED" in captured.err and "lyapunov_rate_pbc FAILED" not in captured.err
+    assert "PBC (28) gains" in captured.out and "lyapunov_rate_pbc" in captured.out and "FAILED" not in captured.err
+    rows = {line.split()[0]: line for line in captured.out.splitlines() if line and line.split()[0] in
+            ("lyapunov_rate", "lyapunov_nonincreasing", "lyapunov_positive", "energy_rate_term_dissipative")}
+    assert len(rows) == 4 and all(" n/a " in line for line in rows.values())
+    assert "PASSED" in captured.out and "5 not applicable" in captured.out
+
+
+def test_cli_law_pbc_default_samples_exit_0() -> None:
+    """The issue's case exactly: `fjr verify --law pbc` with the paper's gains on the built-in robot."""
+    proc = subprocess.run([sys.executable, "-m", "fjr_symbolic.cli", "verify", "--law", "pbc"],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert "nankai-2dof: PASSED" in proc.stdout

@@ -193,8 +193,16 @@ def test_no_forbidden_constructs_in_source(gen2):
 # ---- determinism and the committed output ----------------------------------------------
 
 def test_generation_is_deterministic(gen2, tmp_path):
+    """The same inputs give the same bytes: through the API, and through the CLI in fresh processes (whose
+    header also carries fjr verify's record, so the API run is given the same record to compare with)."""
+    from fjr_symbolic.codegen import VerdictStamp
+    from fjr_symbolic.verify import verdict
+
     again = generate(load_robot(None), paper_gains(2), CodegenOptions(qd=(0.6, 0.5)))
     assert again.files == gen2.files
+    record = verdict(load_robot(None), paper_gains(2), qd=(0.6, 0.5))
+    stamped = generate(load_robot(None), paper_gains(2), CodegenOptions(qd=(0.6, 0.5)),
+                       stamp=VerdictStamp(*record.stamp_fields())).files
     script = ("import sys; from fjr_symbolic.cli import codegen_cmd as c; import argparse; "
               "p = argparse.ArgumentParser(); s = p.add_subparsers(); c.register(s); "
               "a = p.parse_args(['codegen', '--out', sys.argv[1]]); c.run(a)")
@@ -203,7 +211,7 @@ def test_generation_is_deterministic(gen2, tmp_path):
         subprocess.run([sys.executable, "-c", script, str(out)], check=True, capture_output=True,
                        env={"PYTHONHASHSEED": seed, "PATH": "/usr/bin:/bin"})
         for name in FILES:
-            assert (out / name).read_text() == gen2.files[name], name
+            assert (out / name).read_text() == stamped[name], name
 
 
 def test_options_change_the_bytes(gen2):
@@ -215,8 +223,15 @@ def test_options_change_the_bytes(gen2):
 
 @pytest.mark.parametrize("dirname", sorted(COMMITTED))
 def test_committed_codegen_is_up_to_date(dirname):
-    """codegen/<dir> must be what the generator writes now (regenerate: see codegen/README.md)."""
-    g = generate(load_robot(None), paper_gains(2), CodegenOptions(precision=COMMITTED[dirname], qd=(0.6, 0.5)))
+    """codegen/<dir> must be what `fjr codegen` writes now, fjr verify's record included (regenerate: see
+    codegen/README.md)."""
+    from fjr_symbolic.codegen import VerdictStamp
+    from fjr_symbolic.verify import verdict
+
+    precision = COMMITTED[dirname]
+    record = verdict(load_robot(None), paper_gains(2), precision=precision, qd=(0.6, 0.5))
+    g = generate(load_robot(None), paper_gains(2), CodegenOptions(precision=precision, qd=(0.6, 0.5)),
+                 stamp=VerdictStamp(*record.stamp_fields()))
     for name in FILES:
         path = ROOT / "codegen" / dirname / name
         assert path.exists(), f"{path} is missing: run `fjr codegen --out codegen/{dirname}`"

@@ -20,7 +20,8 @@ import pytest
 from repo_paths import DATA, REPO
 
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files
-from fjr_symbolic.defaults import NEWTON_CAP
+from fjr_symbolic.conditions import guaranteed_speed, planar_newton_constants
+from fjr_symbolic.defaults import DTHETA_MAX, NEWTON_CAP
 from fjr_symbolic.energy import energy_functions
 from fjr_symbolic.gains import paper_gains
 from fjr_symbolic.laws import build_law_function
@@ -173,6 +174,20 @@ def _samples(model, gains, cap, count, rng, law):
     return s
 
 
+def _premise(b: Built, s) -> np.ndarray:
+    """Which samples meet the Newton certificate's premise that fjr_check_params refuses (issue 25):
+    fjr_symbolic.conditions.guaranteed_speed(newton_tol, newton_max_iter, dt) >= |theta'|_max."""
+    r = b.robot
+    k = planar_newton_constants(r.gravity_coefficients(), r.vector("stiffness"), r.gravity_hessian_bound())
+    return np.array([guaranteed_speed(k, float(t), int(m), float(d), r.n) >= DTHETA_MAX
+                     for t, m, d in zip(s["newton_tol"].ravel(), s["newton_max_iter"].ravel(), s["dt"].ravel())])
+
+
+def _expected_rc(b: Built, ref, s) -> np.ndarray:
+    """FJR_E_PARAM (1) where the premise fails, else FJR_OK (0) or FJR_E_NEWTON (4) as the CasADi Newton says."""
+    return np.where(_premise(b, s), np.where(ref["converged"].ravel() == 1, 0, 4), 1)
+
+
 def _reference(model, law, cap, s):
     f = build_law_function(model, law, newton_cap=cap)
     count = s["q"].shape[0]
@@ -213,8 +228,12 @@ def test_fjr_law_equals_casadi_double(build, rng, n, law, count):
     ref, c = _reference(b.model, law, 8, s), _c_outputs(b, s)
     conv = ref["converged"].ravel() == 1
     assert 0.2 < conv.mean() < 0.99  # both outcomes are exercised
-    np.testing.assert_array_equal(c["rc"], np.where(conv, 0, 4))
-    err = _compare(ref, c, 1e-12, 1e-12)
+    rc = _expected_rc(b, ref, s)
+    assert 0.01 < np.mean(rc == 1) < 0.5  # the C refuses the settings outside the Newton certificate (issue 25)
+    np.testing.assert_array_equal(c["rc"], rc)
+    ok = rc != 1
+    assert np.all(c["tau"][~ok] == 0)
+    err = _compare({k: v[ok] for k, v in ref.items()}, {k: v[ok] for k, v in c.items()}, 1e-12, 1e-12)
     assert max(err.values()) <= 1.0, err
 
 
@@ -234,8 +253,8 @@ def test_fjr_law_single_precision(build, rng):
     # inputs as the float controller sees them
     s32 = {k: v.astype(np.float32).astype(float) for k, v in s.items()}
     ref, c = _reference(b.model, "pbc_lse", 8, s32), _c_outputs(b, s32)
-    same = c["rc"] == np.where(ref["converged"].ravel() == 1, 0, 4)
-    assert same.mean() > 0.99  # the stopping decision may flip where the last step is ~ newton_tol
+    same = (c["rc"] == _expected_rc(b, ref, s32)) & _premise(b, s32)
+    assert same.mean() > 0.99 * _premise(b, s32).mean()  # the stop may flip where the last step is ~ newton_tol
     err = _compare({k: v[same] for k, v in ref.items()}, {k: v[same] for k, v in c.items()}, 5e-5, 5e-5)
     assert max(err.values()) <= 1.0, err
 
@@ -340,8 +359,8 @@ def test_fjr_law_single_precision_other_sizes(build, rng, n):
     s["newton_tol"][:] = 1e-4
     s32 = {k: v.astype(np.float32).astype(float) for k, v in s.items()}
     ref, c = _reference(b.model, "pbc_lse", 8, s32), _c_outputs(b, s32)
-    same = c["rc"] == np.where(ref["converged"].ravel() == 1, 0, 4)
-    assert same.mean() > 0.98
+    same = (c["rc"] == _expected_rc(b, ref, s32)) & _premise(b, s32)
+    assert same.mean() > 0.98 * _premise(b, s32).mean()
     err = _compare({k: v[same] for k, v in ref.items()}, {k: v[same] for k, v in c.items()}, 5e-5, 5e-5)
     assert max(err.values()) <= 1.0, err
 
@@ -365,8 +384,13 @@ def test_return_codes(build):
     inf_lim = lib.default_params()
     lib.set_params(inf_lim, {"torque_limit": [np.inf, np.inf]})
     assert lib.step(s, inf_lim, z, z, z, z)[0] == 0
+    # one Newton step cannot reach 1e-12 even from the certificate's warm start: refused as a parameter
+    strict = lib.default_params()
+    lib.set_params(strict, {"newton_max_iter": 1, "newton_tol": 1e-12})
+    assert lib.step(s, strict, z, z, z, z)[0] == 1
+    # one step meets the premise at 1e-3, but a 1 rad jump of theta is beyond the warm start: FJR_E_NEWTON
     one = lib.default_params()
-    lib.set_params(one, {"newton_max_iter": 1, "newton_tol": 1e-12})
+    lib.set_params(one, {"newton_max_iter": 1})
     rc, tau = lib.step(s, one, z, np.array([1.0, -1.0]), z, z)
     assert rc == 4 and np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= lib.params_dict(one)["torque_limit"])
     assert np.all(np.isfinite(list(s.qbar)))

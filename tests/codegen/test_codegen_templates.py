@@ -37,15 +37,17 @@ from fjr_symbolic.target.host import param_fields, params_struct
 ROOT = REPO
 
 PRE_MOVE_DIGESTS = {
-    (3, "pbc_lse", "double"): "1f4b899408825a633e2f918d480b0a6f378587857594164b34a284567b31f6e6",
-    (3, "pbc_lse", "single"): "cefc0510030041d3d40a4148d5cc535ab52e1068f8a9f778e7de0f75f52d87b5",
-    (3, "pbc", "double"): "9b46d6abfbcf400fb117f3d7288a6ac9b2025e2285c17b2ef84c2895ef0474fb",
-    (3, "pbc", "single"): "a5fb6b6341c630be2237083018d7b122bbc261ee57c59c874d38b10a9286ba98",
-    (2, "pbc", "double"): "de252c17f92df6487a5978a0eb3e6498261a136dbb4a812bbd6c975a8dcb966d",
-    (2, "pbc", "single"): "f862f7a15de8352a2c499dd399c161325a0c5db20875a65ae495e1a45d55f88d",
+    (3, "pbc_lse", "double"): "0deeb1c58bef7c5df7b56d7c33b4027e1e91f66ac0d846f05815fd009cf5ce90",
+    (3, "pbc_lse", "single"): "425f6baafa7e9509a077b2f45a7264f924d51e2e4f51a45c8530f3797839adf8",
+    (3, "pbc", "double"): "d0978861b8382787efe135aabfcdcef692c2d143fda69f1bba51bb8cd7892ba0",
+    (3, "pbc", "single"): "ac628e0927483107cd7420088de3b6e6cbcf42047fe78a32112a71f0b7fe2ceb",
+    (2, "pbc", "double"): "15a3db2802a94abb89e2f6e63461b94aa71c656d2af02ac4bd0e8ba766c6ad28",
+    (2, "pbc", "single"): "d0cc42bd47385d6308a9357b442d93e2469b246e04bb63b31a4ca055c96c4dcf",
 }
 """SHA-256 of ``name NUL bytes NUL`` over :data:`PRE_MOVE_FILES`, as written by the generator before the
-templates moved to files (commit 161e45f; paper gains, q_d = (0.6, 0.5[, 0.4]), default cap 8).
+templates moved to files (commit 161e45f; paper gains, q_d = (0.6, 0.5[, 0.4]), default cap 8), updated
+deliberately for issue 25 (the verdict record's place in the header and README, the list of conditions the C
+checks, the explicit proxy bound and the Newton certificate's premise in ``fjr_check_params``).
 After a deliberate change of the generated code, print the new digests with :func:`_digest`
 and review the diff of the committed ``codegen/`` directories."""
 

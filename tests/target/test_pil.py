@@ -17,7 +17,7 @@ from fjr_symbolic.gains import GainSet, paper_gains, save_gains
 from fjr_symbolic.robot import builtin_robot_path
 from fjr_symbolic.sim import Scenario, Simulator
 from fjr_symbolic.target import Board, TargetSession, Transport, build_firmware
-from fjr_symbolic.target.pil import MATCH_TOLERANCE, run_pil
+from fjr_symbolic.target.pil import match_tolerance, run_pil
 
 pytestmark = pytest.mark.needs_qemu
 
@@ -48,7 +48,7 @@ def test_cli_pil_on_cortex_m4_matches_the_host_simulation(tmp_path, robot3, gain
     q_pil = table[:, 1:4].T
     assert q_pil.shape == host3.q.shape == (3, 1001)
     diff = np.max(np.abs(q_pil - host3.q), axis=1)
-    assert np.all(diff < MATCH_TOLERANCE), diff
+    assert np.all(diff < match_tolerance(robot3)), diff          # one link count of its 65536-count encoders
     # the arm moved (a comparison of two runs at rest would prove nothing)
     assert np.all(np.abs(host3.q[:, -1]) > 0.3)
     doc = json.loads((tmp_path / "p.json").read_text())
@@ -61,7 +61,7 @@ def test_a_wrong_gain_on_the_target_is_caught(robot3, gains3):
     scenario = Scenario(qd=QD3, ideal_sensors=True, duration=1.0)
     result = run_pil(robot3, gains3, "pbc_lse", scenario, target_gains=wrong)
     assert not result.matches()
-    assert result.max_q_difference[0] > MATCH_TOLERANCE
+    assert result.max_q_difference[0] > 1e-3 > match_tolerance(robot3)[0]
 
 
 def test_pil_with_encoders_on_the_builtin_robot_matches(robot2, gains2):

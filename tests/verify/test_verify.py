@@ -23,24 +23,29 @@ EXPECTED_METHOD = {
     "gravity_gradient": "exact", "spring_gradient": "exact", "gravity_hessian": "exact",
     "spring_hessian": "exact", "inertia_symmetric": "exact", "inertia_positive": "proof",
     "skew_symmetry": "exact", "total_hessian": "exact", "total_hessian_positive": "proof",
-    "static_gradient": "exact", "newton_fixed_point": "numeric", "implicit_derivative": "numeric",
-    "friction_dissipative": "proof", "sat_sgn": "proof", "proxy_solves_implicit": "numeric",
+    "static_gradient": "exact", "newton_fixed_point": "sampled", "implicit_derivative": "sampled",
+    "friction_dissipative": "proof", "sat_sgn": "proof", "proxy_solves_implicit": "sampled",
     "energy_nonnegative": "proof", "energy_rate_term_dissipative": "proof", "energy_rate": "exact",
     "lyapunov_rate": "exact", "sign_lemma": "proof", "lyapunov_nonincreasing": "proof", "equilibrium": "exact",
     # the rest of the proof and the discrete-time controller
     "lyapunov_positive": "proof", "bounded_signals": "proof", "a3_assumption": "proof",
+    # the paper's gains: the closed-form bound exceeds the limit, so the set is searched (a counterexample)
+    "actuator_bound": "sampled",
     "invariant_set_rest": "proof", "rest_balance": "exact", "sat_zero": "proof", "proxy_rest": "proof",
     "lasalle_equilibrium": "proof", "proxy_discretisation": "proof", "newton_cap": "proof",
-    "sampled_data_stable": "proof", "single_precision": "numeric",
+    # one linearisation at one set point; a double build (the default) has no float32 check
+    "sampled_data_stable": "local", "single_precision": "n/a",
 }
-"""The method each obligation must report on a valid planar robot (exact wherever the identity is)."""
+"""The method each obligation must report on a valid planar robot: exact wherever the identity is, proof only
+where the argument is complete, local for the linearisation, sampled (with its count) otherwise
+(the full list of labels and what each means: tests/verify/test_labels.py)."""
 
 EQUATIONS = {"(4)", "(5)", "P1", "P2", "(8)", "P4", "(10)", "(9)-(11)", "(13)-(14)", "A2 (15)", "(26)", "(25)",
-             "(31)", "(33)", "(34)", "(36)-(40)", "(41)", "(42)", "(51)", "(35)", "(43)", "A3 (44)", "(45)",
-             "(46)-(47)", "(48)", "(49)-(50)", "(50)-(51)", "discrete"}
-FINDING_4DOF = {"sampled_data_stable", "single_precision"}
-"""The 4-joint test robot with the paper's gains continued: not Schur stable at 1 ms (largest dt 0.33 ms)
-and its float32 torque error exceeds one link count's torque (findings, tests/verify/test_verify_rest.py)."""
+             "(31)", "(33)", "(34)", "(36)-(40)", "(41)", "(42)", "(51)", "(35)", "(43)", "A3 (44)", "(43), Remark 2",
+             "(45)", "(46)-(47)", "(48)", "(49)-(50)", "(50)-(51)", "discrete"}
+FINDING_4DOF = {"sampled_data_stable"}
+"""The 4-joint test robot with the paper's gains continued: not Schur stable at 1 ms (largest dt 0.33 ms;
+tests/verify/test_verify_rest.py)."""
 
 
 def robot_path(name: str) -> Path:
@@ -67,9 +72,11 @@ def test_builtin_robot_passes_all(report2: VerificationReport) -> None:
     assert {o.equation for o in report2.obligations} == EQUATIONS
     for o in report2.obligations:
         assert o.method.value == EXPECTED_METHOD[o.name], (o.name, o.detail)
-        if o.required and o.name != "single_precision":  # its residual is the float32 torque error [Nm]
+        if o.required:
             assert o.max_residual <= 1e-5, (o.name, o.max_residual)
-    assert [o.name for o in report2.findings] == ["a3_assumption"]  # the paper's gains violate A3 (a finding)
+    # the paper's gains violate A3, and ask for more than the torque limit on {V <= V(0)} (findings)
+    assert [o.name for o in report2.findings] == ["a3_assumption", "actuator_bound"]
+    assert report2.unlimited_actuator_only and "unlimited actuator only" in report2.table()
 
 
 @pytest.mark.parametrize("name, samples", [("one", 10_000), pytest.param("builtin3", 10_000, marks=pytest.mark.slow),
@@ -121,16 +128,22 @@ def test_assert_verified_returns_report_when_passing() -> None:
 
 def test_json_format(report2: VerificationReport) -> None:
     doc = json.loads(report2.to_json())
-    assert list(doc) == ["robot", "obligations", "passed", "findings", "by_construction"]
-    assert doc["robot"] == "nankai-2dof" and doc["passed"] is True and doc["findings"] == ["a3_assumption"]
+    assert list(doc) == ["robot", "obligations", "passed", "findings", "by_construction", "not_applicable",
+                         "unlimited_actuator_only"]
+    assert doc["robot"] == "nankai-2dof" and doc["passed"] is True
+    assert doc["findings"] == ["a3_assumption", "actuator_bound"] and doc["unlimited_actuator_only"] is True
     # FJRModel builds the linear spring from K: these two are shown, not counted as checks
     assert doc["by_construction"] == ["spring_gradient", "spring_hessian"]
+    assert doc["not_applicable"] == ["single_precision"]          # a double build
     assert len(doc["obligations"]) == len(EXPECTED_METHOD)
     for rec in doc["obligations"]:
-        assert list(rec) == ["name", "equation", "method", "max_residual", "passed", "seconds"]
-        assert rec["method"] in ("exact", "numeric", "proof")
-        assert isinstance(rec["max_residual"], float) and isinstance(rec["seconds"], float)
-        assert rec["passed"] is (rec["name"] != "a3_assumption")
+        assert list(rec)[:6] == ["name", "equation", "method", "max_residual", "passed", "seconds"]
+        assert set(rec) - set(list(rec)[:6]) <= {"samples", "figure", "fix"}
+        assert rec["method"] in ("exact", "proof", "local", "sampled", "n/a")
+        assert ("samples" in rec) is (rec["method"] == "sampled")
+        assert isinstance(rec["seconds"], float)
+        assert rec["max_residual"] is None if rec["method"] == "n/a" else isinstance(rec["max_residual"], float)
+        assert rec["passed"] is (rec["name"] not in ("a3_assumption", "actuator_bound", "single_precision"))
     assert {r["equation"] for r in doc["obligations"]} >= {"(34)", "(36)-(40)", "(41)", "(42)", "P4"}
 
 
@@ -140,7 +153,8 @@ def test_table_lists_every_obligation(report2: VerificationReport) -> None:
     assert lines[0].split() == ["obligation", "equation", "method", "max", "residual", "result", "seconds"]
     for name in EXPECTED_METHOD:
         assert any(line.startswith(name + " ") for line in lines), name
-    assert "FAIL" not in table and lines[-1].startswith("nankai-2dof: PASSED")
+    assert "FAIL" not in table and lines[-2].startswith("nankai-2dof: PASSED")
+    assert any(line.startswith("newton_fixed_point") and "sampled (10000)" in line for line in lines)
 
 
 def test_only_runs_subset_and_missing_premise_fails() -> None:
@@ -168,7 +182,9 @@ def test_model_from_expressions_sampled_bound() -> None:
     model = build_model_from_expressions("expr-arm", q, U_g, M, drives, samples=500)
     rep = verify(model, paper_gains(2), samples=1000)
     assert rep.passed, rep.failure_message()
-    assert rep["P4"].method is Method.NUMERIC and "sampled" in rep["P4"].detail
+    assert rep["P4"].method is Method.SAMPLED and "sampled" in rep["P4"].detail
+    # the lower bound m_M of M(q) is sampled for such a model: (35) rests on samples, and says so
+    assert rep["lyapunov_positive"].method is Method.SAMPLED and "not a certificate" in rep["lyapunov_positive"].detail
 
 
 @pytest.mark.parametrize("kwargs, field", [
@@ -197,7 +213,7 @@ def test_options_dataclass_is_validated() -> None:
 
 def test_report_lookup_and_nonfinite_residual_json() -> None:
     from fjr_symbolic.verify.report import ObligationResult
-    rec = ObligationResult("x", "(1)", "claim", Method.NUMERIC, float("inf"), False, 0.1, "why")
+    rec = ObligationResult("x", "(1)", "claim", Method.SAMPLED, float("inf"), False, 0.1, "why", samples=3)
     rep = VerificationReport("r", (rec,))
     assert rep["(1)"] is rec and not rep.passed
     assert json.loads(rep.to_json())["obligations"][0]["max_residual"] is None
@@ -212,7 +228,7 @@ def test_paper_form_of_sat_is_proven_too() -> None:
     rep = verify(robot, only=("sat_sgn",), samples=1000, sat=lambda z: z / ca.fmax(1, ca.fabs(z)))
     assert rep.passed and rep["sat_sgn"].method is Method.PROOF
     rep = verify(robot, only=("sat_sgn",), samples=1000, sat=ca.tanh)
-    assert not rep.passed and rep["sat_sgn"].method is Method.NUMERIC
+    assert not rep.passed and rep["sat_sgn"].method is Method.SAMPLED
 
 
 def test_numeric_model_passed_directly() -> None:

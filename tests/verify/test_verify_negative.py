@@ -201,10 +201,10 @@ CASES = {
     "inertia_asymmetric": ({"model_variant": inertia_asymmetric},
                            {"inertia_symmetric", "inertia_positive", "energy_nonnegative", "energy_rate",
                             "lyapunov_rate", "lyapunov_nonincreasing", "lyapunov_positive"} | LASALLE),
-    # A1 fails: no Newton certificate, and the static loop gain (torque quantum) changes
+    # A1 fails: no Newton certificate
     "soft_springs": ({"model_variant": soft_springs},
                      {"total_hessian_positive", "newton_fixed_point", "energy_nonnegative", "equilibrium",
-                      "lyapunov_nonincreasing", "lyapunov_positive", "newton_cap", "single_precision"}
+                      "lyapunov_nonincreasing", "lyapunov_positive", "newton_cap"}
                      | LASALLE | REST),
     # negative link friction also destabilises the linearised loop
     "friction_active": ({"model_variant": friction_active},
@@ -215,8 +215,7 @@ CASES = {
                       "equilibrium", "lyapunov_positive"} | LASALLE | REST),
     # the library's own Newton, J_qbar, sat and theta_d are swapped, so the laws (and the firmware) use them too
     "newton_wrong_sign": ({"library": (energy.newton_qbar, newton_wrong_sign)},
-                          {"newton_fixed_point", "equilibrium", "lasalle_equilibrium", "newton_cap",
-                           "single_precision"}),
+                          {"newton_fixed_point", "equilibrium", "lasalle_equilibrium", "newton_cap"}),
     "j_qbar_transposed": ({"library": (energy.J_qbar, j_qbar_transposed)}, {"implicit_derivative"}),
     # sat is not the clip: (48) (sat = 0 iff its argument is 0) loses its premise
     "sat_wide": ({"library": (common.sat, sat_wide)},
@@ -292,7 +291,8 @@ def test_every_obligation_has_a_negative_test() -> None:
 
     from fjr_symbolic.verify import obligation_names
     covered = set().union(*(expected for _, expected in (*CASES.values(), *REST_CASES.values())))
-    assert covered == set(obligation_names()) - {"a3_assumption"}
+    # the findings (A3 (44), the actuator bound) never fail a report: test_verify_rest.py, test_actuator.py
+    assert covered == set(obligation_names()) - {"a3_assumption", "actuator_bound"}
 
 
 @pytest.mark.parametrize("case", ["coriolis_not_skew", "dropped_kh_g", "no_transpose", "gravity_offset",

@@ -59,8 +59,9 @@ def test_new_obligations_hold_on_2_3_4_joints(path) -> None:
         assert failed == {"sampled_data_stable"}, rep.failure_message()
     else:
         assert not failed, rep.failure_message()
-    for name in NEW[:-1]:
+    for name in NEW[:-2]:
         assert rep[name].method in (Method.PROOF, Method.EXACT), name
+    assert rep["sampled_data_stable"].method is Method.LOCAL
 
 
 def test_a3_is_a_reported_finding_with_the_paper_gains() -> None:
@@ -86,15 +87,37 @@ def test_a3_holds_for_gains_that_satisfy_it() -> None:
     assert rec.max_residual == 0.0 and f"{50 - 0.1 * 1.1 - math.sqrt(110):.4g}" in rec.detail
 
 
-def test_pbc_runs_what_applies_and_shows_where_the_energy_terms_are_needed() -> None:
+PBC_NOT_APPLICABLE = {"energy_rate_term_dissipative", "lyapunov_rate", "lyapunov_nonincreasing", "lyapunov_positive",
+                      "single_precision"}
+"""For PBC (28): PBC-LSE's K_H rows (and, for the default double build, the float32 check) are n/a."""
+
+
+def test_pbc_requires_its_own_chain_and_shows_the_kh_rows_as_not_applicable() -> None:
     rep = verify(load_robot(None), samples=1000, law_name=LawName.PBC)
-    names = [o.name for o in rep.obligations]
-    assert "energy_rate_term_dissipative" not in names  # (33): PBC has no u
-    assert {"lyapunov_positive_pbc", "lyapunov_rate_pbc", "lyapunov_nonincreasing_pbc"} <= set(names)
-    assert {o.name for o in rep.failed} == {"lyapunov_rate", "lyapunov_nonincreasing"}
-    assert "K_H H H'" in rep["lyapunov_rate"].detail and "(29)" in rep["lyapunov_rate"].detail
+    assert rep.passed, rep.failure_message()
+    na = {o.name for o in rep.not_applicable}
+    assert na == PBC_NOT_APPLICABLE
+    for name in na - {"single_precision"}:
+        o = rep[name]
+        assert o.method is Method.NOT_APPLICABLE and not o.required and not o.passed and "PBC (28)" in o.detail
     assert rep["lyapunov_rate_pbc"].method is Method.EXACT and rep["lyapunov_rate_pbc"].passed
+    assert rep["lyapunov_nonincreasing_pbc"].required and rep["lyapunov_positive_pbc"].required
     assert rep["lasalle_equilibrium"].passed and "lyapunov_nonincreasing_pbc" in rep["lasalle_equilibrium"].detail
+    assert "n/a" in rep.table() and rep.to_dict()["not_applicable"] == [o.name for o in rep.not_applicable]
+
+
+def test_assert_verified_passes_for_pbc() -> None:
+    from fjr_symbolic.verify import assert_verified
+    report = assert_verified(load_robot(None), law_name="pbc", samples=1000)
+    assert report.passed and report.not_applicable
+
+
+def test_pbc_with_pbc_lse_v_fails_where_the_energy_terms_are_needed() -> None:
+    """Why the K_H rows do not apply to PBC: run (36)-(40) with the V of (35) on PBC (28), directly."""
+    from fjr_symbolic.verify.law_checks import lyapunov_rate
+    rec = lyapunov_rate(context(load_robot(None), law_name=LawName.PBC), {})
+    assert not rec.passed
+    assert "K_H H H'" in rec.detail and "(29)" in rec.detail
 
 
 # ---- part 2: proxy discretisation -------------------------------------------------------------
@@ -156,7 +179,7 @@ def test_newton_cap_one_with_a_fast_motor_fails_and_reports_the_cap_needed() -> 
 def test_newton_guarantee_holds_for_an_independent_newton(robot3) -> None:
     """A numpy Newton (11) at the guaranteed speed, from the worst warm start the certificate allows."""
     ctx = context(robot3, newton_max_iter=2)
-    b = newton_bounds(ctx)
+    b = newton_bounds(ctx)["constants"]
     tol, dt, n = NEWTON_TOL, CONTROL_PERIOD, robot3.n
     speed = guaranteed_speed(b, tol, 2, dt, n)
     assert needed_cap(b, tol, speed, dt, n) <= 2 < needed_cap(b, tol, 2 * speed, dt, n) + 1
@@ -247,11 +270,19 @@ def test_float32_replay_is_numpy_float32() -> None:
     assert np.abs(out.astype(float) - np.array(fn(xs.astype(float), ys.astype(float))).ravel()).max() > 0
 
 
-@pytest.mark.parametrize("path, passes", [(None, True), (builtin_robot_path("planar_3dof"), True),
-                                          (DATA / "planar_4dof.toml", False)])
-def test_single_precision_on_2_3_4_joints(path, passes: bool) -> None:
-    """A finding on the 4-joint test robot: the float32 torque error (the cancellation in H (30)) exceeds
-    the torque that moves a link by one count."""
-    rec = verify(load_robot(path), samples=500, only=("single_precision",))["single_precision"]
+@pytest.mark.parametrize("path, sensors, passes", [
+    (None, None, True), (builtin_robot_path("planar_3dof"), "exact", True), (DATA / "planar_4dof.toml", None, True),
+    # the shipped 3-joint arm's coarse motor encoders (8000 counts/rev) with raw differences: a rounding difference
+    # flips a count, and the float loop then dithers apart from the double one by several link counts
+    (builtin_robot_path("planar_3dof"), None, False)])
+def test_single_precision_on_2_3_4_joints(path, sensors, passes: bool) -> None:
+    rec = verify(load_robot(path), samples=500, precision="single", sensors=sensors,
+                 only=("single_precision",))["single_precision"]
     assert rec.passed is passes, rec.detail
-    assert rec.equation == "discrete" and "5000 states" in rec.detail
+    assert rec.equation == "discrete" and "2001 ticks" in rec.detail and rec.label == "sampled (2001)"
+    assert "link counts" in rec.figure and (rec.fix == "") is passes
+
+
+def test_single_precision_does_not_apply_to_a_double_build() -> None:
+    rec = verify(load_robot(None), samples=500, only=("single_precision",))["single_precision"]
+    assert rec.method is Method.NOT_APPLICABLE and not rec.required and "--precision single" in rec.detail

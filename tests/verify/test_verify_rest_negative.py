@@ -66,20 +66,20 @@ CASES = {
     # enters V' ((36)-(40), (42)); (48)-(50) and LaSalle lose their premise
     "torque_bias": ({"law": torque_bias}, {"rest_balance", "equilibrium", "lyapunov_rate", "lyapunov_nonincreasing",
                                            "sat_zero", "proxy_rest"} | LASALLE),
-    # J_qbar^T Gamma P y with P singular: the torque no longer determines sat (48), (47) and (40) break, and the
-    # last link has no position feedback, so a torque error moves it without bound (the quantum is ~0)
+    # J_qbar^T Gamma P y with P singular: the torque no longer determines sat (48), (47) and (40) break
     "proxy_drops_last_joint": ({"law": proxy_drops_last_joint},
-                               {"sat_zero", "rest_balance", "lyapunov_rate", "lyapunov_nonincreasing", "proxy_rest",
-                                "single_precision"} | LASALLE),
+                               {"sat_zero", "rest_balance", "lyapunov_rate", "lyapunov_nonincreasing",
+                                "proxy_rest"} | LASALLE),
     # e_p' = Kd^-1 Gamma y: at sat = 0 the proxy no longer returns e_p to 0 (49); (25) does not solve (24); its
     # discrete rates are not those of (25); the proxy is a pure integrator in the linear loop
     "proxy_without_spring": ({"law": proxy_without_spring},
                              {"proxy_rest", "proxy_solves_implicit", "lyapunov_rate", "lyapunov_nonincreasing",
-                              "proxy_discretisation", "sampled_data_stable", "single_precision"} | LASALLE),
+                              "proxy_discretisation", "sampled_data_stable"} | LASALLE),
     "dt_above_proxy_limit": ({"dt": 0.07}, {"proxy_discretisation", "sampled_data_stable"}),
     "dt_above_loop_limit": ({"dt": 0.01}, {"sampled_data_stable"}),
     "cap_1_fast_motor": ({"newton_max_iter": 1, "dtheta_max": 1000.0}, {"newton_cap"}),
-    "huge_kh": ({"gains": replace(paper_gains(2).pbc_lse, KH=1e5)}, {"single_precision"}),
+    # a float build with K_H = 10^5: the cancellation in H (30) moves the links by more than a count
+    "huge_kh": ({"gains": replace(paper_gains(2).pbc_lse, KH=1e5), "precision": "single"}, {"single_precision"}),
 }
 
 

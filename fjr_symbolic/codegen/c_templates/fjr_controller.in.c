@@ -74,7 +74,7 @@ static int fjr_check_params(const fjr_params *p)
         const fjr_real ct = FJR_NEWTON_C * p->newton_tol;
         const fjr_real e = FJR_NEWTON_C * (p->newton_tol + FJR_NEWTON_DRIFT * p->dt);
         fjr_real y = e;
-        for (i = 0; i < p->newton_max_iter && i < FJR_NEWTON_CAP; ++i) y = y * y;
+        for (i = 0; i < FJR_NEWTON_CAP && i < p->newton_max_iter; ++i) y = y * y;
         ok &= (y <= ct) & (e < 1) & ((1 - e) * (1 - e) >= ct);
     }
 #endif
