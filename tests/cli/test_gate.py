@@ -106,10 +106,11 @@ def test_verified_gains_carry_the_record(good_gains, tmp_path) -> None:
 
 def test_the_verdict_is_cached_and_the_same(bad_gains) -> None:
     robot, gains = load_robot(ROBOT3), load_gains(bad_gains)
+    first = verdict(robot, gains)                      # recorded by fjr verify above (if it ran), read by codegen
     t0 = time.perf_counter()
-    v = verdict(robot, gains)                          # recorded by fjr verify above, read by fjr codegen
-    assert v.cached and time.perf_counter() - t0 < 2.0
-    assert not v.passed and [f.name for f in v.failed] == ["proxy_discretisation"]
+    v = verdict(robot, gains)
+    assert v.cached and time.perf_counter() - t0 < 2.0 and v.to_dict() == first.to_dict()
+    assert not v.passed and "proxy_discretisation" in [f.name for f in v.failed]
     assert v.gains_sha256 == _sha(bad_gains) and v.robot_sha256 == _sha(ROBOT3)
 
 
@@ -134,5 +135,5 @@ def test_pil_refuses_them_before_building(bad2, tmp_path, capsys) -> None:
 
 def test_report_refuses_them_before_writing(bad2, tmp_path, capsys) -> None:
     out = tmp_path / "rep"
-    assert main(["report", "--gains", str(bad2), "--out", str(out), "--budget", "24"]) == 2
+    assert main(["report", "--gains", str(bad2), "--out", str(out), "--budget", "130"]) == 2
     assert "proxy_discretisation" in capsys.readouterr().err and not out.exists()

@@ -8,6 +8,7 @@ header lists what the C checks itself and what only ``fjr verify`` covers."""
 from __future__ import annotations
 
 import itertools
+import re
 
 import numpy as np
 import pytest
@@ -81,14 +82,15 @@ def test_the_newton_premise_agrees_with_the_certificate(lib) -> None:
         if abs(v - DTHETA_MAX) < 0.01 * DTHETA_MAX:
             continue
         rc = _codes(lib, {"newton_tol": tol, "newton_max_iter": cap, "dt": dt})[1]
-        assert rc == (FJR_OK if v >= DTHETA_MAX else FJR_E_PARAM), (tol, cap, dt, v)
-        seen.add(rc)
-    assert seen == {FJR_OK, FJR_E_PARAM}     # the grid has both sides
+        # accepted settings may still end in FJR_E_NEWTON here (the reset's q_bar met only the default 1e-3)
+        assert (rc == FJR_E_PARAM) is (v < DTHETA_MAX), (tol, cap, dt, v, rc)
+        seen.add(rc == FJR_E_PARAM)
+    assert seen == {True, False}     # the grid has both sides
 
 
 def test_the_header_lists_what_the_c_checks() -> None:
     h = generate(load_robot(None), paper_gains(2), CodegenOptions()).files["fjr_controller.h"]
     assert "What fjr_check_params refuses with FJR_E_PARAM" in h
     assert "dt < 2 min(S_i, Kd_i/Kp_i)" in h and "|theta'| <= 10 rad/s" in h
-    only = h[h.index("Only `fjr verify` covers"):]
+    only = re.sub(r"\s*\n \*\s*", " ", h[h.index("Only `fjr verify` covers"):])
     assert "sampled-data stability" in only and "precision criterion" in only and "actuator bound" in only

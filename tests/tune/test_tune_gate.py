@@ -43,7 +43,7 @@ def test_paper_gains_on_four_joints_are_rejected_by_verify(capsys) -> None:
 
 def test_a_box_without_feasible_gains_says_what_binds_and_writes_nothing(tmp_path: Path, capsys) -> None:
     text = (STUDIES / "gate_2dof.toml").read_text()
-    text = text.replace("[tune.Kd]\nlower = [0.05, 0.05]\nupper = [8.0, 8.0]",
+    text = text.replace("[tune.Kd]\nlower = [0.01, 0.01]\nupper = [8.0, 8.0]",
                         "[tune.Kd]\nlower = [0.001, 0.001]\nupper = [0.01, 0.01]")
     text = text.replace("[tune.Kp]\nlower = [5.0, 5.0]", "[tune.Kp]\nlower = [100.0, 100.0]")
     assert "upper = [0.01, 0.01]" in text and "lower = [100.0, 100.0]" in text
