@@ -190,7 +190,9 @@ class NewtonConstants:
 
 
 def planar_lipschitz(coefficients: ArrayLike, K: ArrayLike) -> float:
-    """``L_K = sum_k |c_k| k sqrt(sum_{i <= k} K_i^-2)`` for ``U_g = -sum_k c_k cos(q_1 + .. + q_k)`` [1/rad].
+    """``L_K = sum_k |c_k| k sqrt(sum_{i <= k} K_i^-2)`` for the chain ``U_g = -sum_k c_k cos(s_k)`` [1/rad].
+
+    ``s_k = q_1 + ... + q_k``, the absolute angle of link k.
 
     ``J_g = sum_k c_k cos(s_k) a_k a_k^T`` (``a_k`` the first k unit entries), so
     ``||K^-1 dJ_g[v]|| <= sum_k |c_k| |a_k . v| ||K^-1 a_k|| |a_k| <= L_K |v|``.
@@ -212,7 +214,7 @@ def newton_drift(constants: NewtonConstants, speed: float, dt: float, n: int) ->
 
 
 def guaranteed_speed(constants: NewtonConstants, tol: float, cap: int, dt: float, n: int) -> float:
-    """Largest |theta'|_max [rad/s] for which ``cap`` warm-started Newton steps reach ``tol``.
+    """Largest ``|theta'|_max`` [rad/s] for which ``cap`` warm-started Newton steps reach ``tol``.
 
     With ``e_{k+1} <= c e_k^2`` (:class:`NewtonConstants`) and the previous q_bar within ``tol``,
     ``e_0 <= tol + kappa sqrt(n) |theta'|_max dt``; ``cap`` steps give

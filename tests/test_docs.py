@@ -129,6 +129,6 @@ def test_api_reference_covers_every_package_face() -> None:
     block = text.split(".. autosummary::", 1)[1].split("```", 1)[0]
     listed = [line.strip() for line in block.splitlines() if line.strip().startswith("fjr_symbolic")]
     packages = {f"fjr_symbolic.{p.parent.name}" for p in PKG.glob("*/__init__.py")} - {"fjr_symbolic.cli"}
-    expected = {"fjr_symbolic", "fjr_symbolic.gains", "fjr_symbolic.energy"} | packages
+    expected = {"fjr_symbolic", "fjr_symbolic.gains", "fjr_symbolic.energy", "fjr_symbolic.conditions"} | packages
     assert len(listed) == len(set(listed))
     assert set(listed) == expected

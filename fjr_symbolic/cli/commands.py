@@ -39,7 +39,7 @@ COMMANDS: tuple[Command, ...] = (
     Command("tune", "tune the gains of a law against the simulated indexes (study file)", "fjr_symbolic.cli.tune_cmd"),
     Command("robustness", "Monte-Carlo of gains over many perturbed robots x the study's scenarios",
             "fjr_symbolic.cli.robustness_cmd"),
-    Command("codegen", "generate the C controller for firmware (PBC-LSE (29) or PBC (28))",
+    Command("codegen", "generate the C controller for firmware (PBC-LSE (29) or PBC (28)) from verified gains",
             "fjr_symbolic.cli.codegen_cmd"),
     Command("excitation", "design an excitation trajectory for identification", "fjr_symbolic.cli.excitation_cmd"),
     Command("identify", "identify the arm's parameters from logged experiments", "fjr_symbolic.cli.identify_cmd"),

@@ -15,7 +15,6 @@ import sys
 import warnings
 
 from fjr_symbolic.cli import options
-from fjr_symbolic.cli.gate import consult
 from fjr_symbolic.cli.outputs import format_metrics, metrics_json, write_csv, write_json, write_plot
 from fjr_symbolic.conditions import Sensors
 from fjr_symbolic.gains import GainSet, LawName
@@ -55,6 +54,8 @@ def _sensors(robot: Robot, scenario: Scenario) -> Sensors:
 def run_pil_cli(args: argparse.Namespace, robot: Robot, gains: GainSet, law: LawName,
                 scenario: Scenario) -> int:
     """Run, print the indexes and the comparison, write CSV/JSON/plot; 0 if it matches, else 1."""
+    from fjr_symbolic.cli.gate import consult  # fjr verify (and SymPy) only for a PIL run
+
     board = Board(args.pil)
     policy = "clamp" if args.clamp_tolerance else "refuse"
     stamp = None
@@ -102,6 +103,8 @@ def compare_pil(args: argparse.Namespace, robot: Robot, gains: GainSet, scenario
 
     Returns ``{case: {law: PILResult.to_dict()}}``.
     """
+    from fjr_symbolic.cli.gate import consult  # fjr verify (and SymPy) only for a PIL run
+
     board = Board(args.pil)
     policy = "clamp" if args.clamp_tolerance else "refuse"
     stamps = {}
