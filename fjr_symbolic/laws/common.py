@@ -1,9 +1,11 @@
-"""What every control law shares: its input signals, its output, sat and the proxy (25).
+"""What every control law shares: its input signals, its output, its description, sat and the proxy (25).
 
 A law is an expression builder ``law(model, signals, scheme) -> LawOutput``; it reads
 ``q_bar`` from the signals (already solved), so that proofs can pass a free symbol and
-the controller the Newton iterate.  :func:`fjr_symbolic.laws.build_law_function` wraps a
-law, Newton (11) included, as one named ``casadi.Function``.
+the controller the Newton iterate.  A :class:`LawSpec` describes one law to every branch
+(name, source, gains and their sizes, whether it solves (11), has a state of its own, or has
+a design step from its gains to its parameters); :func:`fjr_symbolic.laws.build_law_function`
+wraps a law, Newton (11) included, as one named ``casadi.Function``.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from enum import Enum
 import casadi as ca
 
 from fjr_symbolic.energy import J_qbar
-from fjr_symbolic.gains import LawName
+from fjr_symbolic.gains import LawGains, Size
 from fjr_symbolic.model import FJRModel
 
 
@@ -67,18 +69,77 @@ class LawOutput:
 LawExpr = Callable[[FJRModel, LawSignals, ProxyScheme], LawOutput]
 
 
+class Design(str, Enum):
+    """How a law's parameters (the inputs of its Function) follow from its gains."""
+
+    NONE = "none"
+    """They are the gains."""
+    LQR = "lqr"
+    """The state feedback L from the weights Q, R by the discrete algebraic Riccati equation on the
+    plant linearised at (q_d, theta_d) (:func:`fjr_symbolic.linear.lqr_gain`)."""
+
+
 @dataclass(frozen=True)
 class LawSpec:
-    """A control law: its name, equation number, expression builder and needs."""
+    """A control law as every branch reads it: name, source, expression builder, gains and needs.
 
-    name: LawName
-    """The law."""
+    The built-in laws' specs are :data:`fjr_symbolic.laws.LAWS`; a user's law file gives one
+    through :func:`fjr_symbolic.laws.load_law_file`; :class:`fjr_symbolic.laws.LawRegistry`
+    holds the laws a command knows.
+    """
+
+    name: str
+    """The law's name: its gains-file table and its Function names (``fjr_<name>``)."""
     equation: str
-    """The paper's equation number, e.g. ``"(29)"``."""
+    """The paper's equation number (e.g. ``"(29)"``) or the source's short citation."""
     expr: LawExpr
     """Expression builder."""
     uses_qbar: bool
     """Whether the law needs q_bar (then the Function runs Newton (11))."""
+    gains_class: type[LawGains] | None = None
+    """The class of the law's gains (its gains-file table)."""
+    title: str = ""
+    """One line naming the law, e.g. ``"Tomei (1991): PD with constant gravity compensation"``."""
+    has_state: bool = False
+    """Whether the law has a state z of its own (e_p of the proxy laws, PID's integral): z <- z + dt z_dot."""
+    substeps: int = 8
+    """Default RK4 substeps of the plant per 1 ms tick in the simulator [-]."""
+    design: Design = Design.NONE
+    """How the law's parameters follow from its gains."""
+    parameters: tuple[tuple[str, Size], ...] = ()
+    """The law Function's parameter inputs and their sizes when ``design`` is not ``NONE`` (else the gains)."""
+    exact_state: bool = False
+    """Whether the simulator feeds it the exact plant state by default (EGC (52) needs q'' and q''')."""
+    file: str | None = None
+    """The law file of a user law (``None`` for a built-in law)."""
+    digest: str | None = None
+    """SHA-256 of the law file's text (a user law): part of the compiled simulator's cache key."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "name", str(getattr(self.name, "value", self.name)))
+        if not self.name.isidentifier():
+            raise ValueError(f"a law's name must be an identifier (it names C functions), got {self.name!r}")
+        if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or self.substeps < 1:
+            raise ValueError(f"substeps of {self.name} must be an integer >= 1, got {self.substeps!r}")
+        if (self.design is Design.NONE) != (not self.parameters):
+            raise ValueError(f"law {self.name}: parameters are declared exactly when the law has a design step")
+
+    @property
+    def gain_sizes(self) -> dict[str, Size]:
+        """The gains (gains-file order, the Newton settings left out) and their sizes."""
+        if self.gains_class is None:
+            raise ValueError(f"law {self.name} has no gains class")
+        return self.gains_class.sizes()
+
+    @property
+    def param_sizes(self) -> dict[str, Size]:
+        """The law Function's parameters and their sizes: :attr:`parameters`, or the gains."""
+        return dict(self.parameters) if self.design is not Design.NONE else self.gain_sizes
+
+    @property
+    def label(self) -> str:
+        """The name and the equation or source, for tables."""
+        return f"{self.name} {self.equation}"
 
 
 def sat(z: ca.SX) -> ca.SX:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from fjr_symbolic.gains import LawName
+from fjr_symbolic.gains import EGCGains, LawName
 from fjr_symbolic.laws.common import LawOutput, LawSignals, LawSpec, ProxyScheme
 from fjr_symbolic.model import FJRModel
 
@@ -41,4 +41,5 @@ def egc(model: FJRModel, s: LawSignals, scheme: ProxyScheme = ProxyScheme.EXPLIC
     return LawOutput(tau=tau_g + tau_0, z_dot=ca.SX.zeros(model.n), terms={"tau_g": tau_g, "tau_0": tau_0})
 
 
-SPEC = LawSpec(LawName.EGC, "(52)", egc, uses_qbar=False)
+SPEC = LawSpec(LawName.EGC, "(52)", egc, uses_qbar=False, gains_class=EGCGains,
+               title="EGC: PD with exact gravity cancellation, eq. (52)", substeps=8, exact_state=True)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import casadi as ca
 
 from fjr_symbolic.energy import J_qbar
-from fjr_symbolic.gains import LawName
+from fjr_symbolic.gains import LawName, PBCGains
 from fjr_symbolic.laws.common import LawOutput, LawSignals, LawSpec, ProxyScheme, proxy
 from fjr_symbolic.model import FJRModel
 
@@ -24,4 +24,5 @@ def pbc(model: FJRModel, s: LawSignals, scheme: ProxyScheme = ProxyScheme.EXPLIC
     return LawOutput(tau=tau, z_dot=ep_dot, terms={"sat": y, "psi": p, "proxy_torque": proxy_torque})
 
 
-SPEC = LawSpec(LawName.PBC, "(28)", pbc, uses_qbar=True)
+SPEC = LawSpec(LawName.PBC, "(28)", pbc, uses_qbar=True, gains_class=PBCGains,
+               title="PBC: proxy-based sliding mode control, eq. (28)", has_state=True, substeps=4)

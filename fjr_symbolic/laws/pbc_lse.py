@@ -5,7 +5,7 @@ from __future__ import annotations
 import casadi as ca
 
 from fjr_symbolic.energy import J_qbar, link_energy
-from fjr_symbolic.gains import LawName
+from fjr_symbolic.gains import LawName, PBCLSEGains
 from fjr_symbolic.laws.common import LawOutput, LawSignals, LawSpec, ProxyScheme, proxy
 from fjr_symbolic.model import FJRModel
 
@@ -36,4 +36,6 @@ def pbc_lse(model: FJRModel, s: LawSignals, scheme: ProxyScheme = ProxyScheme.EX
                                                     "proxy_torque": proxy_torque})
 
 
-SPEC = LawSpec(LawName.PBC_LSE, "(29)", pbc_lse, uses_qbar=True)
+SPEC = LawSpec(LawName.PBC_LSE, "(29)", pbc_lse, uses_qbar=True, gains_class=PBCLSEGains,
+               title="PBC-LSE: proxy-based sliding mode control with link-side energy feedback, eq. (29)",
+               has_state=True, substeps=2)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from fjr_symbolic.energy import theta_d
-from fjr_symbolic.gains import LawName
+from fjr_symbolic.gains import LawName, PIDGains
 from fjr_symbolic.laws.common import LawOutput, LawSignals, LawSpec, ProxyScheme
 from fjr_symbolic.model import FJRModel
 
@@ -20,4 +20,5 @@ def pid(model: FJRModel, s: LawSignals, scheme: ProxyScheme = ProxyScheme.EXPLIC
     return LawOutput(tau=tau, z_dot=s.qd - s.q, terms={})
 
 
-SPEC = LawSpec(LawName.PID, "(53)", pid, uses_qbar=False)
+SPEC = LawSpec(LawName.PID, "(53)", pid, uses_qbar=False, gains_class=PIDGains,
+               title="PID on the link position with gravity feed-forward, eq. (53)", has_state=True, substeps=8)

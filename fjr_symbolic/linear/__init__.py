@@ -4,7 +4,7 @@
 
     controller model (numeric) --+
     plant (1) (symbolic params)  --+--> loop.build_loop       one CasADi Function: the equilibrium
-    law (LawName or a builder)   --+    (robot_loop: cached)  equations at rest and their Jacobian,
+    law (LawSpec or a builder)   --+    (robot_loop: cached)  equations at rest and their Jacobian,
                                                               plant (1) with viscous friction, the
                                                               law's Jacobians, q_bar(theta) by (14)
                                             |
@@ -17,10 +17,16 @@
                                                             verify.sampled (spectral radius vs dt,
                                                             continuous_matrix, static_torque_gain)
 
+    the LQR's design (lqr.py): Q, R --> plant (1) linearised at (q_d, theta_d), viscous friction,
+    exact ZOH --> scipy.linalg.solve_discrete_are --> L (law_parameters: what the simulator,
+    the linearisation and the C generator give the law Function)
+
 This package imports only model, laws, energy, gains, functions and robot.
 """
 
-from fjr_symbolic.linear.loop import FAR_SPEED, LOOP_OUTPUTS, LinearLoop, build_loop, robot_loop, viscous_matrices
+from fjr_symbolic.linear.loop import LOOP_OUTPUTS, LinearLoop, build_loop, robot_loop
+from fjr_symbolic.linear.lqr import discrete_plant, law_parameters, lqr_gain, plant_matrices
+from fjr_symbolic.linear.plant import FAR_SPEED, plant_forces, viscous_matrices
 from fjr_symbolic.linear.sampled import (
     Linearisation,
     continuous_matrix,
@@ -32,5 +38,6 @@ from fjr_symbolic.linear.sampled import (
 )
 
 __all__ = ["FAR_SPEED", "LOOP_OUTPUTS", "LinearLoop", "Linearisation", "build_loop", "continuous_matrix",
-           "exact_zoh", "largest_stable_dt", "linearise", "robot_loop", "spectral_radius", "static_torque_gain",
+           "discrete_plant", "exact_zoh", "largest_stable_dt", "law_parameters", "linearise", "lqr_gain",
+           "plant_forces", "plant_matrices", "robot_loop", "spectral_radius", "static_torque_gain",
            "viscous_matrices"]

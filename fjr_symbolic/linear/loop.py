@@ -46,20 +46,30 @@ only when the law reads it (the proxy laws).
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
 
 from fjr_symbolic.energy import J_qbar, static_residual, theta_d
 from fjr_symbolic.functions import named_function
-from fjr_symbolic.gains import LawName
-from fjr_symbolic.laws import LAWS, LawSignals, ProxyScheme, gain_sizes, split_gains
+from fjr_symbolic.laws import (
+    Design,
+    LawLike,
+    LawSignals,
+    LawSpec,
+    ProxyScheme,
+    gain_sizes,
+    law_spec,
+    param_sizes,
+    split_params,
+)
 from fjr_symbolic.laws.common import LawExpr
+from fjr_symbolic.linear.lqr import law_parameters
+from fjr_symbolic.linear.plant import plant_forces
 from fjr_symbolic.model import FJRModel, build_model
 from fjr_symbolic.robot import Robot
-
-FAR_SPEED = 50.0
-"""Where the viscous slope is read, in units of the wider of the Coulomb width w and v_s [-]."""
 
 LOOP_OUTPUTS = ("residual", "dresidual", "M", "F_x", "J", "T_x", "T_z", "Z_x", "Z_z", "tau", "viscous")
 """Outputs of the loop Function, in order (module docstring)."""
@@ -76,13 +86,16 @@ class LinearLoop:
     uses_qbar: bool
     """Whether the law reads q_bar (then (9) is one of the equilibrium equations) [-]."""
     gain_size: int
-    """Length of the gains vector [-]."""
+    """Length of the gains vector [-] (:func:`fjr_symbolic.laws.gain_names`)."""
     plant_size: int
     """Length of the plant parameter vector (0 for a numeric plant) [-]."""
     fn: ca.Function
     """``fjr_linear_loop``: inputs ``y, qd, gains, plant, dt``, outputs :data:`LOOP_OUTPUTS`."""
     start: ca.Function
     """``fjr_linear_start``: ``qd, plant -> theta_d`` (51) of the plant [rad], where the search starts."""
+    design: Callable[[np.ndarray, np.ndarray, float], np.ndarray] | None = None
+    """``(gains (N, G), qd (N, n), dt) -> params (N, P)`` for a law with a design step (LQR), else ``None``:
+    ``fn`` takes the parameters as its ``gains`` input."""
 
     @property
     def unknowns(self) -> int:
@@ -90,25 +103,17 @@ class LinearLoop:
         return (2 + self.law_state + self.uses_qbar) * self.n
 
 
-def viscous_matrices(plant: FJRModel) -> tuple[ca.SX, ca.SX]:
-    """``d tau_fl / d q'`` and ``d tau_fm / d theta'`` at ``|v| = FAR_SPEED max(w, v_s)`` [Nm s/rad] (module doc)."""
-    far = FAR_SPEED * max(plant.friction.coulomb_width, plant.friction.stribeck_velocity) * ca.DM.ones(plant.n)
-    link = plant.at(ca.jacobian(plant.tau_fl, plant.dq), dq=far, dtheta=far)
-    motor = plant.at(ca.jacobian(plant.tau_fm, plant.dtheta), dq=far, dtheta=far)
-    return link, motor
-
-
-def _law_expr(law: LawName | str | LawExpr, layout: LawName | str | None) -> tuple[LawExpr, LawName]:
-    if callable(law) and not isinstance(law, str):
+def _law_expr(law: LawLike | LawExpr, layout: LawLike | None) -> tuple[LawExpr, LawSpec]:
+    if callable(law) and not isinstance(law, (str, LawSpec)):
         if layout is None:
             raise ValueError("a law expression builder needs the layout law of its gains vector")
-        return law, LawName(layout)
-    name = LawName(law)
-    return LAWS[name].expr, LawName(layout) if layout is not None else name
+        return law, law_spec(layout)
+    spec = law_spec(law)
+    return spec.expr, law_spec(layout) if layout is not None else spec
 
 
-def build_loop(controller: FJRModel, plant: FJRModel, law: LawName | str | LawExpr,
-               scheme: ProxyScheme = ProxyScheme.EXPLICIT, layout: LawName | str | None = None) -> LinearLoop:
+def build_loop(controller: FJRModel, plant: FJRModel, law: LawLike | LawExpr,
+               scheme: ProxyScheme = ProxyScheme.EXPLICIT, layout: LawLike | None = None) -> LinearLoop:
     """The closed loop's first-order pieces as CasADi Functions (module docstring).
 
     Parameters
@@ -117,12 +122,14 @@ def build_loop(controller: FJRModel, plant: FJRModel, law: LawName | str | LawEx
         The controller's model (numeric parameters): q_bar (9), J_qbar (14) and the law read it.
     plant : FJRModel
         The plant (1); its ``params`` (if any) are the ``plant`` input.
-    law : LawName, str or LawExpr
-        A law of the paper, or an expression builder ``law(model, signals, scheme) -> LawOutput``.
+    law : LawSpec, LawName, str or LawExpr
+        A law, or an expression builder ``law(model, signals, scheme) -> LawOutput``.
     scheme : ProxyScheme
         The proxy discretisation (the implicit one makes the law depend on dt).
-    layout : LawName, optional
-        The law whose gains-vector layout the builder reads (default: ``law`` itself).
+    layout : LawSpec, LawName or str, optional
+        The law whose gains-vector layout the builder reads (default: ``law`` itself).  A law with
+        a design step (LQR) is linearised at its designed parameters
+        (:func:`~fjr_symbolic.linear.law_parameters`, applied by :func:`~fjr_symbolic.linear.linearise`).
 
     Returns
     -------
@@ -132,13 +139,13 @@ def build_loop(controller: FJRModel, plant: FJRModel, law: LawName | str | LawEx
     n = controller.n
     if plant.n != n:
         raise ValueError(f"the plant has {plant.n} joints, the controller {n}")
-    gains = ca.SX.sym("gains", sum(gain_sizes(lay, n).values()))
+    gains = ca.SX.sym("gains", sum(param_sizes(lay, n).values()))
     # the measured signals are the controller's own state symbols (as verify's signals are)
     q, th, dq, dth = controller.q, controller.theta, controller.dq, controller.dtheta
     z, qbar, qd = (ca.SX.sym(k, n) for k in ("z", "qbar", "qd"))
     dt = ca.SX.sym("dt")
     out = expr(controller, LawSignals(q=q, theta=th, dq=dq, dtheta=dth, z=z, qbar=qbar, qd=qd, dt=dt,
-                                      gains=split_gains(lay, gains, n)), scheme)
+                                      gains=split_params(lay, gains, n)), scheme)
     tau, zdot = ca.SX(out.tau), ca.SX(out.z_dot)
     law_state = bool(ca.depends_on(tau, z))
     uses_qbar = bool(ca.depends_on(ca.vertcat(tau, zdot), qbar))
@@ -149,10 +156,7 @@ def build_loop(controller: FJRModel, plant: FJRModel, law: LawName | str | LawEx
 
     # plant (1) with viscous friction, in the plant's own state symbols: M q'' = F_l, J theta'' = F_m
     tau_m = ca.SX.sym("tau_m", n)
-    D_l, D_m = viscous_matrices(plant)
-    x = ca.vertcat(plant.q, plant.theta, plant.dq, plant.dtheta)
-    f_link = plant.tau_c(plant.phi) - ca.mtimes(plant.C, plant.dq) - plant.g - ca.mtimes(D_l, plant.dq)
-    f_motor = tau_m - ca.mtimes(D_m, plant.dtheta) - plant.tau_c(plant.phi)
+    x, f_link, f_motor, D_l, D_m = plant_forces(plant, tau_m)
 
     # the unknowns at rest, substituted everywhere
     yq, yth = ca.SX.sym("y_q", n), ca.SX.sym("y_theta", n)
@@ -176,8 +180,11 @@ def build_loop(controller: FJRModel, plant: FJRModel, law: LawName | str | LawEx
                                       ca.vertcat(ca.diag(D_l_eq), ca.diag(D_m_eq)))))
     fn = named_function("fjr_linear_loop", inputs, outputs)
     start = named_function("fjr_linear_start", {"qd": qd, "plant": plant.params}, {"theta_d": theta_d(plant, qd)})
-    return LinearLoop(n=n, law_state=law_state, uses_qbar=uses_qbar, gain_size=int(gains.numel()),
-                      plant_size=int(plant.params.numel()), fn=fn, start=start)
+    design = None
+    if lay.design is not Design.NONE:
+        design = functools.partial(law_parameters, lay, controller)
+    return LinearLoop(n=n, law_state=law_state, uses_qbar=uses_qbar, gain_size=sum(gain_sizes(lay, n).values()),
+                      plant_size=int(plant.params.numel()), fn=fn, start=start, design=design)
 
 
 def _subst(exprs: list, old: ca.SX, new: ca.SX) -> list:
@@ -185,8 +192,8 @@ def _subst(exprs: list, old: ca.SX, new: ca.SX) -> list:
     return list(ca.substitute([ca.SX(e) for e in exprs], [old], [new]))
 
 
-@functools.lru_cache(maxsize=16)
-def robot_loop(robot: Robot, law: LawName, scheme: ProxyScheme = ProxyScheme.EXPLICIT) -> LinearLoop:
+@functools.lru_cache(maxsize=32)
+def robot_loop(robot: Robot, law: LawLike, scheme: ProxyScheme = ProxyScheme.EXPLICIT) -> LinearLoop:
     """The loop of ``law`` on a robot, built once per process: the nominal numeric model as the
     controller, ``build_model(robot, symbolic=True)`` as the plant (its parameter vector is an input)."""
-    return build_loop(build_model(robot), build_model(robot, symbolic=True), LawName(law), scheme)
+    return build_loop(build_model(robot), build_model(robot, symbolic=True), law_spec(law), scheme)

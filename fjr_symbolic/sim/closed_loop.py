@@ -43,8 +43,7 @@ import numpy as np
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.functions import named_function
-from fjr_symbolic.gains import LawName
-from fjr_symbolic.laws import build_law_function, gain_sizes, split_gains
+from fjr_symbolic.laws import LawLike, LawSpec, build_law_function, law_spec, param_sizes, split_params
 from fjr_symbolic.model import FJRModel, build_model, parameter_vector, rk4_hold
 from fjr_symbolic.robot import Robot, UrdfRobotDescription
 from fjr_symbolic.sim.plant import push_torque, simulation_plant
@@ -89,6 +88,13 @@ def resolution_vector(robot: Robot) -> np.ndarray:
     return np.concatenate([motor, link])
 
 
+def reads_exact_state(law: LawLike, scenario: Scenario) -> bool:
+    """Whether the law reads the exact plant state whatever the sensors (EGC (52) with
+    ``Scenario.egc_exact_state``: it needs the link acceleration and jerk from the full state)."""
+    spec: LawSpec = law_spec(law)
+    return spec.exact_state and scenario.egc_exact_state
+
+
 def uses_ideal_sensors(robot: Robot, scenario: Scenario) -> bool:
     """Whether the controller sees the exact state (``--ideal`` or no ``[sensors]`` table)."""
     return scenario.ideal_sensors or robot.sensors is None
@@ -108,7 +114,7 @@ def _push(robot: Robot, plant: FJRModel, force: ca.SX, point: ca.SX) -> ca.SX:
     return push_torque(plant, force, point)
 
 
-def plant_step(robot: Robot, plant: FJRModel, law: LawName, scenario: Scenario, x: ca.SX, tau: ca.SX,
+def plant_step(robot: Robot, plant: FJRModel, law: LawLike, scenario: Scenario, x: ca.SX, tau: ca.SX,
                t: ca.SX, dist: ca.SX | ca.DM, dt: ca.SX | float, p: ca.SX | ca.DM) -> ca.SX:
     """The plant state one control period after ``x`` under the held torque ``tau`` and the
     disturbance input ``dist`` (:meth:`~fjr_symbolic.sim.scenario.Scenario.disturbance_input`:
@@ -131,12 +137,13 @@ def plant_step(robot: Robot, plant: FJRModel, law: LawName, scenario: Scenario, 
     return rk4_hold(rhs, x, dt / substeps, substeps, tau, tau_ext, push, dist[n + 4], p)
 
 
-def build_tick(robot: Robot, law: LawName | str, scenario: Scenario,
+def build_tick(robot: Robot, law: LawLike, scenario: Scenario,
                quantised: bool = True) -> ca.Function:
     """The one-tick closed-loop step as a named SX Function ``fjr_tick_<law>``.
 
     Inputs (:data:`TICK_INPUTS`): ``xc`` (10 n, :class:`StateLayout`), ``t`` [s], ``qd``
-    (n) [rad], ``gains`` (:func:`gain_names`), ``plant`` (:func:`~fjr_symbolic.model.parameter_names`),
+    (n) [rad], ``gains`` (the law Function's parameters, :func:`fjr_symbolic.laws.param_names`: the
+    gains, or LQR's designed L), ``plant`` (:func:`~fjr_symbolic.model.parameter_names`),
     ``disturbance`` (n + 5: per-joint external torque [Nm], start [s], duration [s], push
     F_x, F_y [N] on the last link and its point [fraction of the link], see
     :meth:`~fjr_symbolic.sim.scenario.Scenario.disturbance_input`),
@@ -150,7 +157,7 @@ def build_tick(robot: Robot, law: LawName | str, scenario: Scenario,
     comes from ``scenario``; everything numeric is an input.  ``quantised=False`` keeps the
     differenced (filtered) velocities but drops the quantiser (for linearisation).
     """
-    law = LawName(law)
+    spec = law_spec(law)
     n = robot.n
     if scenario.n != n:
         raise ValueError(f"scenario has {scenario.n} joints, robot {n}")
@@ -162,12 +169,12 @@ def build_tick(robot: Robot, law: LawName | str, scenario: Scenario,
     layout = StateLayout(n)
     controller = build_model(robot)
     plant = simulation_plant(robot)
-    law_fn = build_law_function(controller, law, scenario.scheme, scenario.newton_cap)
+    law_fn = build_law_function(controller, spec, scenario.scheme, scenario.newton_cap)
 
     xc = ca.SX.sym("xc", layout.size)
     t, dt, filter_tc = ca.SX.sym("t"), ca.SX.sym("dt"), ca.SX.sym("filter_tc")
     qd = ca.SX.sym("qd", n)
-    sizes = gain_sizes(law, n)
+    sizes = param_sizes(spec, n)
     gains = ca.SX.sym("gains", sum(sizes.values()))
     p = ca.SX.sym("plant", plant.params.numel())
     dist = ca.SX.sym("disturbance", n + 5)
@@ -184,12 +191,12 @@ def build_tick(robot: Robot, law: LawName | str, scenario: Scenario,
         motor = encoder(blk["theta"], res[:n], blk["theta_meas"], blk["dtheta_meas"], dt, filter_tc, quantised)
         qm, thm, dqm, dthm = link.position, motor.position, link.velocity, motor.velocity
         mem = [link.memory_position, motor.memory_position, link.memory_velocity, motor.memory_velocity]
-    if law is LawName.EGC and scenario.egc_exact_state:
+    if reads_exact_state(spec, scenario):
         qm, thm, dqm, dthm = blk["q"], blk["theta"], blk["dq"], blk["dtheta"]
 
     # law
     args = {"q": qm, "theta": thm, "dq": dqm, "dtheta": dthm, "z": blk["z"], "qbar0": blk["qbar"],
-            "qd": qd, "dt": dt, **split_gains(law, gains, n)}
+            "qd": qd, "dt": dt, **split_params(spec, gains, n)}
     out = law_fn.call(args)
     tau_raw = out["tau"]
     # written so that a non-finite law output stays non-finite (fmin/fmax would turn NaN into
@@ -200,12 +207,12 @@ def build_tick(robot: Robot, law: LawName | str, scenario: Scenario,
 
     # plant, zero-order hold
     x = ca.vertcat(blk["q"], blk["theta"], blk["dq"], blk["dtheta"])
-    x = plant_step(robot, plant, law, scenario, x, tau, t, dist, dt, p)
+    x = plant_step(robot, plant, spec, scenario, x, tau, t, dist, dt, p)
 
     z_next = blk["z"] + dt * out["z_dot"]
     xc_next = ca.vertcat(x, z_next, out["qbar"], *mem)
     inputs = dict(zip(TICK_INPUTS, (xc, t, qd, gains, p, dist, dt, limit, res, filter_tc)))
-    return named_function(f"fjr_tick_{law.value}", inputs,
+    return named_function(f"fjr_tick_{spec.name}", inputs,
                           {"xc_next": xc_next, "tau": tau, "tau_raw": tau_raw, "saturated": saturated,
                            "qbar": out["qbar"], "converged": out["converged"], "H": out["H"]}, cse=True)
 

@@ -40,8 +40,8 @@ from fjr_symbolic.errors import FJRInputError
 CFLAGS = ("-O3", "-shared", "-fPIC")
 """Compiler flags of the horizon library (others change the speed by <= 5 %)."""
 
-_SOURCE_DIRS = ("sim", "laws", "model", "robot")
-_SOURCE_FILES = ("energy.py", "functions.py", "gains.py")
+_SOURCE_DIRS = ("sim", "laws", "model", "robot", "gains")
+_SOURCE_FILES = ("energy.py", "functions.py")
 
 
 class Backend(str, Enum):

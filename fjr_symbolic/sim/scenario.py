@@ -43,6 +43,7 @@ from fjr_symbolic.checks import API, enum_value, integer, is_finite, number, vec
 from fjr_symbolic.defaults import CONTROL_PERIOD, SIM_NEWTON_CAP
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import LawName
+from fjr_symbolic.laws import LAWS, LawLike, law_spec
 from fjr_symbolic.laws.common import ProxyScheme
 
 
@@ -64,13 +65,12 @@ class Disturbance(str, Enum):
     """A torque on one joint."""
 
 
-DEFAULT_SUBSTEPS: tuple[tuple[LawName, int], ...] = (
-    (LawName.PBC_LSE, 2), (LawName.PBC, 4), (LawName.EGC, 8), (LawName.PID, 8))
-"""RK4 substeps per 1 ms control tick by law, chosen so that max |q - q_ref| <= 1e-6 rad over
-the paper's runs with the paper's gains, q_ref from 64 substeps (measured in
-``tests/sim/test_sim_accuracy.py`` and ``benchmarks/bench_sim.py``).  The error is set by the
-fast transients right after the step (largest near t = 0.07 s); PBC-LSE's smooth start
-needs the fewest."""
+DEFAULT_SUBSTEPS: tuple[tuple[LawName, int], ...] = tuple((LawName(k), s.substeps) for k, s in LAWS.items())
+"""RK4 substeps per 1 ms control tick by law (:attr:`fjr_symbolic.laws.LawSpec.substeps`), chosen so that
+max |q - q_ref| <= 1e-6 rad over the paper's runs with the paper's gains (and the practitioners' laws with
+their starting gains), q_ref from 64 substeps (measured in ``tests/sim/test_sim_accuracy.py`` and
+``benchmarks/bench_sim.py``).  The error is set by the fast transients right after the step (largest
+near t = 0.07 s); PBC-LSE's smooth start needs the fewest.  A user law sets its own (``SUBSTEPS``)."""
 
 
 @dataclass(frozen=True)
@@ -184,11 +184,11 @@ class Scenario:
         """Samples in the record: one per tick, t = 0 ... periods * dt inclusive."""
         return self.periods + 1
 
-    def substeps_for(self, law: LawName | str) -> int:
+    def substeps_for(self, law: LawLike) -> int:
         """RK4 substeps per tick for ``law``: the field, or the law's default scaled with dt / 1 ms."""
         if self.substeps is not None:
             return self.substeps
-        base = dict(DEFAULT_SUBSTEPS)[LawName(law)]
+        base = law_spec(law).substeps
         return max(base, int(math.ceil(base * self.dt / CONTROL_PERIOD - 1e-9)))
 
     def q0_array(self) -> np.ndarray:

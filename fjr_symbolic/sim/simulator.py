@@ -24,9 +24,11 @@ import casadi as ca
 import numpy as np
 
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import GAIN_CLASSES, GainSet, LawGains, LawName
-from fjr_symbolic.laws import gain_names, gain_vector
+from fjr_symbolic.gains import GainSet, LawGains, LawName
+from fjr_symbolic.laws import LawLike, gain_names, gain_sizes, gain_vector, is_designed, law_key, law_spec
+from fjr_symbolic.linear import law_parameters
 from fjr_symbolic.metrics import MetricConfig, RunMetrics, index_arrays, run_metrics
+from fjr_symbolic.model import build_model
 from fjr_symbolic.robot import Robot, RobotDescription, UrdfRobotDescription
 from fjr_symbolic.sim.batch import DEFAULT_THREADS, BufferedCall, mapped
 from fjr_symbolic.sim.closed_loop import (
@@ -50,8 +52,8 @@ GainsLike = LawGains | GainSet | Sequence[float] | np.ndarray
 class SimResult:
     """One run: true states and applied torque at every control tick (t = 0 included)."""
 
-    law: LawName
-    """The control law."""
+    law: LawName | str
+    """The control law (a :class:`LawName`, or a user law's name)."""
     scenario: Scenario
     """The run's scenario."""
     t: np.ndarray
@@ -92,8 +94,8 @@ class SimResult:
 class BatchResult:
     """B runs side by side; arrays have shape (B, n, T)."""
 
-    law: LawName
-    """The control law."""
+    law: LawName | str
+    """The control law (a :class:`LawName`, or a user law's name)."""
     scenario: Scenario
     """The common scenario (structure and defaults)."""
     t: np.ndarray
@@ -135,7 +137,8 @@ class Simulator:
     ----------
     robot : RobotDescription
         The controller's (nominal) robot; also the default plant.
-    law : LawName or str
+    law : LawSpec, LawName or str
+        A built-in law by name, or any law's spec (a user's law file: :func:`fjr_symbolic.laws.load_law_file`).
     scenario : Scenario
         Structural fields fix the compiled code; numeric fields are the defaults of :meth:`run`.
     backend : Backend
@@ -150,25 +153,28 @@ class Simulator:
     Simulator per thread; they share the compiled library through the disk cache).
     """
 
-    def __init__(self, robot: Robot, law: LawName | str, scenario: Scenario,
+    def __init__(self, robot: Robot, law: LawLike, scenario: Scenario,
                  backend: Backend | str = Backend.AUTO, threads: int = DEFAULT_THREADS) -> None:
         self.robot = robot
-        self.law = LawName(law)
+        self.spec = law_spec(law)
+        self.law = law_key(self.spec)
         if scenario.n != robot.n:
             raise FJRInputError(scenario.source, "qd", f"needs {robot.n} entries (one per joint), got {scenario.n}")
         self.scenario = scenario
         self.threads = threads
         self.layout = StateLayout(robot.n)
         self.ideal = uses_ideal_sensors(robot, scenario)
-        self.gain_names = gain_names(self.law)
+        self.gain_names = gain_names(self.spec)
+        self.gain_size = sum(gain_sizes(self.spec, robot.n).values())
+        self._controller = build_model(robot) if is_designed(self.spec) else None
         self._tick: ca.Function | None = None
         self._batch: dict[int, BufferedCall] = {}
         description = {
             "robot": {"gravity": robot.gravity, "joints": [repr(j) for j in robot.joints],
                       "sensors": repr(robot.sensors), "friction": repr(robot.friction)},
-            "law": self.law.value, "scheme": scenario.scheme.value, "ticks": scenario.ticks,
-            "substeps": scenario.substeps_for(self.law), "ideal": self.ideal, "newton_cap": scenario.newton_cap,
-            "egc_exact_state": scenario.egc_exact_state}
+            "law": self.spec.name, "law_file": self.spec.digest, "scheme": scenario.scheme.value,
+            "ticks": scenario.ticks, "substeps": scenario.substeps_for(self.spec), "ideal": self.ideal,
+            "newton_cap": scenario.newton_cap, "egc_exact_state": scenario.egc_exact_state}
         if isinstance(robot, UrdfRobotDescription):
             description["urdf"] = {"digest": robot.digest, "joints": list(robot.joint_names),
                                    "gravity": list(robot.gravity_vector)}
@@ -184,13 +190,14 @@ class Simulator:
         linearised at its equilibrium is :func:`fjr_symbolic.linear.linearise`.
         """
         if self._tick is None:
-            self._tick = build_tick(self.robot, self.law, self.scenario)
+            self._tick = build_tick(self.robot, self.spec, self.scenario)
         return self._tick
 
     def tick_inputs(self, gains: GainsLike, plant: Robot | np.ndarray | None = None,
                     t: float = 0.0) -> dict[str, np.ndarray]:
         """Numeric inputs of :meth:`tick_function` except ``xc`` (from the scenario and the robot)."""
-        inputs = {**self.default_inputs(), "gains": self.gains_vector(gains), "plant": self.plant_vector(plant)}
+        inputs = {**self.default_inputs(), "plant": self.plant_vector(plant)}
+        inputs["gains"] = self.parameters(self.gains_vector(gains), inputs["qd"])
         inputs.pop("x0")
         return {"t": np.array([t]), **inputs}
 
@@ -204,16 +211,32 @@ class Simulator:
 
     # ----------------------------------------------------------------- inputs
     def gains_vector(self, gains: GainsLike) -> np.ndarray:
-        """The ``gains`` input for a gain dataclass, a GainSet or a raw vector."""
+        """The gains vector (:func:`fjr_symbolic.laws.gain_names` order) of gains, a GainSet or a raw vector."""
         if isinstance(gains, GainSet):
-            gains = gains.for_law(self.law, self.robot.n)
-        if isinstance(gains, GAIN_CLASSES[self.law]):
-            return gain_vector(self.law, gains, self.robot.n)
+            gains = gains.for_law(self.spec.name, self.robot.n)
+        if self.spec.gains_class is not None and isinstance(gains, self.spec.gains_class):
+            return gain_vector(self.spec, gains, self.robot.n)
+        if isinstance(gains, LawGains):
+            raise FJRInputError("<api>", "gains", f"{self.spec.name} needs its own gains, got those of {gains.law}")
         vec = np.asarray(gains, dtype=float).ravel()
-        if vec.size != self.horizon.nnz_in("gains"):
-            raise FJRInputError("<api>", "gains", f"{self.law.value} needs {self.horizon.nnz_in('gains')} values "
+        if vec.size != self.gain_size:
+            raise FJRInputError("<api>", "gains", f"{self.spec.name} needs {self.gain_size} values "
                                 f"({', '.join(self.gain_names)}), got {vec.size}")
         return vec
+
+    def parameters(self, gains: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """The horizon's ``gains`` input (the law Function's parameters) for gains vectors (G,) or (G, B)
+        at set points (n,) or (n, B): the identity, or LQR's design (:func:`fjr_symbolic.linear.law_parameters`
+        on the nominal model at each column's set point and the scenario's dt)."""
+        if self._controller is None:
+            return gains
+        G = np.asarray(gains, dtype=float)
+        cols = G.reshape(G.shape[0], -1).T
+        qds = np.asarray(qd, dtype=float).reshape(self.robot.n, -1).T
+        qds = np.broadcast_to(qds, (max(cols.shape[0], qds.shape[0]), self.robot.n))
+        cols = np.broadcast_to(cols, (qds.shape[0], cols.shape[1]))
+        P = law_parameters(self.spec, self._controller, cols, qds, self.scenario.dt).T
+        return P[:, 0] if G.ndim == 1 and P.shape[1] == 1 else P
 
     def plant_vector(self, plant: Robot | np.ndarray | None) -> np.ndarray:
         """The ``plant`` input: the robot's parameters, another robot's, or a raw vector."""
@@ -261,8 +284,8 @@ class Simulator:
         """One run.  ``overrides`` replace horizon inputs by name (e.g. ``tau_limit=...``, ``x0=...``)."""
         self._check_overrides(overrides)
         call = self._single
-        inputs = {**self.default_inputs(), "gains": self.gains_vector(gains), "plant": self.plant_vector(plant),
-                  **overrides}
+        inputs = {**self.default_inputs(), "plant": self.plant_vector(plant), **overrides}
+        inputs["gains"] = self.parameters(self.gains_vector(gains), inputs["qd"])
         for name in HORIZON_INPUTS:
             call.set(name, inputs[name])
         call()
@@ -290,7 +313,7 @@ class Simulator:
         call = self._batch[B]
         base = self.default_inputs()
         base.update(overrides)
-        base["gains"] = np.column_stack([self.gains_vector(g) for g in glist])
+        base["gains"] = self.parameters(np.column_stack([self.gains_vector(g) for g in glist]), base["qd"])
         base["plant"] = np.column_stack([self.plant_vector(p) for p in plist])
         for name in HORIZON_INPUTS:
             call.set(name, base[name])
@@ -314,7 +337,7 @@ class Simulator:
                          np.asarray(qd, dtype=float).copy(), np.asarray(q0, dtype=float).copy())
 
 
-def simulate(robot: Robot, law: LawName | str, gains: GainsLike, scenario: Scenario,
+def simulate(robot: Robot, law: LawLike, gains: GainsLike, scenario: Scenario,
              backend: Backend | str = Backend.AUTO) -> SimResult:
     """Convenience: build (or load) the simulator and run once."""
     return Simulator(robot, law, scenario, backend).run(gains)
