@@ -79,7 +79,7 @@ class Design(str, Enum):
     plant linearised at (q_d, theta_d) (:func:`fjr_symbolic.linear.lqr_gain`)."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class LawSpec:
     """A control law as every branch reads it: name, source, expression builder, gains and needs.
 
@@ -114,6 +114,9 @@ class LawSpec:
     """The law file of a user law (``None`` for a built-in law)."""
     digest: str | None = None
     """SHA-256 of the law file's text (a user law): part of the compiled simulator's cache key."""
+
+    def __repr__(self) -> str:
+        return f"LawSpec({self.name!r}{', file=' + repr(self.file) if self.file else ''})"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "name", str(getattr(self.name, "value", self.name)))

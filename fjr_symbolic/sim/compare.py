@@ -1,10 +1,12 @@
-"""The paper's experiment (section 5) in simulation: the four laws beside Tables 1-3.
+"""The paper's experiment (section 5) in simulation: the four laws beside Tables 1-3, and any other law beside them.
 
 The paper's numbers come from hardware whose M(q), J and friction are unknown: the
 simulation is compared for the ordering and the qualitative picture, not the digits.
-:func:`run_comparison` runs the laws, :func:`format_tables` prints the paper's values beside
-the simulated ones, :func:`write_plots` draws the counterparts of Figs. 2-9 (q1, q2, tau_m1,
-tau_m2 for both cases, all four laws on one axis each, q_d marked).
+:func:`run_comparison` runs the laws (the paper's four by default, or any list of laws: the
+practitioners' five, a user's law file), :func:`format_tables` prints the paper's values beside
+the simulated ones ("-" for a law the paper did not run), :func:`format_side_by_side` every law's
+indexes and slowest mode side by side, :func:`write_plots` draws the counterparts of Figs. 2-9
+(q1, q2, tau_m1, tau_m2 for both cases, every law on one axis each, q_d marked).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from pathlib import Path
 from types import MappingProxyType
 
 from fjr_symbolic.gains import GainSet, LawName
+from fjr_symbolic.laws import LawLike, law_key, law_name, law_spec
 from fjr_symbolic.metrics import RunMetrics
 from fjr_symbolic.robot import Robot
 from fjr_symbolic.sim.scenario import Case, Scenario
@@ -60,8 +63,9 @@ def _fmt(value: float | None, pattern: str) -> str:
     return pattern.format(value) if math.isfinite(value) else "never"
 
 
-def format_tables(metrics: dict[Case, dict[LawName, RunMetrics]]) -> str:
-    """The paper's tables: for each index the paper's hardware value ("paper") beside the simulated one ("sim")."""
+def format_tables(metrics: dict[Case, dict[LawName | str, RunMetrics]]) -> str:
+    """The paper's tables: for each index the paper's hardware value ("paper") beside the simulated one ("sim"),
+    one row per law of ``metrics`` (the paper's value is "-" for a law the paper did not run)."""
     out = []
     for key, case, joint, title in TABLES:
         if case not in metrics or joint >= len(next(iter(metrics[case].values())).joints):
@@ -74,13 +78,13 @@ def format_tables(metrics: dict[Case, dict[LawName, RunMetrics]]) -> str:
             head = f"{'law':9s}" + "".join(f" | {label + ' sim':>16s}" for _, label, _ in cols)
         out.append(head)
         out.append("-" * len(head))
-        for law in LAW_ORDER:
+        for law in metrics[case]:
             sim = metrics[case][law].joints[joint]
-            row = f"{law.value:9s}"
+            row = f"{law_name(law):9s}"
             for name, _, pattern in cols:
                 value = _fmt(getattr(sim, name), pattern)
                 if key:
-                    row += f" | {_fmt(PAPER_TABLES[key][law].get(name), pattern):>16s} {value:>9s}"
+                    row += f" | {_fmt(PAPER_TABLES[key].get(law, {}).get(name), pattern):>16s} {value:>9s}"
                 else:
                     row += f" | {value:>16s}"
             out.append(row)
@@ -88,12 +92,12 @@ def format_tables(metrics: dict[Case, dict[LawName, RunMetrics]]) -> str:
     return "\n".join(out)
 
 
-def table3_changes(metrics: dict[Case, dict[LawName, RunMetrics]],
+def table3_changes(metrics: dict[Case, dict[LawName | str, RunMetrics]],
                    joint: int = 0) -> dict[LawName, tuple[float, float]]:
-    """Per law: (simulated, paper) change of joint 1's Amp from case 1 to case 2 [rad]
-    (``Table 3 - Table 1`` on the hardware)."""
+    """Per law of the paper's four in ``metrics``: (simulated, paper) change of joint 1's Amp from case 1 to
+    case 2 [rad] (``Table 3 - Table 1`` on the hardware)."""
     out = {}
-    for law in LAW_ORDER:
+    for law in (x for x in LAW_ORDER if x in metrics[Case.NOMINAL] and x in metrics[Case.DISTURBANCE]):
         sim = metrics[Case.DISTURBANCE][law].joints[joint].amp - metrics[Case.NOMINAL][law].joints[joint].amp
         out[law] = (sim, PAPER_TABLES["table3"][law]["amp"] - PAPER_TABLES["table1"][law]["amp"])
     return out
@@ -117,8 +121,8 @@ def format_changes(changes: dict[LawName, tuple[float, float]], label: str) -> s
     return "\n".join(lines) + "\n"
 
 
-def write_plots(results: dict[Case, dict[LawName, SimResult]], directory: Path) -> list[Path]:
-    """Per case: q1, q2, tau_m1, tau_m2 (four laws each, q_d dashed); and one grid figure."""
+def write_plots(results: dict[Case, dict[LawName | str, SimResult]], directory: Path) -> list[Path]:
+    """Per case: q1, q2, tau_m1, tau_m2 (every law of ``results`` each, q_d dashed); and one grid figure."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -135,10 +139,9 @@ def write_plots(results: dict[Case, dict[LawName, SimResult]], directory: Path) 
         for si, (kind, j) in enumerate(signals):
             fig, ax = plt.subplots(figsize=(6.4, 4))
             for axis in (ax, gaxes[ci][si]):
-                for law in LAW_ORDER:
-                    r = results[case][law]
+                for law, r in results[case].items():
                     y = r.q[j] if kind == "q" else r.tau[j]
-                    axis.plot(r.t, y, lw=0.9 if kind == "q" else 0.6, label=law.value)
+                    axis.plot(r.t, y, lw=0.9 if kind == "q" else 0.6, label=law_name(law))
                 if kind == "q":
                     axis.axhline(next(iter(results[case].values())).qd[j], color="k", ls="--", lw=0.8, label="q_d")
                 axis.set_xlabel("t [s]")
@@ -161,22 +164,27 @@ def write_plots(results: dict[Case, dict[LawName, SimResult]], directory: Path) 
 
 def run_comparison(robot: Robot, gains: GainSet, scenario_for: Callable[[Case], Scenario],
                    cases: Sequence[Case] = (Case.NOMINAL, Case.DISTURBANCE), backend: str = "auto",
-                   ) -> tuple[dict[Case, dict[LawName, SimResult]], dict[Case, dict[LawName, RunMetrics]]]:
-    """Simulate the four laws on each case; returns the runs and their indexes.
+                   laws: Sequence[LawLike] = LAW_ORDER,
+                   ) -> tuple[dict[Case, dict[LawName | str, SimResult]], dict[Case, dict[LawName | str, RunMetrics]]]:
+    """Simulate the laws on each case; returns the runs and their indexes, keyed by
+    :func:`~fjr_symbolic.laws.law_key` (a :class:`LawName`, or a user law's name).
 
     Parameters
     ----------
     robot : RobotDescription or UrdfRobotDescription
     gains : GainSet
-        Must hold all four laws' gains for ``robot.n`` joints.
+        Must hold every law's gains for ``robot.n`` joints.
     scenario_for : callable
         The scenario of each case (set point, duration, dt, sensors, disturbance).
     cases : sequence of Case
     backend : str
         Simulator backend (``"auto"``, ``"compiled"``, ``"interpreted"``).
+    laws : sequence of LawSpec or names
+        The laws, in table order (default: the paper's four, :data:`LAW_ORDER`).
     """
-    law_gains = {law: gains.for_law(law, robot.n) for law in LAW_ORDER}
-    results = {case: {law: Simulator(robot, law, scenario_for(case), backend=backend).run(law_gains[law])
-                      for law in LAW_ORDER} for case in cases}
+    specs = [law_spec(law) for law in laws]
+    law_gains = {s.name: gains.for_law(s.name, robot.n) for s in specs}
+    results = {case: {law_key(s): Simulator(robot, s, scenario_for(case), backend=backend).run(law_gains[s.name])
+                      for s in specs} for case in cases}
     metrics = {case: {law: r.metrics() for law, r in per.items()} for case, per in results.items()}
     return results, metrics

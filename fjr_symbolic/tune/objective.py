@@ -35,7 +35,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fjr_symbolic.gains import LawGains, LawName
+from fjr_symbolic.gains import LawGains
+from fjr_symbolic.laws import LawSpec
 from fjr_symbolic.linear import linearise, robot_loop
 from fjr_symbolic.robot import Robot
 from fjr_symbolic.sim import (
@@ -62,7 +63,7 @@ def sim_scenario(study: Study) -> Scenario:
 
 
 @functools.lru_cache(maxsize=16)
-def _simulator(robot: Robot, law: LawName, scenario: Scenario, threads: int, thread_id: int) -> Simulator:
+def _simulator(robot: Robot, law: LawSpec, scenario: Scenario, threads: int, thread_id: int) -> Simulator:
     """One simulator per process and thread (a Simulator's buffers are not shared between threads,
     e.g. in a Dask worker with several threads); compiled horizon from the disk cache after the first build."""
     return Simulator(robot, law, scenario, threads=threads)

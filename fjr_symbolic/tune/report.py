@@ -184,7 +184,7 @@ def plot_steps(problem: TuneProblem, gains: dict[str, np.ndarray], path: Path) -
             for j in range(n):
                 axes[n, s].plot(b.t, b.tau[s, j], label=f"{name} tau_{j + 1}", lw=0.8)
     for s, sc in enumerate(study.scenarios):
-        axes[0, s].set_title(f"{study.law.value}: {sc.name} ({problem.robot.name})")
+        axes[0, s].set_title(f"{study.law.name}: {sc.name} ({problem.robot.name})")
         for j in range(n):
             axes[j, s].axhline(sc.qd[j], color="k", lw=0.5, ls="--")
             axes[j, s].set_ylabel(f"q_{j + 1} [rad]")

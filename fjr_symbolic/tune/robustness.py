@@ -42,7 +42,7 @@ import numpy as np
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write
-from fjr_symbolic.gains import GAIN_CLASSES, LawGains
+from fjr_symbolic.gains import LawGains
 from fjr_symbolic.robot import Robot
 from fjr_symbolic.sim import gain_vector
 from fjr_symbolic.tune.cluster import Engine, EngineKind, chunk_count
@@ -279,8 +279,9 @@ def evaluate_robustness(robot: Robot, study: Study, gains: LawGains, robots: Seq
     chunks : int, optional
         Chunks of robots (default :func:`~fjr_symbolic.tune.cluster.chunk_count`).
     """
-    if not isinstance(gains, GAIN_CLASSES[study.law]):
-        raise FJRInputError("<api>", "gains", f"must be {GAIN_CLASSES[study.law].__name__} for {study.law.value}")
+    cls = study.law.gains_class
+    if cls is None or not isinstance(gains, cls):
+        raise FJRInputError("<api>", "gains", f"must be the gains of {study.law.name}, got {type(gains).__name__}")
     robots = tuple(robots)
     if not robots:
         raise FJRInputError("<api>", "robots", "the population is empty")

@@ -28,7 +28,8 @@ from pathlib import Path
 import numpy as np
 
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import GAIN_CLASSES, LawGains, LawName
+from fjr_symbolic.gains import LawGains
+from fjr_symbolic.laws import LawLike, law_spec
 from fjr_symbolic.robot import Robot, UrdfRobotDescription
 from fjr_symbolic.sim import modes_table
 from fjr_symbolic.tune.certificate import CERTIFICATE_SCOPE
@@ -83,29 +84,31 @@ class TuneOutcome:
         return 1.0 - b / a if a > 0 else 0.0
 
 
-def study_for_law(study: Study, law: LawName | str) -> Study:
-    """The same study (scenarios, uncertainty, objective, budget, seed) for another law.
+def study_for_law(study: Study, law: LawLike) -> Study:
+    """The same study (scenarios, uncertainty, objective, budget, seed) for one law: its own tuned and
+    fixed gains only.
 
-    Tuned and fixed gains the other law does not have are dropped; for a fair comparison
-    the gains both laws share keep the same bounds.
+    Tuned and fixed gains the law does not have are dropped; for a fair comparison the gains
+    several laws share keep the same bounds.  A multi-law study (``laws = [...]``) gives each of
+    its laws this way.
 
     Raises
     ------
     FJRInputError
         If none of the study's tuned gains belongs to ``law``.
     """
-    law = LawName(law)
-    if law is study.law:
+    spec = law_spec(law)
+    if spec == study.law and study.laws == (study.law,):
         return study
-    cls = GAIN_CLASSES[law]
-    names = set(cls.VECTOR + cls.SCALAR)
+    names = set(spec.gain_sizes)
     tune = tuple(b for b in study.tune if b.name in names)
     if not tune:
-        raise FJRInputError(study.source, "tune", f"none of the tuned gains belongs to {law.value}")
-    allowed = {f.name for f in dataclasses.fields(cls)}
+        raise FJRInputError(study.source, "tune", f"none of the tuned gains belongs to {spec.name}")
+    allowed = {f.name for f in dataclasses.fields(spec.gains_class)} if spec.gains_class is not None else set()
     fixed = tuple((k, v) for k, v in study.fixed if k in allowed)
     kw = {f.name: getattr(study, f.name) for f in dataclasses.fields(study)}
-    kw.update(law=law, tune=tune, fixed=fixed, name=f"{study.name} ({law.value})")
+    kw.update(law=spec, laws=(spec,), tune=tune, fixed=fixed,
+              name=study.name if spec == study.law else f"{study.name} ({spec.name})")
     return Study(**kw)
 
 
@@ -150,8 +153,10 @@ def tune(robot: Robot, study: Study, start: LawGains, checkpoint: str | Path | N
     over the held-out robots, through the same engine (hundreds of robots are fine).
     """
     t0 = time.perf_counter()
-    if not isinstance(start, GAIN_CLASSES[study.law]):
-        raise FJRInputError("<api>", "start", f"start gains must be {GAIN_CLASSES[study.law].__name__}")
+    study = study_for_law(study, study.law)          # a multi-law study: its first law's own study
+    cls = study.law.gains_class
+    if cls is None or not isinstance(start, cls):
+        raise FJRInputError("<api>", "start", f"start gains must be the gains of {study.law.name}")
     start.check_joints(robot.n)
     sets = robot_sets(robot, study)
     with contextlib.ExitStack() as stack:
@@ -209,7 +214,7 @@ def outcome_summary(o: TuneOutcome) -> list[str]:
     """Headline lines of a tuning run: objective before/after on both sets, the certificate."""
     s = o.study
     ev = o.evaluations
-    lines = [f"## {s.law.value}: study {s.name!r}, budget {s.budget}, seed {s.seed}",
+    lines = [f"## {s.law.name}: study {s.name!r}, budget {s.budget}, seed {s.seed}",
              f"evaluations {o.result.evaluations} ({o.result.replayed} replayed from the checkpoint), "
              f"wall time {o.seconds:.1f} s",
              f"objective on the tuning set   ({len(o.sets.tuning)} robots x {len(s.scenarios)} scenarios): "

@@ -8,7 +8,7 @@ import numpy as np
 
 from fjr_symbolic.checks import API
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import GAIN_CLASSES, LawGains
+from fjr_symbolic.gains import LawGains, Size
 from fjr_symbolic.tune.study import Study
 
 
@@ -46,7 +46,8 @@ def gains_from_vector(study: Study, base: LawGains, x: np.ndarray) -> LawGains:
     LawGains
         Validated gains of ``study.law``.
     """
-    cls = GAIN_CLASSES[study.law]
+    cls = type(base)
+    sizes = study.law.gain_sizes
     kw = {f.name: getattr(base, f.name) for f in fields(base) if f.name != "source"}
     kw.update(dict(study.fixed))
     x = np.asarray(x, dtype=float).ravel()
@@ -56,7 +57,7 @@ def gains_from_vector(study: Study, base: LawGains, x: np.ndarray) -> LawGains:
     for b in study.tune:
         k = len(b.lower)
         vals = tuple(float(v) for v in x[i:i + k])
-        kw[b.name] = vals if b.name in cls.VECTOR else vals[0]
+        kw[b.name] = vals if sizes[b.name] is not Size.SCALAR else vals[0]
         i += k
     return cls(**kw)
 

@@ -17,7 +17,8 @@ from typing import Literal
 from fjr_symbolic.checks import API, integer, number
 from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import GAIN_CLASSES, LawName
+from fjr_symbolic.gains import Size
+from fjr_symbolic.laws import LawSpec, law_spec
 from fjr_symbolic.sim import Case, Disturbance, Scenario
 
 INDEXES: tuple[str, ...] = ("amp", "e_ss", "t_s", "overshoot", "effort", "chatter")
@@ -190,8 +191,8 @@ class Study:
 
     name: str
     """Study name (free text)."""
-    law: LawName
-    """Control law whose gains are tuned."""
+    law: LawSpec
+    """Control law whose gains are tuned (a name of a built-in law is turned into its spec)."""
     n: int
     """Number of joints (from the per-joint bounds and set points)."""
     tune: tuple[GainBounds, ...]
@@ -214,16 +215,25 @@ class Study:
     """Control period [s]."""
     duration: float = 2.0
     """Length of each run [s]."""
+    laws: tuple[LawSpec, ...] = ()
+    """Every law the study is for (``()``: ``law`` alone).  With several, ``tune`` bounds the gains of
+    all of them (shared names with one range: the comparison of laws is fair), and
+    :func:`~fjr_symbolic.tune.study_for_law` gives each law's own study, which is what is tuned."""
     source: str = field(default=API, compare=False)
     """Where the study came from, for error messages."""
 
     def __post_init__(self) -> None:
+        try:
+            object.__setattr__(self, "law", law_spec(self.law))
+            object.__setattr__(self, "laws", tuple(law_spec(x) for x in self.laws) or (self.law,))
+        except FJRInputError as exc:
+            raise FJRInputError(self.source, "law", exc.reason) from None
         check_study(self)
 
     @property
     def dimension(self) -> int:
-        """Number of tuned scalars (the search dimension)."""
-        return sum(len(b.lower) for b in self.tune)
+        """Number of tuned scalars of a law (the search dimension; the largest of the laws' for a multi-law study)."""
+        return max(sum(len(b.lower) for b in self.tune if b.name in spec.gain_sizes) for spec in self.laws)
 
     def weights(self) -> dict[str, float]:
         """Index -> weight (indexes not listed weigh 0)."""
@@ -258,7 +268,12 @@ class Study:
 
 
 def _canonical(value: object) -> object:
-    """The study-relevant content of a field for the fingerprint (scenarios by their run-defining fields)."""
+    """The study-relevant content of a field for the fingerprint (scenarios by their run-defining fields,
+    laws by name and law-file digest)."""
+    if isinstance(value, LawSpec):
+        return (value.name, value.digest)
+    if isinstance(value, tuple) and value and isinstance(value[0], LawSpec):
+        return tuple(_canonical(v) for v in value)
     if isinstance(value, tuple) and value and isinstance(value[0], Scenario):
         return tuple((sc.name, sc.case.value, sc.qd, sc.disturbance.value, sc.disturbance_joint, sc.disturbance_torque,
                       sc.disturbance_force, sc.disturbance_point, sc.disturbance_start, sc.disturbance_duration)
@@ -285,46 +300,57 @@ def check_study(s: Study) -> None:
     src = s.source
     if not isinstance(s.name, str) or not s.name.strip():
         raise FJRInputError(src, "name", "must be a non-empty string")
-    if not isinstance(s.law, LawName):
-        raise FJRInputError(src, "law", f"must be a LawName, got {s.law!r}")
-    cls = GAIN_CLASSES[s.law]
+    if s.law not in s.laws:
+        raise FJRInputError(src, "laws", f"must include the study's law {s.law.name}")
     integer(s.budget, src, "budget", 1)
     integer(s.seed, src, "seed", 0)
     check_simulation(s.dt, s.duration, src)
     integer(s.n, src, "n", 1)
     if not s.tune:
         raise FJRInputError(src, "tune", "at least one gain must be tuned")
+    sizes: dict[str, Size] = {}
+    for spec in s.laws:
+        for k, size in spec.gain_sizes.items():
+            if sizes.setdefault(k, size) is not size:
+                raise FJRInputError(src, f"tune.{k}", f"has different sizes in the study's laws ({sizes[k].value} "
+                                                      f"and {size.value} in {spec.name}): tune the laws apart")
+    names = ", ".join(x.name for x in s.laws)
     tuned: set[str] = set()
     for b in s.tune:
         where = f"tune.{b.name}"
-        if b.name not in cls.VECTOR + cls.SCALAR:
-            raise FJRInputError(src, where, f"is not a tunable gain of {s.law.value} "
-                                            f"(gains: {', '.join(cls.VECTOR + cls.SCALAR)})")
+        if b.name not in sizes:
+            raise FJRInputError(src, where, f"is not a tunable gain of {names} (gains: {', '.join(sizes)})")
         if b.name in tuned:
             raise FJRInputError(src, where, "is listed twice")
         tuned.add(b.name)
-        want = s.n if b.name in cls.VECTOR else 1
+        want = sizes[b.name].length(s.n)
         for label, vals in (("lower", b.lower), ("upper", b.upper)):
             if len(vals) != want:
                 raise FJRInputError(src, f"{where}.{label}",
                                     f"needs {want} entr{'y' if want == 1 else 'ies'}, got {len(vals)}")
-    allowed_fixed = {f.name for f in fields(cls)} - {"source"}
+    for spec in s.laws:
+        if not tuned & set(spec.gain_sizes):
+            raise FJRInputError(src, "tune", f"none of the tuned gains belongs to {spec.name}")
+    allowed_fixed = {f.name for spec in s.laws if spec.gains_class is not None
+                     for f in fields(spec.gains_class)} - {"source"}
     for name, value in s.fixed:
         if name not in allowed_fixed:
             raise FJRInputError(src, f"fixed.{name}",
-                                f"is not a gain of {s.law.value} (gains: {', '.join(sorted(allowed_fixed))})")
+                                f"is not a gain of {names} (gains: {', '.join(sorted(allowed_fixed))})")
         if name in tuned:
             raise FJRInputError(src, f"fixed.{name}", "is also tuned; list it in one place only")
-        if name in cls.VECTOR and (not isinstance(value, tuple) or len(value) != s.n):
-            raise FJRInputError(src, f"fixed.{name}", f"must be a list of {s.n} numbers, got {value!r}")
+        size = sizes.get(name, Size.SCALAR)
+        if size is not Size.SCALAR and (not isinstance(value, tuple) or len(value) != size.length(s.n)):
+            raise FJRInputError(src, f"fixed.{name}", f"must be a list of {size.length(s.n)} numbers, got {value!r}")
     _check_scenarios(s)
-    pop = s.optimiser.popsize * s.dimension
+    dims = [sum(len(b.lower) for b in s.tune if b.name in spec.gain_sizes) for spec in s.laws]
+    pop, big = s.optimiser.popsize * min(dims), s.optimiser.popsize * max(dims)
     if pop < 5:
-        raise FJRInputError(src, "optimiser.popsize", f"popsize {s.optimiser.popsize} x {s.dimension} tuned scalars "
+        raise FJRInputError(src, "optimiser.popsize", f"popsize {s.optimiser.popsize} x {min(dims)} tuned scalars "
                                                       f"= {pop} candidates per generation; DE needs at least 5")
-    if s.budget < 2 * pop:
-        raise FJRInputError(src, "budget", f"must allow at least two DE generations of {pop} candidates (popsize "
-                                           f"{s.optimiser.popsize} x {s.dimension} tuned scalars): >= {2 * pop}, "
+    if s.budget < 2 * big:
+        raise FJRInputError(src, "budget", f"must allow at least two DE generations of {big} candidates (popsize "
+                                           f"{s.optimiser.popsize} x {max(dims)} tuned scalars): >= {2 * big}, "
                                            f"got {s.budget}")
 
 

@@ -5,7 +5,10 @@ checked, and an error names the file, the field and the reason
 (:class:`~fjr_symbolic.errors.FJRInputError`).  Layout::
 
     name = "paper-2dof"          # free text
-    law = "pbc_lse"              # pbc_lse | pbc | egc | pid
+    law = "pbc_lse"              # the law tuned: a built-in law (pbc_lse, pbc, egc, pid, pd_cgc, pd_ogc,
+                                 #   pd_qbar, torque_fb, lqr) or a user law loaded with --law-file
+    laws = "all"                 # optional: every law the bounds are for ("all", or a list of names);
+                                 #   `fjr tune --laws` tunes each with the same scenarios, robots, budget
     budget = 2000                # candidate gain sets evaluated by the global search
     seed = 2019                  # seeds the perturbed robots and the optimiser
 
@@ -63,7 +66,8 @@ from typing import Any
 from fjr_symbolic.checks import API, boolean, enum_value, integer, is_number, numbers, read_toml, relabel, take
 from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import GAIN_CLASSES, LawName
+from fjr_symbolic.gains import Size
+from fjr_symbolic.laws import LawRegistry, LawSpec, law_registry
 from fjr_symbolic.sim import Case, Disturbance, Scenario
 from fjr_symbolic.tune.study import (
     INDEXES,
@@ -75,8 +79,8 @@ from fjr_symbolic.tune.study import (
     check_simulation,
 )
 
-_TOP = ("name", "law", "budget", "seed", "simulation", "tune", "fixed", "scenario", "uncertainty", "objective",
-        "optimiser")
+_TOP = ("name", "law", "laws", "budget", "seed", "simulation", "tune", "fixed", "scenario", "uncertainty",
+        "objective", "optimiser")
 _PULSE = {"joint": "disturbance_joint", "torque": "disturbance_torque", "start": "disturbance_start",
           "length": "disturbance_duration"}
 """Study-file key of a joint-torque disturbance scenario -> :class:`~fjr_symbolic.sim.Scenario` field."""
@@ -129,8 +133,29 @@ def _scenario(tab: Any, i: int, dt: float, duration: float, source: str) -> Scen
         raise relabel(FJRInputError(source, key, exc.reason), source, pre) from None
 
 
-def parse_study(data: dict[str, Any], source: str = API) -> Study:
+def _laws(top: dict[str, Any], registry: LawRegistry, source: str) -> tuple[LawSpec, tuple[LawSpec, ...]]:
+    """The study's law and its ``laws`` (``"all"``, ``"paper"`` or a list of names) from the registry."""
+    if not isinstance(top["law"], str):
+        raise FJRInputError(source, "law", f"must be a law's name, got {top['law']!r}")
+    try:
+        law = registry.get(top["law"], "law")
+        value = top.get("laws", [law.name])
+        if isinstance(value, list) and all(isinstance(x, str) for x in value):
+            laws = registry.select(",".join(value), "laws")
+        elif value in ("all", "paper"):
+            laws = registry.select(value, "laws")
+        else:
+            raise FJRInputError(source, "laws", f"must be \"all\", \"paper\" or a list of law names, got {value!r}")
+    except FJRInputError as exc:
+        raise FJRInputError(source, exc.field, exc.reason) from None
+    return law, laws if law in laws else (law, *laws)
+
+
+def parse_study(data: dict[str, Any], source: str = API, registry: LawRegistry | None = None) -> Study:
     """Build a :class:`~fjr_symbolic.tune.study.Study` from a parsed TOML document.
+
+    ``registry`` names the laws the study may use (default: the built-in laws; a user law needs
+    its law file, :func:`fjr_symbolic.laws.law_registry`).
 
     Raises
     ------
@@ -138,7 +163,7 @@ def parse_study(data: dict[str, Any], source: str = API) -> Study:
         For unknown keys, missing keys, wrong types or out-of-range values, naming the field.
     """
     top = take(data, _TOP, ("name", "law", "budget", "seed", "tune", "scenario"), source, "")
-    law = enum_value(LawName, top["law"], source, "law")
+    law, laws = _laws(top, registry if registry is not None else law_registry(), source)
     sim = take(top.get("simulation", {}), ("dt", "duration"), (), source, "simulation.")
     _number_keys(sim, ("dt", "duration"), source, "simulation.")
     dt, duration = float(sim.get("dt", CONTROL_PERIOD)), float(sim.get("duration", 2.0))
@@ -181,15 +206,20 @@ def parse_study(data: dict[str, Any], source: str = API) -> Study:
         m = opt_kw["mutation"]
         opt_kw["mutation"] = tuple(m) if isinstance(m, list) else (m, m)
     optimiser = OptimiserSettings(**opt_kw, source=source)
-    n = max([len(b.lower) for b in tune if b.name in GAIN_CLASSES[law].VECTOR] + [len(sc.qd) for sc in scenarios])
+    sizes = {k: v for spec in laws for k, v in spec.gain_sizes.items()}
+    per_joint = {Size.JOINT: 1, Size.STATE: 4}
+    n = max([len(b.lower) // per_joint[sizes[b.name]] for b in tune if sizes.get(b.name) in per_joint]
+            + [len(sc.qd) for sc in scenarios])
     integer(top["budget"], source, "budget", 1)
     return Study(name=top["name"], law=law, n=n, tune=tuple(tune), fixed=fixed, scenarios=scenarios,
                  uncertainty=unc, objective=objective, optimiser=optimiser, budget=top["budget"],
-                 seed=top["seed"], dt=dt, duration=duration, source=source)
+                 seed=top["seed"], dt=dt, duration=duration, laws=laws, source=source)
 
 
-def load_study(path: str | Path | None = None) -> Study:
+def load_study(path: str | Path | None = None, registry: LawRegistry | None = None) -> Study:
     """Load and validate a study file; ``None`` loads the shipped study of the built-in robot.
+
+    ``registry``: the laws it may name (default the built-in ones; see :func:`parse_study`).
 
     Raises
     ------
@@ -197,7 +227,7 @@ def load_study(path: str | Path | None = None) -> Study:
         For an unreadable or non-UTF-8 file, invalid TOML or any invalid field.
     """
     path = Path(path) if path is not None else default_study_path()
-    return parse_study(read_toml(path), str(path))
+    return parse_study(read_toml(path), str(path), registry)
 
 
 def default_study_path() -> Path:

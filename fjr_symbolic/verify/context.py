@@ -21,7 +21,7 @@ from fjr_symbolic import energy
 from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GainSet, LawName, PBCGains, PBCLSEGains, paper_gains
-from fjr_symbolic.laws import LawSignals, gain_symbols, sat
+from fjr_symbolic.laws import LawSignals, LawSpec, gain_symbols, law_spec, sat
 from fjr_symbolic.laws.common import LawExpr, ProxyScheme
 from fjr_symbolic.laws.pbc import pbc
 from fjr_symbolic.laws.pbc_lse import pbc_lse
@@ -37,7 +37,9 @@ DTHETA_MAX = 10.0
 LINK_COUNTS_PER_REV = 65536
 """Link encoder resolution when the robot file has no ``[sensors]``: the paper's 65536 PPR (section 7)."""
 VERIFIED_LAWS = (LawName.PBC_LSE, LawName.PBC)
-"""The laws whose proof obligations ``verify`` runs."""
+"""The laws whose whole proof (section 5 and its PBC counterpart) ``verify`` runs; every other law gets
+the obligations of :mod:`fjr_symbolic.verify.general` (and its own stability condition where its
+source proves one, :mod:`fjr_symbolic.verify.practitioners`)."""
 
 
 @dataclass(frozen=True)
@@ -64,8 +66,8 @@ class VerifyOptions:
     """Selection of the set-valued sgn (16) the code uses (default ``casadi.sign``) for (41)."""
     theta_d: Callable[[FJRModel, ca.SX], ca.SX] | None = None
     """Replacement of :func:`fjr_symbolic.energy.theta_d` (51)."""
-    law_name: LawName = LawName.PBC_LSE
-    """The law whose proof is checked: PBC-LSE (29) or PBC (28)."""
+    law_name: LawName | LawSpec = LawName.PBC_LSE
+    """The law verified: a built-in law (PBC-LSE (29) and PBC (28) get their whole proof) or a user law's spec."""
     scheme: ProxyScheme = ProxyScheme.EXPLICIT
     """The proxy discretisation the firmware runs (explicit (25) or the implicit scheme)."""
     dt: float = CONTROL_PERIOD
@@ -83,13 +85,10 @@ class VerifyOptions:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise FJRInputError("<api>", "seed", f"must be an integer >= 0, got {self.seed!r}")
         try:
-            law = LawName(self.law_name)
-        except ValueError:
-            law = None
-        if law not in VERIFIED_LAWS:
-            raise FJRInputError("<api>", "law_name", f"must be one of {[x.value for x in VERIFIED_LAWS]}, "
-                                f"got {self.law_name!r}")
-        object.__setattr__(self, "law_name", law)
+            spec = law_spec(self.law_name)
+        except FJRInputError as exc:
+            raise FJRInputError("<api>", "law_name", exc.reason) from None
+        object.__setattr__(self, "law_name", spec if spec.file is not None else LawName(spec.name))
         if not isinstance(self.scheme, ProxyScheme):
             raise FJRInputError("<api>", "scheme", f"must be a ProxyScheme, got {self.scheme!r}")
         for name in ("dt", "dtheta_max"):
@@ -155,7 +154,7 @@ class Context:
         return self.options.law or (pbc if self.options.law_name is LawName.PBC else pbc_lse)
 
     @property
-    def law_name(self) -> LawName:
+    def law_name(self) -> LawName | LawSpec:
         """Which law's proof is checked."""
         return self.options.law_name
 

@@ -7,8 +7,9 @@ import pytest
 import reference_2dof as ref
 
 from fjr_symbolic.energy import energy_functions
-from fjr_symbolic.gains import LawName, paper_gains
+from fjr_symbolic.gains import LawName, default_gains
 from fjr_symbolic.laws import LAWS, ProxyScheme, build_law_function
+from fjr_symbolic.linear import lqr_gain
 
 N_POINTS = 300
 
@@ -127,11 +128,15 @@ def test_energy_V_and_theta_d(robot2, model2, gains2, rng):
 @pytest.mark.parametrize("law", list(LawName))
 def test_three_joint_laws_build_and_are_finite(robot3, model3, law, rng):
     f = build_law_function(model3, law)
-    g = paper_gains(3).for_law(law, 3)
+    g = default_gains(3).for_law(law, 3)
     for q, th, dq, dth, z, qd in list(_states(rng, 3))[:50]:
-        out = f(**_inputs(g, q, th, dq, dth, z, qd))
+        args = _inputs(g, q, th, dq, dth, z, qd)
+        if law is LawName.LQR:  # its Function takes the designed feedback L, not the weights
+            del args["Q"], args["R"]
+            args["L"] = lqr_gain(model3, qd, 1e-3, g.Q, g.R)
+        out = f(**args)
         assert np.all(np.isfinite(np.array(out["tau"])))
-    assert LAWS[law].name is law
+    assert LAWS[law].name == law.value
 
 
 def test_newton_runs_when_newton_max_iter_is_left_out(robot2, model2, gains2):

@@ -14,10 +14,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from fjr_symbolic.gains import LawName, paper_gains
+from fjr_symbolic.gains import LawName, default_gains
 from fjr_symbolic.laws import LAWS, gain_vector
-from fjr_symbolic.linear import build_loop, linearise, robot_loop
-from fjr_symbolic.model import parameter_names, parameter_vector
+from fjr_symbolic.linear import build_loop, law_parameters, linearise, robot_loop
+from fjr_symbolic.model import build_model, parameter_names, parameter_vector
 from fjr_symbolic.robot import FrictionModel, RobotDescription
 from fjr_symbolic.sim import Scenario, StateLayout, build_tick
 
@@ -41,13 +41,14 @@ def tick_jacobian(robot: RobotDescription, law: LawName, lin, filter_tc: float |
     tick = build_tick(robot, law, Scenario(qd=tuple(qd), ideal_sensors=filter_tc is None), quantised=False)
     x = lin.x_eq[0]
     xc = np.zeros(layout.size)
-    blocks = ["q", "theta", "dq", "dtheta"] + (["z"] if law is not LawName.EGC else [])
+    blocks = ["q", "theta", "dq", "dtheta"] + (["z"] if robot_loop(robot, law).law_state else [])
     blocks += ["q_meas", "theta_meas", "dq_meas", "dtheta_meas"] if filter_tc is not None else []
     for k, b in enumerate(blocks):
         xc[layout.block(b)] = x[k * n:(k + 1) * n]
     xc[layout.block("qbar")] = lin.qbar_eq[0] if LAWS[law].uses_qbar else x[:n]
     X = ca.SX.sym("x", layout.size)
-    out = tick(xc=X, t=0, qd=qd, gains=gain_vector(law, paper_gains(n).for_law(law, n), n),
+    gains = law_parameters(law, build_model(robot), gain_vector(law, default_gains(n).for_law(law, n), n), qd, DT)
+    out = tick(xc=X, t=0, qd=qd, gains=gains,
                plant=_without_coulomb(robot), disturbance=np.zeros(n + 5), dt=DT,
                tau_limit=robot.vector("torque_limit"), resolution=np.ones(2 * n), filter_tc=filter_tc or 0.0)
     xn, J = (np.array(v) for v in ca.Function("j", [X], [out["xc_next"], ca.jacobian(out["xc_next"], X)])(xc))
@@ -58,7 +59,7 @@ def tick_jacobian(robot: RobotDescription, law: LawName, lin, filter_tc: float |
 
 def _lin(robot: RobotDescription, law: LawName, filter_tc: float | None = None, plant: np.ndarray | None = None):
     n = robot.n
-    return linearise(robot_loop(robot, law), _qd(robot)[None], gain_vector(law, paper_gains(n).for_law(law, n), n)[None],
+    return linearise(robot_loop(robot, law), _qd(robot)[None], gain_vector(law, default_gains(n).for_law(law, n), n)[None],
                      (parameter_vector(robot) if plant is None else plant)[None], DT, robot.vector("torque_limit"),
                      velocity_filter=filter_tc)
 
@@ -115,7 +116,7 @@ def test_perturbed_plant_under_the_nominal_controller(robot2: RobotDescription) 
     xc = np.zeros(layout.size)
     xc[:10] = lse.x_eq[0]
     xc[layout.block("qbar")] = lse.qbar_eq[0]
-    out = tick(xc=xc, t=0, qd=_qd(robot2), gains=gain_vector("pbc_lse", paper_gains(2).pbc_lse, 2), plant=p,
+    out = tick(xc=xc, t=0, qd=_qd(robot2), gains=gain_vector("pbc_lse", default_gains(2).pbc_lse, 2), plant=p,
                disturbance=np.zeros(7), dt=DT, tau_limit=robot2.vector("torque_limit"), resolution=np.ones(4),
                filter_tc=0.0)
     np.testing.assert_allclose(np.array(out["xc_next"]).ravel()[:12], xc[:12], rtol=0, atol=1e-12)
@@ -125,7 +126,7 @@ def test_columns_are_independent(robot2: RobotDescription, rng) -> None:
     """A batch of columns (different plants, gains and set points) equals the columns one by one."""
     law, n = LawName.PBC_LSE, 2
     loop = robot_loop(robot2, law)
-    g0 = gain_vector(law, paper_gains(2).pbc_lse, n)
+    g0 = gain_vector(law, default_gains(2).pbc_lse, n)
     qd = np.array([[0.6, 0.5], [0.2, -0.3], [-0.4, 0.1]])
     G = np.stack([g0, g0 * rng.uniform(0.8, 1.2, g0.size), g0])
     P = np.stack([parameter_vector(robot2) * rng.uniform(0.9, 1.1, parameter_vector(robot2).size) for _ in range(3)])
@@ -140,7 +141,7 @@ def test_columns_are_independent(robot2: RobotDescription, rng) -> None:
 
 def test_saturated_and_unsolvable_equilibria_are_flagged(robot2: RobotDescription) -> None:
     law = LawName.PBC_LSE
-    g = gain_vector(law, paper_gains(2).pbc_lse, 2)
+    g = gain_vector(law, default_gains(2).pbc_lse, 2)
     loop = robot_loop(robot2, law)
     lin = linearise(loop, [0.6, 0.5], g, parameter_vector(robot2), DT, [1.0, 1.0])
     assert lin.converged[0] and not lin.ok[0]                            # |tau| = g(q_d) > 1 Nm

@@ -13,7 +13,7 @@ from scipy.integrate import solve_ivp
 
 from fjr_symbolic.energy import energy_functions
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import GainSet, LawName, paper_gains
+from fjr_symbolic.gains import PAPER_LAWS, GainSet, LawName, default_gains, paper_gains
 from fjr_symbolic.laws import ProxyScheme, build_law_function
 from fjr_symbolic.linear import linearise, robot_loop
 from fjr_symbolic.model import build_model, parameter_names
@@ -44,11 +44,15 @@ def short() -> Scenario:
 
 @pytest.fixture(scope="module")
 def sims(robot2: RobotDescription, short: Scenario) -> dict[tuple[str, bool], Simulator]:
-    """Compiled simulators of the four laws, with encoders and with ideal sensors."""
+    """Compiled simulators of the paper's four laws, with encoders and with ideal sensors; the
+    practitioners' laws with ideal sensors, interpreted (their ticks are what the tests read)."""
     out = {}
     for law in LawName:
         for ideal in (False, True):
-            out[law.value, ideal] = Simulator(robot2, law, short.with_(ideal_sensors=ideal))
+            if law in PAPER_LAWS:
+                out[law.value, ideal] = Simulator(robot2, law, short.with_(ideal_sensors=ideal))
+            elif ideal:
+                out[law.value, ideal] = Simulator(robot2, law, short.with_(ideal_sensors=ideal), backend="interpreted")
     return out
 
 
@@ -281,7 +285,8 @@ def test_newton_cap_3_equals_5(robot2: RobotDescription, gains2: GainSet, law: s
 
 # ------------------------------------------------------------------ equilibrium and linearisation
 @pytest.mark.parametrize("law", [law.value for law in LawName])
-def test_equilibrium_is_a_fixed_point(robot2: RobotDescription, gains2: GainSet, law: str, sims: dict) -> None:
+def test_equilibrium_is_a_fixed_point(robot2: RobotDescription, law: str, sims: dict) -> None:
+    gains2 = default_gains(2)  # the paper's gains, the practitioners' laws' starting gains
     sim = sims[law, True]
     model = build_model(robot2)
     th = np.array(energy_functions(model)["theta_d"](qd=np.array(QD))["theta_d"]).ravel()
@@ -294,7 +299,7 @@ def test_equilibrium_is_a_fixed_point(robot2: RobotDescription, gains2: GainSet,
     assert np.max(np.abs(np.array(out["xc_next"]).ravel() - shifted)) > 1e-9
     lin = linearise(robot_loop(robot2, LawName(law)), np.array(QD), sim.gains_vector(gains2),  # the one linearisation
                     plant_parameters(robot2), sim.scenario.dt, robot2.vector("torque_limit"))
-    assert lin.ok[0] and lin.A[0].shape == (8 + (law != "egc") * 2,) * 2
+    assert lin.ok[0] and lin.A[0].shape == (8 + robot_loop(robot2, LawName(law)).law_state * 2,) * 2
     np.testing.assert_allclose(lin.x_eq[0][:2], QD, rtol=0, atol=1e-9)
     assert np.max(np.abs(np.linalg.eigvals(lin.A[0]))) < 1.0  # the paper's gains: a stable sampled loop
 

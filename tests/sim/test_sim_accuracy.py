@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fjr_symbolic.gains import GainSet, LawName
+from fjr_symbolic.gains import GainSet, LawName, default_gains
 from fjr_symbolic.robot import RobotDescription
 from fjr_symbolic.sim.scenario import Case, Scenario
 from fjr_symbolic.sim.simulator import Simulator
@@ -31,8 +31,9 @@ def reference(robot2: RobotDescription) -> dict[str, Simulator]:
 
 @pytest.mark.parametrize("case", [Case.NOMINAL, Case.DISTURBANCE])
 @pytest.mark.parametrize("law", [law.value for law in LawName])
-def test_default_substeps_meet_the_error_bound(robot2: RobotDescription, gains2: GainSet, reference: dict,
+def test_default_substeps_meet_the_error_bound(robot2: RobotDescription, reference: dict,
                                                law: str, case: Case) -> None:
+    gains2 = default_gains(2)  # the paper's gains; the practitioners' laws' starting gains
     sc = Scenario(qd=(0.6, 0.5), ideal_sensors=True, case=case)
     dist = sc.disturbance_input()
     fast = Simulator(robot2, law, sc).run(gains2)
