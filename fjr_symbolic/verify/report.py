@@ -81,6 +81,10 @@ class VerificationReport:
     """Seed of the random points [-]."""
     source: str = field(default="<api>", compare=False)
     """Robot file or ``"<api>"``."""
+    law: str = "pbc_lse"
+    """The law verified."""
+    not_checked: tuple[str, ...] = ()
+    """What verify cannot check for this law (e.g. global stability of a user law), one phrase each."""
 
     @property
     def passed(self) -> bool:
@@ -137,14 +141,16 @@ class VerificationReport:
         lines.append(f"{self.robot}: {'PASSED' if self.passed else 'FAILED'} "
                      f"({sum(o.passed for o in required)}/{len(required)} obligations{built_note}{found}, "
                      f"{self.samples} samples per numeric check, seed {self.seed}, {total:.1f} s)")
+        lines += [f"not checked for {self.law}: {t}" for t in self.not_checked]
         return "\n".join(lines)
 
     def to_dict(self) -> dict:
         """The JSON document (docs/guide/verify.md), plus ``findings`` (the assumptions not
         met) and ``by_construction`` (the obligations shown but not counted)."""
-        return {"robot": self.robot, "obligations": [o.to_dict() for o in self.obligations],
+        return {"robot": self.robot, "law": self.law, "obligations": [o.to_dict() for o in self.obligations],
                 "passed": self.passed, "findings": [o.name for o in self.findings],
-                "by_construction": [o.name for o in self.obligations if o.by_construction]}
+                "by_construction": [o.name for o in self.obligations if o.by_construction],
+                "not_checked": list(self.not_checked)}
 
     def to_json(self) -> str:
         """:meth:`to_dict` as JSON text."""
