@@ -11,10 +11,9 @@ from pathlib import Path
 
 from fjr_symbolic.cli import options
 from fjr_symbolic.cli.commands import help_of
-from fjr_symbolic.cli.common import load_inputs, setpoint
+from fjr_symbolic.cli.common import chosen_law, load_all, setpoint
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files
 from fjr_symbolic.defaults import NEWTON_CAP
-from fjr_symbolic.gains import LawName
 from fjr_symbolic.target import Board, build_firmware, format_cost, measure_cost, require_tools
 
 
@@ -29,7 +28,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     options.out_dir(p, "the controller's files", default=None, default_text="codegen/<robot name>")
     p.add_argument("--precision", choices=("double", "single"), default="double",
                    help="fjr_real type: double (default) or single (float math only, e.g. Cortex-M4F)")
-    options.law(p, choices=(LawName.PBC_LSE, LawName.PBC))
+    options.law(p)
+    options.law_file(p)
     p.add_argument("--newton-cap", type=int, default=None, metavar="N",
                    help=f"FJR_NEWTON_CAP, the generation-time worst case of Newton (11) iterations per solve "
                         f"(bounds the tick time; the run-time newton_max_iter must not exceed it). Default: "
@@ -51,9 +51,10 @@ def _slug(name: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Generate and write the files; returns the exit status."""
-    robot, gains = load_inputs(args)
+    robot, gains, registry = load_all(args)
     qd = setpoint(args, robot.n)
-    opts = CodegenOptions(precision=args.precision, law=args.law, newton_cap=args.newton_cap, dt=args.dt,
+    opts = CodegenOptions(precision=args.precision, law=chosen_law(args, registry), newton_cap=args.newton_cap,
+                          dt=args.dt,
                           qd=qd, tolerance_policy="clamp" if args.clamp_tolerance else "refuse",
                           source="<command line>")
     if args.measure:
@@ -67,8 +68,9 @@ def run(args: argparse.Namespace) -> int:
     for path in write_files(generated, out):
         print(f"wrote {path}")
     info = generated.info
+    newton = f"Newton cap {info.newton_cap}" if info.newton_cap else "no Newton (11)"
     print(f"{info.law} for {info.robot_name}: {info.n} joints, fjr_real = {info.c_type}, "
-          f"Newton cap {info.newton_cap}; build with `make -C {out}` or CMake (CMakeLists.txt)")
+          f"{newton}; build with `make -C {out}` or CMake (CMakeLists.txt)")
     if args.measure:
         with tempfile.TemporaryDirectory(prefix="fjr_measure_") as work:
             for board in Board:

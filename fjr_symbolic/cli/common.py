@@ -7,16 +7,39 @@ import math
 
 from fjr_symbolic.cli.options import CLI
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import GainSet, load_gains, paper_gains
+from fjr_symbolic.gains import GainSet, default_gains, load_gains
+from fjr_symbolic.laws import LawRegistry, LawSpec, law_registry
+from fjr_symbolic.model import build_model
 from fjr_symbolic.robot import Robot, RobotDescription, load_robot
 
 
 def load_inputs(args: argparse.Namespace) -> tuple[Robot, GainSet]:
-    """The robot and gains named by ``--robot`` / ``--gains`` (paper gains by default)."""
-    robot = load_robot(args.robot)
-    path = getattr(args, "gains", None)
-    gains = load_gains(path) if path else paper_gains(robot.n)
+    """The robot and gains named by ``--robot`` / ``--gains`` (default: the paper's gains and the
+    practitioners' starting gains); a gains file may hold the tables of the ``--law-file`` laws."""
+    robot, gains, _ = load_all(args)
     return robot, gains
+
+
+def load_all(args: argparse.Namespace) -> tuple[Robot, GainSet, LawRegistry]:
+    """The robot, the gains and the law registry (the built-in laws and the ``--law-file`` ones)."""
+    robot = load_robot(args.robot)
+    files = getattr(args, "law_file", None) or []
+    registry = law_registry(files, build_model(robot) if files else None)
+    path = getattr(args, "gains", None)
+    gains = load_gains(path, user=registry.gain_classes()) if path else default_gains(robot.n)
+    return robot, gains, registry
+
+
+def chosen_law(args: argparse.Namespace, registry: LawRegistry, default: str | None = None) -> LawSpec:
+    """The law of ``--law``: a registry name; without it the only ``--law-file``'s law, else ``default``
+    (the command's, :func:`fjr_symbolic.cli.options.law`)."""
+    name = getattr(args, "law", None)
+    if name is None and len(registry.user) == 1:
+        return registry.user[0]
+    name = name or default or getattr(args, "law_default", None)
+    if name is None:
+        raise FJRInputError(CLI, "--law", "names no law")
+    return registry.get(name)
 
 
 def parse_vector(text: str | None, n: int, option: str, default: tuple[float, ...]) -> tuple[float, ...]:

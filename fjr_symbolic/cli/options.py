@@ -126,11 +126,33 @@ def study(p: Parser) -> None:
                         "default: the shipped study (tuning/paper_2dof.toml)")
 
 
-def law(p: Parser, choices: Sequence[LawName] = tuple(LawName),
-        default: LawName | None = LawName.PBC_LSE, what: str = "control law") -> None:
-    """``--law NAME`` among ``choices``; ``default`` ``None`` means the study's law."""
-    p.add_argument("--law", choices=[c.value for c in choices], default=None if default is None else default.value,
-                   help=f"{what} (default{': ' + STUDY_DEFAULT if default is None else ' ' + default.value})")
+LAW_NAMES = ", ".join(law.value for law in LawName)
+"""The built-in laws, for the help texts."""
+
+
+def law(p: Parser, default: LawName | None = LawName.PBC_LSE, what: str = "control law") -> None:
+    """``--law NAME``: a built-in law or a ``--law-file``'s law; ``default`` ``None`` means the study's law
+    (or, with exactly one ``--law-file``, that file's law)."""
+    told = "the study's" if default is None else default.value
+    p.add_argument("--law", metavar="NAME", default=None,
+                   help=f"{what}: a built-in law ({LAW_NAMES}) or the name (file stem) of a --law-file "
+                        f"(default: {told}; with one --law-file and no --law, that file's law)")
+    p.set_defaults(law_default=None if default is None else default.value)
+
+
+def law_file(p: Parser) -> None:
+    """``--law-file FILE.py`` (repeatable): a law of the user's own (:mod:`fjr_symbolic.laws.user`)."""
+    p.add_argument("--law-file", metavar="FILE.py", action="append", default=[],
+                   help="a control law of your own: a Python file defining GAINS and law(model, s) (the "
+                        "contract: docs/guide/law-file.md); its gains are the gains file's table named after "
+                        "the file's stem (repeatable)")
+
+
+def laws(p: Parser, what: str) -> None:
+    """``--laws L1,L2,...|all|paper``: several laws (the built-in ones and the ``--law-file`` ones)."""
+    p.add_argument("--laws", metavar="L1,L2,...", default=None,
+                   help=f"{what}: comma-separated law names, 'all' (every built-in law and every --law-file) or "
+                        "'paper' (the paper's four: egc, pid, pbc, pbc_lse; the default)")
 
 
 def qd(p: Parser) -> None:

@@ -13,14 +13,14 @@ from pathlib import Path
 import numpy as np
 
 from fjr_symbolic.fileio import atomic_write
-from fjr_symbolic.gains import LawName
+from fjr_symbolic.laws import LawLike, law_name
 from fjr_symbolic.metrics import RunMetrics
 from fjr_symbolic.sim import Case, SimResult
 
 
-def metrics_json(law: LawName, case: Case, metrics: RunMetrics) -> dict[str, object]:
+def metrics_json(law: LawLike, case: Case, metrics: RunMetrics) -> dict[str, object]:
     """``{"law", "case", "joints": [...], "effort", "saturated_fraction"}``."""
-    return {"law": law.value, "case": case.value, **metrics.to_dict()}
+    return {"law": law_name(law), "case": case.value, **metrics.to_dict()}
 
 
 def write_json(doc: dict[str, object], path: str | Path, flag: str = "--json") -> None:
@@ -60,7 +60,7 @@ def write_plot(result: SimResult, path: str | Path) -> None:
     axes[0].set_ylabel("link position [rad]")
     axes[1].set_ylabel("motor torque [Nm]")
     axes[1].set_xlabel("t [s]")
-    axes[0].set_title(f"{result.law.value}, {result.scenario.case.value} (dashed: q_d)")
+    axes[0].set_title(f"{law_name(result.law)}, {result.scenario.case.value} (dashed: q_d)")
     for ax in axes:
         ax.legend(loc="best")
         ax.grid(alpha=0.3)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from fjr_symbolic.cli import options
 from fjr_symbolic.cli.commands import help_of
-from fjr_symbolic.cli.common import load_inputs
+from fjr_symbolic.cli.common import chosen_law, load_all
 from fjr_symbolic.cli.scenario import report_backend
 from fjr_symbolic.gains import load_gains
 from fjr_symbolic.robot import load_robot
@@ -51,6 +51,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     options.gains(p)
     options.study(p)
     options.law(p, default=None, what="law to evaluate")
+    options.law_file(p)
     who = p.add_mutually_exclusive_group()
     who.add_argument("--count", type=int, default=200, action=options.Checked, check=options.at_least(1),
                      help="robots drawn from the study's uncertainty (default 200)")
@@ -70,12 +71,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the Monte-Carlo; returns the exit status (0 also when robots fail: it is a report)."""
-    robot, gainset = load_inputs(args)
-    study = load_study(args.study)
+    robot, gainset, registry = load_all(args)
+    study = load_study(args.study, registry)
     if args.seed is not None:
         study = study.with_overrides(seed=args.seed)
-    if args.law:
-        study = study_for_law(study, args.law)
+    if args.law or registry.user:
+        study = study_for_law(study, chosen_law(args, registry, default=study.law.name))
     limits = Limits.from_study(study, [parse_limit(t, robot.n) for t in args.limit])
     scheduler = parse_scheduler(args.scheduler) if args.scheduler else None
     if args.robots:
@@ -86,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
         origin = f"{len(robots)} robots drawn from the uncertainty of study {study.name!r} (seed {study.seed})"
     sets = [(Path(args.gains).name if args.gains else "paper gains", gainset)]
     if args.compare:
-        sets.append((Path(args.compare).name, load_gains(args.compare)))
+        sets.append((Path(args.compare).name, load_gains(args.compare, user=registry.gain_classes())))
     report_backend()
     t0 = time.perf_counter()
     results = []
@@ -94,10 +95,10 @@ def run(args: argparse.Namespace) -> int:
         for line in describe(engine):
             print(line, file=sys.stderr)
         for label, gs in sets:
-            results.append(evaluate_robustness(robot, study, gs.for_law(study.law, robot.n), robots, engine,
+            results.append(evaluate_robustness(robot, study, gs.for_law(study.law.name, robot.n), robots, engine,
                                                limits, label=label))
     seconds = time.perf_counter() - t0
-    lines = [f"# fjr robustness: {study.law.value} on {origin} x {len(study.scenarios)} scenarios "
+    lines = [f"# fjr robustness: {study.law.name} on {origin} x {len(study.scenarios)} scenarios "
              f"({', '.join(sc.name for sc in study.scenarios)}), {seconds:.1f} s", "", *limits_lines(results), "",
              summary_table(results), ""]
     for res in results:

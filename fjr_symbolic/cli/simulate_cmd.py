@@ -13,13 +13,12 @@ import numpy as np
 
 from fjr_symbolic.cli import options
 from fjr_symbolic.cli.commands import help_of
-from fjr_symbolic.cli.common import load_inputs
+from fjr_symbolic.cli.common import chosen_law, load_all
 from fjr_symbolic.cli.outputs import format_metrics, metrics_json, write_csv, write_json, write_plot
 from fjr_symbolic.cli.pil import add_pil_args, run_pil_cli
 from fjr_symbolic.cli.rehearse import add_reference_args, run_reference
 from fjr_symbolic.cli.scenario import add_scenario_args, scenario_from_args
-from fjr_symbolic.gains import LawName
-from fjr_symbolic.sim import Case, Simulator
+from fjr_symbolic.sim import Case, Simulator, reads_exact_state
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -31,6 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     options.robot(p)
     options.gains(p)
     options.law(p)
+    options.law_file(p)
     add_scenario_args(p, tuple(c.value for c in Case))
     options.csv_file(p, "t, q, theta, dq, dtheta, tau per tick (with --reference: the experiment's log)")
     options.json_file(p, "the indexes")
@@ -44,18 +44,17 @@ def run(args: argparse.Namespace) -> int:
     """Simulate, print the indexes, write the requested files; returns the exit status."""
     if args.reference:
         return run_reference(args)
-    robot, gains = load_inputs(args)
-    law = LawName(args.law)
-    law_gains = gains.for_law(law, robot.n)
+    robot, gains, registry = load_all(args)
+    law = chosen_law(args, registry)
+    law_gains = gains.for_law(law.name, robot.n)
     scenario = scenario_from_args(args, robot, args.case)
     if args.pil:
         return run_pil_cli(args, robot, gains, law, scenario)
     sim = Simulator(robot, law, scenario, backend=args.backend)
     result = sim.run(law_gains)
     metrics = result.metrics()
-    sensors = ("exact state" if sim.ideal or (law is LawName.EGC and scenario.egc_exact_state)
-               else "encoders")
-    print(f"{robot.name}: {law.value}, case {scenario.case.value}, q_d = {list(scenario.qd)} rad, "
+    sensors = "exact state" if sim.ideal or reads_exact_state(law, scenario) else "encoders"
+    print(f"{robot.name}: {law.name}, case {scenario.case.value}, q_d = {list(scenario.qd)} rad, "
           f"{scenario.duration} s at dt = {scenario.dt} s, {sensors}, "
           f"{scenario.substeps_for(law)} RK4 substeps/tick ({sim.load_info.backend.value}"
           f"{', cached' if sim.load_info.cache_hit else ''})")

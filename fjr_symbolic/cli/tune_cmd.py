@@ -3,8 +3,11 @@
 Writes the gains file (``--out``, the gains-file format: the other laws' tables are kept
 from the start gains), a Markdown report next to it (``<out>.md``: paper vs tuned on the
 tuning and held-out sets, certified decay rates, modes) and the step-response plots
-(``<out>.png``, and ``<out>.<law>.png`` for ``--compare``).  The checkpoint is
-``<out>.<law>.ckpt.npz``; ``--resume`` continues it.
+(``<out>.png``, and ``<out>.<law>.png`` for ``--compare`` and ``--laws``).  The checkpoint is
+``<out>.<law>.ckpt.npz``; ``--resume`` continues it.  ``--laws all`` tunes every law of a
+multi-law study (``laws = "all"`` in the study file: ``tuning/all_laws_2dof.toml``) one after the
+other with the same scenarios, robots, objective, budget and seed; ``--law-file`` adds a law of
+the user's own (its bounds are the study's ``[tune.<gain>]`` tables of its gains).
 
 ``--workers K`` evaluates on a local process pool, ``--scheduler local:N`` on a Dask
 LocalCluster started for the run (127.0.0.1 only), ``--scheduler tcp://HOST:PORT`` on a
@@ -23,9 +26,9 @@ from pathlib import Path
 
 from fjr_symbolic.cli import options
 from fjr_symbolic.cli.commands import help_of
-from fjr_symbolic.cli.common import load_inputs
+from fjr_symbolic.cli.common import load_all
 from fjr_symbolic.cli.scenario import report_backend
-from fjr_symbolic.gains import LawName, save_gains
+from fjr_symbolic.gains import save_gains
 from fjr_symbolic.tune import (
     TuneProblem,
     describe,
@@ -57,8 +60,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--chunks", type=int, metavar="N", action=options.Checked, check=options.at_least(1),
                    help="tasks per population (default: one per worker slot, each at least ~0.3 s of simulation); "
                         "the tuned gains do not depend on it")
-    p.add_argument("--compare", metavar="LAW", choices=[law.value for law in LawName],
+    p.add_argument("--compare", metavar="LAW",
                    help="also tune this law with the same budget, scenarios and robots (e.g. pbc)")
+    options.laws(p, "the laws tuned, one after the other with the same study and budget (default: the study's "
+                    "law, and --compare)")
+    options.law_file(p)
     p.add_argument("--no-plot", action="store_true", help="skip the step-response plots")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
@@ -66,8 +72,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the study (and the comparison law); returns the exit status."""
-    robot, gainset = load_inputs(args)
-    study = load_study(args.study)
+    robot, gainset, registry = load_all(args)
+    study = load_study(args.study, registry)
     scheduler = parse_scheduler(args.scheduler) if args.scheduler else None
     popsize = study.optimiser.popsize
     study = study.with_overrides(budget=args.budget, seed=args.seed)
@@ -76,15 +82,19 @@ def run(args: argparse.Namespace) -> int:
               f"candidates; popsize reduced to {study.optimiser.popsize}", file=sys.stderr)
     out = Path(args.out)
     report_backend()
-    laws = [study.law] + ([LawName(args.compare)] if args.compare and LawName(args.compare) is not study.law else [])
+    if args.laws is not None:
+        laws = list(registry.select(args.laws))
+    else:
+        extra = registry.get(args.compare, "--compare") if args.compare else None
+        laws = [study.law] + ([extra] if extra is not None and extra != study.law else [])
     outcomes = []
     with open_engine(args.workers, scheduler, connect_timeout=args.timeout) as engine:
         for line in describe(engine):
             print(line, file=sys.stderr)
         for law in laws:
             st = study_for_law(study, law)
-            start = gainset.for_law(law, robot.n)
-            ckpt = out.with_name(f"{out.name}.{law.value}.ckpt.npz")
+            start = gainset.for_law(law.name, robot.n)
+            ckpt = out.with_name(f"{out.name}.{law.name}.ckpt.npz")
             outcomes.append(tune(robot, st, start, checkpoint=ckpt, resume=args.resume, progress=not args.quiet,
                                  chunks=args.chunks, engine=engine))
     tuned_set = gainset.with_gains(*(o.tuned for o in outcomes))
@@ -92,10 +102,10 @@ def run(args: argparse.Namespace) -> int:
     text = "\n".join(outcome_report(o) for o in outcomes)
     if not args.no_plot:
         for i, o in enumerate(outcomes):
-            png = out.with_suffix(".png") if i == 0 else out.with_name(f"{out.stem}.{o.study.law.value}.png")
+            png = out.with_suffix(".png") if i == 0 else out.with_name(f"{out.stem}.{o.study.law.name}.png")
             problem = TuneProblem(robot, o.study, o.start, o.sets.tuning)
             plot_steps(problem, {"start": o.x_start, "tuned": o.x_tuned}, png)
-            text += f"\nstep responses ({o.study.law.value}): {png}\n"
+            text += f"\nstep responses ({o.study.law.name}): {png}\n"
     report = out.with_suffix(".md")
     tmp = report.with_name(report.name + ".tmp")
     tmp.write_text(f"# fjr tune: {robot.name}\n\n{text}\n", encoding="utf-8")

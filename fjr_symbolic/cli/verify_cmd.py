@@ -7,13 +7,10 @@ import sys
 
 from fjr_symbolic.cli import options
 from fjr_symbolic.cli.commands import help_of
-from fjr_symbolic.cli.common import load_inputs, setpoint
+from fjr_symbolic.cli.common import chosen_law, load_all, setpoint
 from fjr_symbolic.fileio import atomic_write
-from fjr_symbolic.gains import LawName
 from fjr_symbolic.laws import ProxyScheme
 from fjr_symbolic.verify import DEFAULT_SAMPLES, DTHETA_MAX, VerifyOptions, verify
-
-LAW_LABEL = {LawName.PBC_LSE: "PBC-LSE (29)", LawName.PBC: "PBC (28)"}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -24,12 +21,15 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "stability proof rests on ((4)-(51)): exactly (SymPy) where the identity is exact, "
                     "by a proof where an argument exists, and numerically at seeded random points; and "
                     "the discrete-time controller the firmware runs (proxy update, Newton cap, sampled-data "
-                    "loop, single precision) at --dt. Exit status 0 only if every required obligation "
-                    "passes; an assumption that does not hold (A3 (44)) is reported as a finding.")
+                    "loop, single precision) at --dt. Any other law (--law, --law-file) gets what applies to "
+                    "any law (the plant, the equilibrium at q_d, the discrete-time loop, precision, the "
+                    "actuator) and its source's stability condition; what cannot be checked is listed. Exit "
+                    "status 0 only if every required obligation passes; an assumption that does not hold "
+                    "(A3 (44), the actuator) is reported as a finding.")
     options.robot(p)
     options.gains(p)
-    options.law(p, choices=(LawName.PBC_LSE, LawName.PBC),
-                what="the law whose proof is checked (pbc runs every obligation that applies)")
+    options.law(p, what="the law verified (pbc_lse and pbc: the whole proof)")
+    options.law_file(p)
     options.dt(p, what="control period of the discrete-time obligations")
     p.add_argument("--newton-max-iter", type=int, default=None, metavar="N", action=options.Checked,
                    check=options.at_least(1), help="Newton (11) iteration cap (default: the gains file's "
@@ -48,16 +48,16 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the obligations, print the table, write JSON; 0 if all required ones pass, 1 otherwise."""
-    robot, gains = load_inputs(args)
-    law = LawName(args.law)
+    robot, gains, registry = load_all(args)
+    law = chosen_law(args, registry)
     opts = VerifyOptions(samples=args.samples, seed=args.seed, law_name=law, scheme=ProxyScheme(args.scheme),
                          dt=args.dt, newton_max_iter=args.newton_max_iter, dtheta_max=args.dtheta_max,
                          qd=setpoint(args, robot.n))
     report = verify(robot, gains, opts)
     # with --json -, stdout carries the JSON alone and the table goes to stderr
     table_out = sys.stderr if args.json == "-" else sys.stdout
-    print(f"robot {robot.name} ({robot.source}), {LAW_LABEL[law]} gains from {gains.source}, dt {opts.dt:g} s, "
-          f"{opts.scheme.value} proxy", file=table_out)
+    print(f"robot {robot.name} ({robot.source}), {law.label} gains from {gains.for_law(law.name).source}, "
+          f"dt {opts.dt:g} s, {opts.scheme.value} proxy", file=table_out)
     print(report.table(), file=table_out)
     if report.findings:
         print("\nassumptions not met (findings, not failures):", file=sys.stderr)

@@ -20,7 +20,8 @@
 
     fjr_symbolic.linear     the sampled closed loop linearised at its equilibrium (the package's
                             one linearisation, below the branches)  -->  modes.modes / law_modes / modes_table
-    compare.run_comparison  the paper's experiment: four laws, Tables 1-3, Figs. 2-9
+    compare.run_comparison  the paper's experiment: four laws (or any list), Tables 1-3, Figs. 2-9
+    side_by_side            every law beside the others from the comparison's JSON: tables, plain words
     ablation.run_ablation   PBC-LSE vs PBC at the same proxy gains, K_H, rho -> 0, with modes
 
 Callers outside the branch import from this face.
@@ -44,6 +45,7 @@ from fjr_symbolic.sim.closed_loop import (
     build_tick,
     plant_parameters,
     plant_step,
+    reads_exact_state,
     resolution_vector,
     uses_ideal_sensors,
     velocity_filter,
@@ -65,6 +67,7 @@ from fjr_symbolic.sim.modes import Mode, check_matrices, law_modes, modes, modes
 from fjr_symbolic.sim.plant import simulation_plant
 from fjr_symbolic.sim.scenario import Case, Disturbance, Scenario
 from fjr_symbolic.sim.sensors import encoder
+from fjr_symbolic.sim.side_by_side import plain_words, side_by_side_markdown
 from fjr_symbolic.sim.simulator import BatchResult, SimResult, Simulator, simulate
 
 __all__ = ["LAW_ORDER", "PAPER_TABLES", "STATE_BLOCKS", "TABLES", "AblationRow", "Backend", "BackendStatus",
@@ -72,7 +75,8 @@ __all__ = ["LAW_ORDER", "PAPER_TABLES", "STATE_BLOCKS", "TABLES", "AblationRow",
            "Scenario", "SimResult", "Simulator", "StateLayout", "Variant", "ablation_json", "ablation_variants",
            "backend_status", "build_horizon", "build_tick", "check_matrices", "disturbance_fidelity", "encoder",
            "format_ablation", "format_changes", "format_tables", "gain_names", "gain_vector", "law_modes",
-           "mode_name", "modes", "modes_json", "modes_table",
-           "plant_parameters", "plant_step", "read_reference", "rehearse", "resolution_vector", "run_ablation",
-           "run_comparison", "simulate", "simulation_plant", "spectral_decay_rate", "table3_changes",
+           "mode_name", "modes", "modes_json", "modes_table", "plain_words",
+           "plant_parameters", "plant_step", "read_reference", "reads_exact_state", "rehearse", "resolution_vector",
+           "run_ablation", "run_comparison", "side_by_side_markdown", "simulate", "simulation_plant",
+           "spectral_decay_rate", "table3_changes",
            "uses_ideal_sensors", "velocity_filter", "write_plots"]

@@ -26,8 +26,8 @@ import scipy.linalg
 from fjr_symbolic.checks import API
 from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import LawGains, LawName
-from fjr_symbolic.laws import gain_vector
+from fjr_symbolic.gains import LawGains
+from fjr_symbolic.laws import LawLike, gain_vector, law_spec
 from fjr_symbolic.linear import linearise, robot_loop
 from fjr_symbolic.model import parameter_vector
 from fjr_symbolic.robot import Robot
@@ -134,7 +134,7 @@ def modes_table(modes_by_name: dict[str, Sequence[Mode]], count: int = 6) -> str
     return "\n".join(lines)
 
 
-def law_modes(robot: Robot, law: LawName | str, gains: LawGains, qd: Sequence[float],
+def law_modes(robot: Robot, law: LawLike, gains: LawGains, qd: Sequence[float],
               dt: float = CONTROL_PERIOD, sensors: bool = False) -> tuple[Mode, ...]:
     """Modes of one law's sampled closed loop on the nominal robot, linearised at its equilibrium.
 
@@ -162,11 +162,11 @@ def law_modes(robot: Robot, law: LawName | str, gains: LawGains, qd: Sequence[fl
     FJRInputError
         When no unsaturated equilibrium is found.
     """
-    law = LawName(law)
-    tf = robot.sensors.velocity_filter if sensors and robot.sensors is not None and law is not LawName.EGC else None
-    lin = linearise(robot_loop(robot, law), np.atleast_2d(np.asarray(qd, dtype=float)),
-                    gain_vector(law, gains, robot.n)[None], parameter_vector(robot)[None], dt,
+    spec = law_spec(law)
+    tf = robot.sensors.velocity_filter if sensors and robot.sensors is not None and not spec.exact_state else None
+    lin = linearise(robot_loop(robot, spec), np.atleast_2d(np.asarray(qd, dtype=float)),
+                    gain_vector(spec, gains, robot.n)[None], parameter_vector(robot)[None], dt,
                     robot.vector("torque_limit"), velocity_filter=tf)
     if not lin.ok[0]:
-        raise FJRInputError(API, "qd", f"no unsaturated equilibrium of {law.value} found at q_d = {list(qd)}")
+        raise FJRInputError(API, "qd", f"no unsaturated equilibrium of {spec.name} found at q_d = {list(qd)}")
     return modes(lin.A[0], dt, lin.groups)

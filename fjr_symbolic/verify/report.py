@@ -146,11 +146,12 @@ class VerificationReport:
 
     def to_dict(self) -> dict:
         """The JSON document (docs/guide/verify.md), plus ``findings`` (the assumptions not
-        met) and ``by_construction`` (the obligations shown but not counted)."""
-        return {"robot": self.robot, "law": self.law, "obligations": [o.to_dict() for o in self.obligations],
+        met), ``by_construction`` (the obligations shown but not counted), ``law`` and
+        ``not_checked`` (what verify cannot check for the law)."""
+        return {"robot": self.robot, "obligations": [o.to_dict() for o in self.obligations],
                 "passed": self.passed, "findings": [o.name for o in self.findings],
                 "by_construction": [o.name for o in self.obligations if o.by_construction],
-                "not_checked": list(self.not_checked)}
+                "law": self.law, "not_checked": list(self.not_checked)}
 
     def to_json(self) -> str:
         """:meth:`to_dict` as JSON text."""

@@ -121,7 +121,8 @@ def test_assert_verified_returns_report_when_passing() -> None:
 
 def test_json_format(report2: VerificationReport) -> None:
     doc = json.loads(report2.to_json())
-    assert list(doc) == ["robot", "obligations", "passed", "findings", "by_construction"]
+    assert list(doc) == ["robot", "obligations", "passed", "findings", "by_construction", "law", "not_checked"]
+    assert doc["law"] == "pbc_lse" and doc["not_checked"] == []
     assert doc["robot"] == "nankai-2dof" and doc["passed"] is True and doc["findings"] == ["a3_assumption"]
     # FJRModel builds the linear spring from K: these two are shown, not counted as checks
     assert doc["by_construction"] == ["spring_gradient", "spring_hessian"]
