@@ -1,11 +1,16 @@
 """Collect the controller's casadi Functions, generate them with one options object, post-process.
 
-Two SX Functions are built, each with CasADi's common-subexpression elimination:
+For a law that reads q_bar (PBC-LSE (29), PBC (28), pd_qbar, torque_fb, a user law reading
+``s.qbar``) two SX Functions are built, each with CasADi's common-subexpression elimination:
 
 ``fjr_cg_newton(theta, qbar) -> (qbar_next, step_norm)``
     one Newton iteration (11), ``q_j = q_{j-1} - J_t(q_{j-1})^{-1}(g(q_{j-1}) - tau_c(theta - q_{j-1}))``;
 ``fjr_cg_law(q, theta, dq, dtheta, ep, qbar, qd, gains...) -> (tau, ep_dot)``
-    the law (29) (or (28)) with the proxy (25) at a given q_bar.
+    the law (e.g. (29) with the proxy (25)) at a given q_bar, ``ep`` its state.
+
+Every other law (EGC (52), PID (53), pd_cgc, pd_ogc, lqr, a user law without q_bar) is one
+straight-line kernel ``fjr_cg_law(q, theta, dq, dtheta, z, qd, params...) -> (tau, z_dot)`` (its
+parameters: the gains, or LQR's designed L), wrapped by the direct template.
 
 The wrapper (:mod:`fjr_symbolic.codegen.templates`) runs the Newton iteration in a loop
 bounded by the generation-time constant ``FJR_NEWTON_CAP`` that stops at the paper's rule
@@ -37,8 +42,7 @@ from fjr_symbolic.codegen.options import CodegenOptions, Precision
 from fjr_symbolic.codegen.trig import lift_trig
 from fjr_symbolic.energy import static_residual
 from fjr_symbolic.functions import named_function
-from fjr_symbolic.gains import LawName, law_gain_names
-from fjr_symbolic.laws import LAWS, ProxyScheme, law_signals
+from fjr_symbolic.laws import LawLike, ProxyScheme, law_signals, law_spec
 from fjr_symbolic.model import FJRModel
 
 CASADI_OPTIONS: dict[str, object] = {
@@ -80,28 +84,34 @@ class CasadiCode:
     """Number of trigonometric arguments (length of ``fjr_cg_angles``'s output) [-]."""
 
 
-def controller_functions(model: FJRModel, law: str) -> list[ca.Function]:
-    """The named, CSE'd SX Functions of the controller: one Newton step (11) and the law.
+def controller_functions(model: FJRModel, law: LawLike) -> list[ca.Function]:
+    """The named, CSE'd SX Functions of the controller: one Newton step (11) and the law, or the law alone.
 
     Parameters
     ----------
     model : FJRModel
         Numeric model of the robot (baked into the code).
-    law : {"pbc_lse", "pbc"}
-        Law (29) or (28), with the explicit proxy (25).
+    law : LawSpec, LawName or str
+        Any law (a proxy law with the explicit proxy (25)).
     """
+    spec = law_spec(law)
     n = model.n
+    sig = law_signals(model, spec)
+    params = {k: sig.gains[k] for k in spec.param_sizes}
+    if not spec.uses_qbar:
+        out = spec.expr(model, sig, ProxyScheme.EXPLICIT)
+        inputs = {"q": sig.q, "theta": sig.theta, "dq": sig.dq, "dtheta": sig.dtheta, "z": sig.z, "qd": sig.qd,
+                  **params}
+        return [named_function("fjr_cg_law", inputs, {"tau": ca.SX(out.tau), "z_dot": ca.SX(out.z_dot)}, cse=True)]
     theta, qbar = ca.SX.sym("theta", n), ca.SX.sym("qbar", n)
     # The same expression as one unrolled iteration of fjr_symbolic.energy.newton_qbar.
     step = -ca.solve(model.J_t(qbar), static_residual(model, qbar, theta))
     newton = named_function("fjr_cg_newton", {"theta": theta, "qbar": qbar},
                             {"qbar_next": qbar + step, "step_norm": ca.norm_2(step)}, cse=True)
-    spec = LAWS[LawName(law)]
-    sig = law_signals(model, law)
     out = spec.expr(model, sig, ProxyScheme.EXPLICIT)
     inputs = {"q": sig.q, "theta": sig.theta, "dq": sig.dq, "dtheta": sig.dtheta, "ep": sig.z,
-              "qbar": sig.qbar, "qd": sig.qd, **{k: sig.gains[k] for k in law_gain_names(law)}}
-    law_fn = named_function("fjr_cg_law", inputs, {"tau": out.tau, "ep_dot": out.z_dot}, cse=True)
+              "qbar": sig.qbar, "qd": sig.qd, **params}
+    law_fn = named_function("fjr_cg_law", inputs, {"tau": ca.SX(out.tau), "ep_dot": ca.SX(out.z_dot)}, cse=True)
     return [newton, law_fn]
 
 
@@ -217,11 +227,15 @@ def casadi_c_source(functions: list[ca.Function], precision: Precision) -> Casad
 def generate_kernels(model: FJRModel, options: CodegenOptions) -> CasadiCode:
     """The post-processed CasADi C of the controller for ``model`` and ``options``.
 
-    Kernels: ``fjr_cg_angles`` (the trigonometric arguments), ``fjr_cg_newton`` and
-    ``fjr_cg_law`` with their sin/cos lifted to inputs (:mod:`fjr_symbolic.codegen.trig`).
-    (A single kernel for the whole warm-started tick was tried: fewer instructions, but
-    slower on x86-64 at -O2, 156-170 ns vs 147 ns, from register pressure in one long block.)
+    Kernels of a law that reads q_bar: ``fjr_cg_angles`` (the trigonometric arguments),
+    ``fjr_cg_newton`` and ``fjr_cg_law`` with their sin/cos lifted to inputs
+    (:mod:`fjr_symbolic.codegen.trig`).  (A single kernel for the whole warm-started tick was
+    tried: fewer instructions, but slower on x86-64 at -O2, 156-170 ns vs 147 ns, from register
+    pressure in one long block.)  Of any other law: ``fjr_cg_law`` alone (nothing to share).
     """
-    lifted = lift_trig(controller_functions(model, options.law))
+    functions = controller_functions(model, options.law)
+    if not law_spec(options.law).uses_qbar:
+        return casadi_c_source(functions, options.precision)
+    lifted = lift_trig(functions)
     code = casadi_c_source([lifted.angles, *lifted.functions], options.precision)
     return dataclasses.replace(code, n_angles=int(lifted.angles.size1_out(0)))

@@ -25,7 +25,9 @@ from fjr_symbolic.codegen.tolerance import check_newton_tol
 from fjr_symbolic.codegen.wrapper_c import wrapper
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write
-from fjr_symbolic.gains import GainSet, PBCGains, PBCLSEGains
+from fjr_symbolic.gains import GainSet, LawGains
+from fjr_symbolic.laws import LawSpec, gain_vector, param_sizes
+from fjr_symbolic.linear import law_parameters
 from fjr_symbolic.model import FJRModel, build_model
 from fjr_symbolic.robot import Robot
 from fjr_symbolic.version import __version__
@@ -56,17 +58,61 @@ def _makefile(info: HeaderInfo) -> str:
     return render("Makefile.in", banner_values(info))
 
 
+_NEWTON_NOTES = """\
+* The model of the robot is compiled in; the gains, `qd`, `dt`, `newton_tol`,
+  `newton_max_iter` (1..{cap}) and `torque_limit` are run-time fields of `fjr_params`.
+* Worst case per tick: {cap} Newton iterations (`FJR_NEWTON_CAP`, fixed at generation;
+  twice that only when `fjr_step` recovers from an overflow by a cold restart); warm-started
+  from the previous tick, one or two are typical.  sin/cos of the link angles are carried
+  from one Newton iterate to the next (and to q) by angle addition, so libm is called only
+  for large steps and to refresh the cache in `fjr_state` every few dozen ticks.
+* `fjr_step` returns `FJR_E_NEWTON` when Newton did not reach `newton_tol`: the torque is
+  still finite and saturated, the state usable.  Non-finite inputs or parameters give
+  `FJR_E_INPUT` / `FJR_E_PARAM` and `tau = 0`."""
+"""The generated README's notes on the run-time fields and the worst case, for a law with Newton (11)."""
+
+_DIRECT_NOTES = """\
+* The model of the robot is compiled in; the gains, `qd`, `dt` and `torque_limit` are run-time
+  fields of `fjr_params`{design}.
+* Every tick runs the same straight-line kernel (no iteration: this law solves no (11) for q_bar);
+  `fjr_state` holds the law's state `z`.  Non-finite inputs or parameters give `FJR_E_INPUT` /
+  `FJR_E_PARAM` and `tau = 0`."""
+"""The same for a law without (11)."""
+
+
 def _readme(info: HeaderInfo) -> str:
-    short, _, eq = LAW_TITLES[info.law]
-    return render("README.in.md", {**banner_values(info), "LAW": f"{short} {eq}",
+    spec = info.law_spec
+    if spec.name in LAW_TITLES:
+        short, _, eq = LAW_TITLES[spec.name]
+        label = f"{short} {eq}"
+    else:
+        label = f"{spec.name} ({spec.equation})"
+    notes = (_NEWTON_NOTES.format(cap=info.newton_cap) if spec.uses_qbar
+             else _DIRECT_NOTES.format(design=info.design_note))
+    return render("README.in.md", {**banner_values(info), "LAW": label, "LAW_NOTES": notes,
                                    "NEWTON_CAP": str(info.newton_cap), "PRECISION_NOTE": _PRECISION_NOTES[info.c_type]})
 
 
-def _default_values(layout: ParamLayout, robot: Robot, g: PBCLSEGains | PBCGains,
-                    options: CodegenOptions) -> dict[str, tuple[float, ...]]:
+def parameter_values(spec: LawSpec, robot: Robot, g: LawGains, options: CodegenOptions) -> dict[str, object]:
+    """The law Function's parameters at generation time, by name: the gains, or for a law with a design
+    step (LQR) its parameters designed at the options' default q_d and dt (column-major)."""
+    n = robot.n
+    qd = np.zeros(n) if options.qd is None else np.asarray(options.qd, dtype=float)
+    flat = law_parameters(spec, build_model(robot), gain_vector(spec, g, n), qd, options.dt)
+    out: dict[str, object] = {}
+    offset = 0
+    for name, size in param_sizes(spec, n).items():
+        out[name] = np.asarray(flat[offset:offset + size])
+        offset += size
+    out.update({k: getattr(g, k) for k in ("newton_tol", "newton_max_iter") if hasattr(g, k)})
+    return out
+
+
+def _default_values(layout: ParamLayout, robot: Robot, g: LawGains,
+                    options: CodegenOptions, spec: LawSpec | None = None) -> dict[str, tuple[float, ...]]:
     """Each ``fjr_params`` field's generation-time default, from the source its layout names
     (scalars as 1-tuples; ``int`` fields as ints)."""
-    arrays = g.arrays()
+    arrays = parameter_values(spec or options.spec, robot, g, options)
     out: dict[str, tuple[float, ...]] = {}
     for f in layout.fields:
         if f.source is Source.GAINS:
@@ -88,26 +134,37 @@ def build_info(robot: Robot, gains: GainSet, options: CodegenOptions) -> HeaderI
     Raises
     ------
     FJRInputError
-        If the gains do not fit the robot, the law's table is missing, or the gains'
-        ``newton_max_iter`` exceeds an explicit ``options.newton_cap`` (without one the cap
-        follows the gains: :meth:`CodegenOptions.cap_for`).
+        If the gains do not fit the robot, the law's table is missing, or (a law with Newton (11))
+        the gains' ``newton_max_iter`` exceeds an explicit ``options.newton_cap`` (without one the
+        cap follows the gains: :meth:`CodegenOptions.cap_for`).
     """
     n = robot.n
     options.check_joints(n)
-    g = gains.for_proxy_law(options.law, n)
-    cap = options.cap_for(g.newton_max_iter)
-    if g.newton_max_iter > cap:
-        raise FJRInputError(g.source, f"{options.law}.newton_max_iter",
-                            f"{g.newton_max_iter} exceeds the generation-time Newton cap {cap} "
-                            f"(raise --newton-cap, or omit it to follow the gains file)")
-    defaults = _default_values(param_layout(options.law), robot, g, options)
-    defaults["newton_tol"] = (check_newton_tol(robot, float(g.newton_tol), options.precision, options.tolerance_policy,
-                                               g.source),)
+    spec = options.spec
+    g = gains.for_law(spec.name, n)
+    cap = 0
+    if spec.uses_qbar:
+        it = int(g.newton_max_iter)  # type: ignore[attr-defined]  # a law with Newton has the setting
+        cap = options.cap_for(it)
+        if it > cap:
+            raise FJRInputError(g.source, f"{spec.name}.newton_max_iter",
+                                f"{it} exceeds the generation-time Newton cap {cap} "
+                                f"(raise --newton-cap, or omit it to follow the gains file)")
+    defaults = _default_values(param_layout(spec), robot, g, options, spec)
+    if spec.uses_qbar:
+        defaults["newton_tol"] = (check_newton_tol(robot, float(g.newton_tol), options.precision,
+                                                   options.tolerance_policy, g.source),)
+    design = ""
+    if spec.design.value != "none":
+        qd = [0.0] * n if options.qd is None else list(options.qd)
+        design = (f"; L (LQR) was designed from the gains file's Q, R at q_d = {qd} rad, dt = {options.dt:g} s "
+                  "(another set point or period needs another L)")
     return HeaderInfo(
         robot_name=robot.name.replace("*/", "* /").replace('"', "'"),
         robot_source=os.path.basename(robot.source) if robot.source != "<api>" else "<api>",
-        n=n, law=options.law, c_type=options.precision.c_type, newton_cap=cap,
-        versions=f"fjr-workbench {__version__}, CasADi {ca.__version__}", defaults=defaults)
+        n=n, law=spec.name, c_type=options.precision.c_type, newton_cap=cap,
+        versions=f"fjr-workbench {__version__}, CasADi {ca.__version__}", defaults=defaults, spec=spec,
+        design_note=design)
 
 
 def generate(robot: Robot, gains: GainSet, options: CodegenOptions | None = None,

@@ -1,10 +1,11 @@
 """The layout of ``fjr_params``: one description for the C struct, its checks and defaults,
 the header's documentation and the ctypes harness.
 
-:func:`param_layout` builds it from the gain classes (:data:`fjr_symbolic.gains.GAIN_CLASSES`:
-the law's gains in :func:`fjr_symbolic.gains.law_gain_names` order, per-joint ones from
-``VECTOR``), then the run-time settings ``qd, dt, newton_tol, newton_max_iter,
-torque_limit``.  Everything that lists the fields reads this object:
+:func:`param_layout` builds it from the law's spec (:class:`fjr_symbolic.laws.LawSpec`: its
+Function's parameters in :func:`fjr_symbolic.laws.param_names` order -- the gains, or LQR's
+designed feedback ``L`` -- per-joint, per-state, matrix (column-major) or scalar), then the
+run-time settings ``qd, dt``, ``newton_tol, newton_max_iter`` (laws that read q_bar only) and
+``torque_limit``.  Everything that lists the fields reads this object:
 
 * ``fjr_controller.h``: the struct declaration and the documented gains (:func:`c_fields`,
   :func:`c_gain_docs`);
@@ -24,7 +25,8 @@ from dataclasses import dataclass
 from enum import Enum
 from typing import Literal
 
-from fjr_symbolic.gains import GAIN_CLASSES, LawName, law_gain_names
+from fjr_symbolic.gains import LawName, Size
+from fjr_symbolic.laws import LawLike, LawSpec, law_spec
 
 CType = Literal["fjr_real", "int"]
 """C type of a field: the controller's real type or ``int``."""
@@ -35,6 +37,8 @@ class Check(str, Enum):
 
     POSITIVE = "positive"
     """Finite and > 0."""
+    NONNEGATIVE = "nonnegative"
+    """Finite and >= 0."""
     FINITE = "finite"
     """Finite."""
     POSITIVE_OR_INF = "positive_or_inf"
@@ -63,7 +67,7 @@ class ParamField:
     c_type: CType
     """C type [-]."""
     vector: bool
-    """``FJR_NJ`` entries (one per joint) if true, else a scalar [-]."""
+    """``FJR_NJ`` entries (one per joint) if true, else a scalar (or a matrix) [-]."""
     doc: str
     """What the field is (one line, no unit) [-]."""
     unit: str
@@ -74,13 +78,21 @@ class ParamField:
     """Origin of the default value [-]."""
     gain: bool = False
     """A gain of the law (an input of the law Function), not a setting [-]."""
+    rows: int = 1
+    """Entries per joint of a vector: 1 (one per joint) or 4 (one per state: q, theta, q', theta') [-]."""
+    matrix: bool = False
+    """An ``FJR_NJ x 4 FJR_NJ`` matrix stored column-major in ``4 * FJR_NJ * FJR_NJ`` entries (LQR's L) [-]."""
 
     def __post_init__(self) -> None:
         if not self.name.isidentifier():
             raise ValueError(f"field name {self.name!r} is not a C identifier")
-        allowed = {("fjr_real", True): {Check.POSITIVE, Check.FINITE, Check.POSITIVE_OR_INF},
+        allowed = {("fjr_real", True): {Check.POSITIVE, Check.NONNEGATIVE, Check.FINITE, Check.POSITIVE_OR_INF},
                    ("fjr_real", False): {Check.POSITIVE}, ("int", False): {Check.ITER_RANGE}}
-        if self.check not in allowed.get((self.c_type, self.vector), set()):
+        if self.matrix and (self.vector or self.check is not Check.FINITE or self.c_type != "fjr_real"):
+            raise ValueError(f"field {self.name}: a matrix is a finite fjr_real field, not a vector")
+        if self.rows not in (1, 4) or (self.rows == 4 and not self.vector):
+            raise ValueError(f"field {self.name}: rows must be 1 or 4 (a per-state vector)")
+        if not self.matrix and self.check not in allowed.get((self.c_type, self.vector), set()):
             raise ValueError(f"field {self.name}: no C check for a {'vector' if self.vector else 'scalar'} "
                              f"{self.c_type} that is {self.check.value}")
 
@@ -89,8 +101,8 @@ class ParamField:
 class ParamLayout:
     """``fjr_params`` in declaration order (validated when built)."""
 
-    law: LawName
-    """The control law whose gains the struct carries [-]."""
+    law: str
+    """The control law whose gains the struct carries (its name) [-]."""
     fields: tuple[ParamField, ...]
     """The fields, in declaration order [-]."""
 
@@ -116,8 +128,19 @@ _GAIN_DOCS: dict[str, tuple[str, str]] = {
     "Km": ("motor velocity damping", "Nm s/rad"), "rho": ("energy-rate gains of (32)", "Nm s^3/rad^3"),
     "KH": ("link-side energy feedback gain of (29)", "1/J"),
 }
-"""Header documentation and unit of each gain (the units are those of the gain classes'
-field docstrings in ``fjr_symbolic/gains.py``; a test compares them)."""
+"""Header documentation and unit of each gain of the proxy laws (29), (28) (the units are those of the
+gain classes' field docstrings in ``fjr_symbolic/gains/classes.py``; a test compares them)."""
+
+_PD_GAIN_DOCS: dict[str, tuple[str, str]] = {
+    "Kp": ("motor position gain", "Nm/rad"), "Kd": ("motor velocity gain", "Nm s/rad"),
+    "Ki": ("integral gain on the link error", "Nm/(rad s)"), "B": ("desired (shaped) motor inertia", "kg m^2"),
+    "D": ("joint-torque damping", "Nm s/rad"),
+    "L": ("LQR state feedback, column-major n x 4n: L[i + FJR_NJ * j] multiplies state j (q, theta, dq, "
+          "dtheta) in tau_i; designed from Q, R at the default qd and dt", "Nm/rad, Nm s/rad"),
+}
+"""Header documentation and unit of the gains of the other built-in laws (EGC, PID, the practitioners')."""
+
+_PROXY_LAWS = (LawName.PBC_LSE.value, LawName.PBC.value)
 
 _SETTINGS = (
     ParamField("qd", "fjr_real", True, "set point", "rad", Check.FINITE, Source.OPTIONS),
@@ -129,31 +152,58 @@ _SETTINGS = (
                Source.ROBOT),
 )
 """The run-time settings after the gains, in declaration order (their header documentation is
-the template's text; a test checks that it states each doc and unit here)."""
+the template's text; a test checks that it states each doc and unit here); ``newton_tol`` and
+``newton_max_iter`` only for the laws that read q_bar."""
 
 
-def param_layout(law: LawName | str) -> ParamLayout:
-    """The ``fjr_params`` layout of ``law`` (``pbc_lse`` (29) or ``pbc`` (28)).
+def _gain_field(spec: LawSpec, name: str, size: Size) -> ParamField:
+    """The ``fjr_params`` field of one law parameter: its doc, unit and run-time check."""
+    cls = spec.gains_class
+    if spec.file is not None:
+        doc, unit = f"gain of the user law {spec.name}", "-"
+    elif spec.name in _PROXY_LAWS:
+        doc, unit = _GAIN_DOCS[name]
+    else:
+        doc, unit = _PD_GAIN_DOCS[name]
+    if size is Size.FEEDBACK:
+        return ParamField(name, "fjr_real", False, doc, unit, Check.FINITE, Source.GAINS, gain=True, matrix=True)
+    if cls is not None and name in cls.SIGNED:
+        check = Check.FINITE
+    elif cls is not None and name in cls.NONNEGATIVE:
+        check = Check.NONNEGATIVE
+    else:
+        check = Check.POSITIVE
+    vector = size is not Size.SCALAR
+    return ParamField(name, "fjr_real", vector, doc, unit, check, Source.GAINS, gain=True,
+                      rows=4 if size is Size.STATE else 1)
+
+
+def param_layout(law: LawLike) -> ParamLayout:
+    """The ``fjr_params`` layout of ``law`` (any law: its parameters, then the settings).
 
     Raises
     ------
     KeyError
-        If a gain of the law has no entry in the documentation table (a new gain needs a
+        If a gain of a built-in law has no entry in the documentation tables (a new gain needs a
         doc and a unit before it can reach the C header).
     """
-    name = LawName(law)
-    vector = GAIN_CLASSES[name].VECTOR
+    spec = law_spec(law)
     gains = []
-    for k in law_gain_names(name):
-        if k not in _GAIN_DOCS:
-            raise KeyError(f"gain {k!r} of {name.value} has no documentation in codegen.layout._GAIN_DOCS")
-        doc, unit = _GAIN_DOCS[k]
-        gains.append(ParamField(k, "fjr_real", k in vector, doc, unit, Check.POSITIVE, Source.GAINS, gain=True))
-    return ParamLayout(name, (*gains, *_SETTINGS))
+    for k, size in spec.param_sizes.items():
+        try:
+            gains.append(_gain_field(spec, k, size))
+        except KeyError:
+            raise KeyError(f"gain {k!r} of {spec.name} has no documentation in codegen.layout") from None
+    settings = tuple(f for f in _SETTINGS if spec.uses_qbar or not f.name.startswith("newton_"))
+    return ParamLayout(spec.name, (*gains, *settings))
 
 
 def _decl(f: ParamField) -> str:
-    return f"{f.name}[FJR_NJ]" if f.vector else f.name
+    if f.matrix:
+        return f"{f.name}[4 * FJR_NJ * FJR_NJ]"
+    if f.vector:
+        return f"{f.name}[{'4 * ' if f.rows == 4 else ''}FJR_NJ]"
+    return f.name
 
 
 def c_fields(layout: ParamLayout) -> str:
@@ -161,7 +211,7 @@ def c_fields(layout: ParamLayout) -> str:
     then one line per field."""
     lines, group = [], []
     for f in layout.fields:
-        if f.gain and f.vector:
+        if f.gain and f.vector and f.rows == 1:
             group.append(_decl(f))
             continue
         if group:
@@ -173,9 +223,12 @@ def c_fields(layout: ParamLayout) -> str:
     return "\n".join(lines)
 
 
+_RULE = {Check.POSITIVE: ", > 0", Check.NONNEGATIVE: ", >= 0", Check.FINITE: ", finite"}
+
+
 def c_gain_docs(layout: ParamLayout) -> str:
     """Comment lines documenting the gains (name, what, unit, rule)."""
-    return "\n".join(f" *   {f.name:<13}{f.doc} [{f.unit}], > 0" for f in layout.gains)
+    return "\n".join(f" *   {f.name:<13}{f.doc} [{f.unit}]{_RULE[f.check]}" for f in layout.gains)
 
 
 def c_checks(layout: ParamLayout) -> dict[str, str]:
@@ -185,10 +238,16 @@ def c_checks(layout: ParamLayout) -> dict[str, str]:
     vec, sca, ints = [], [], []
     for f in layout.fields:
         k = f.name
-        if f.check is Check.ITER_RANGE:
+        if f.matrix or f.rows == 4:   # row i of a column-major n x 4n matrix, or joint i of each state block
+            test = "acc += x - x;" if f.check is Check.FINITE else "acc += x - x; mn = x < mn ? x : mn;"
+            count = "4 * FJR_NJ" if f.matrix else "4"
+            vec.append(f"        {{ int j; for (j = 0; j < {count}; ++j) {{ x = p->{k}[i + FJR_NJ * j]; {test} }} }}")
+        elif f.check is Check.ITER_RANGE:
             ints.append(f"(p->{k} >= 1) & (p->{k} <= FJR_NEWTON_CAP)")
         elif f.vector and f.check is Check.POSITIVE:
             vec.append(f"        x = p->{k}[i]; acc += x - x; mn = x < mn ? x : mn;")
+        elif f.vector and f.check is Check.NONNEGATIVE:
+            vec.append(f"        x = p->{k}[i]; acc += x - x; ok &= x >= 0;")
         elif f.vector and f.check is Check.FINITE:
             vec.append(f"        acc += p->{k}[i] - p->{k}[i];")
         elif f.vector and f.check is Check.POSITIVE_OR_INF:
@@ -212,7 +271,7 @@ def c_defaults(layout: ParamLayout, values: Mapping[str, tuple[float, ...]], lit
         v = values[f.name]
         if f.c_type == "int":
             lines.append(f"    p->{f.name} = {int(v[0])};")
-        elif f.vector:
+        elif f.vector or f.matrix:
             lines += [f"    p->{f.name}[{i}] = {literal(x)};" for i, x in enumerate(v)]
         else:
             lines.append(f"    p->{f.name} = {literal(v[0])};")

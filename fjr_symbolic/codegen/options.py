@@ -14,12 +14,13 @@ from typing import Literal
 
 from fjr_symbolic.defaults import CONTROL_PERIOD, NEWTON_CAP
 from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.laws import LawLike, LawSpec, law_spec
 from fjr_symbolic.robot import MAX_JOINTS
 
 _API = "<api>"
 
 CodegenLaw = Literal["pbc_lse", "pbc"]
-"""Laws the C generator supports: PBC-LSE (29) and PBC (28), both with the proxy (25)."""
+"""The paper's two laws with the proxy (25) (every law generates C: :attr:`CodegenOptions.law` takes any)."""
 
 MAX_NEWTON_CAP = 50
 """Largest generation-time Newton cap accepted (the gains file allows up to 50 iterations)."""
@@ -52,8 +53,10 @@ class CodegenOptions:
 
     precision: Precision = Precision.DOUBLE
     """Floating-point type of ``fjr_real`` [-]."""
-    law: CodegenLaw = "pbc_lse"
-    """Control law: ``"pbc_lse"`` (29) or ``"pbc"`` (28, the same API without KH and rho) [-]."""
+    law: LawLike = "pbc_lse"
+    """Control law: any built-in law by name or any law's spec (a user law file's); kept as its
+    :class:`~fjr_symbolic.laws.LawSpec` [-].  Laws that read q_bar (PBC-LSE (29), PBC (28),
+    pd_qbar, torque_fb) run Newton (11) in C; the others are one straight-line kernel."""
     newton_cap: int | None = None
     """Generation-time worst case of Newton (11) iterations per call (``FJR_NEWTON_CAP``); the
     run-time ``newton_max_iter`` must lie in ``[1, newton_cap]``.  ``None``: follow the gains,
@@ -77,8 +80,10 @@ class CodegenOptions:
                 object.__setattr__(self, "precision", Precision(self.precision))
             except ValueError:
                 raise FJRInputError(src, "precision", f"must be 'double' or 'single', got {self.precision!r}") from None
-        if self.law not in ("pbc_lse", "pbc"):
-            raise FJRInputError(src, "law", f"must be 'pbc_lse' or 'pbc', got {self.law!r}")
+        try:
+            object.__setattr__(self, "law", law_spec(self.law))
+        except FJRInputError as exc:
+            raise FJRInputError(src, "law", exc.reason) from None
         if self.tolerance_policy not in ("refuse", "clamp"):
             raise FJRInputError(src, "tolerance_policy", f"must be 'refuse' or 'clamp', got {self.tolerance_policy!r}")
         cap = self.newton_cap
@@ -93,6 +98,12 @@ class CodegenOptions:
             for x in self.qd:
                 if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
                     raise FJRInputError(src, "qd", f"entries must be finite numbers, got {x!r}")
+
+    @property
+    def spec(self) -> LawSpec:
+        """The law's spec."""
+        assert isinstance(self.law, LawSpec)
+        return self.law
 
     def check_joints(self, n: int) -> None:
         """Raise :class:`FJRInputError` unless ``qd`` (if given) has ``n`` entries and 1 <= n <= MAX_JOINTS."""

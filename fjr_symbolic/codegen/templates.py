@@ -2,10 +2,12 @@
 
 The header is a contract (other code links against it): ``FJR_NJ``, ``fjr_real``,
 ``fjr_params``, ``fjr_state`` and the four functions ``fjr_default_params``, ``fjr_reset``,
-``fjr_step``, ``fjr_law``.  Its text is the template ``c_templates/fjr_controller.in.h``;
-the ``fjr_params`` fields and their documentation come from
-:func:`fjr_symbolic.codegen.layout.param_layout`.  The wrapper is
-:mod:`fjr_symbolic.codegen.wrapper_c`.
+``fjr_step``, ``fjr_law``, the same for every law.  Its text is the template
+``c_templates/fjr_controller.in.h`` for a law that solves (11) for q_bar (``fjr_state`` holds
+e_p, q_bar, the Newton count, the trigonometric cache) and ``fjr_controller_direct.in.h`` for the
+others (``fjr_state`` holds the law state z; ``fjr_law`` takes z, returns z'); the ``fjr_params``
+fields and their documentation come from :func:`fjr_symbolic.codegen.layout.param_layout`.  The
+wrapper is :mod:`fjr_symbolic.codegen.wrapper_c`.
 """
 
 from __future__ import annotations
@@ -15,11 +17,39 @@ from dataclasses import dataclass
 
 from fjr_symbolic.codegen.layout import ParamLayout, c_fields, c_gain_docs, param_layout
 from fjr_symbolic.codegen.render import render
+from fjr_symbolic.laws import LawSpec, law_spec
 
 LAW_TITLES = {"pbc_lse": ("PBC-LSE", "PBC-LSE, proxy-based sliding mode control with link-side energy feedback",
                           "(29)"),
               "pbc": ("PBC", "PBC, proxy-based sliding mode control", "(28)")}
-"""Short name, banner title and equation number of each law the generator supports."""
+"""Short name, banner title and equation number of the paper's proxy laws (their banners are unchanged)."""
+
+
+def law_line(spec: LawSpec) -> str:
+    """The header's first line: the proxy laws as ``"<title>, eq. (29) with the proxy (25)"``, any other law by
+    its name and title."""
+    if spec.name in LAW_TITLES:
+        _, title, eq = LAW_TITLES[spec.name]
+        return f"{title}, eq. {eq} with the proxy (25)"
+    return f"{spec.name}, {spec.title}"
+
+
+def step_line(spec: LawSpec) -> str:
+    """What ``fjr_step`` runs, for its comment."""
+    if spec.name in LAW_TITLES:
+        return f"law {LAW_TITLES[spec.name][2]} with (25) at the current e_p"
+    return f"law {spec.name} ({spec.equation})"
+
+
+def state_doc(spec: LawSpec) -> str:
+    """What ``fjr_state``'s law state is for ``spec``."""
+    if spec.name in LAW_TITLES:
+        return "proxy error e_p = p - q_bar [rad]"
+    if spec.name == "pid":
+        return "z = the integral of q_d - q [rad s] (PID (53))"
+    if spec.has_state:
+        return f"the law's own state {'ep' if spec.uses_qbar else 'z'} (the law file's state_rate)"
+    return f"{'ep' if spec.uses_qbar else 'z'}, unused by this law (always 0)"
 
 
 @dataclass(frozen=True)
@@ -33,7 +63,7 @@ class HeaderInfo:
     n: int
     """Number of joints [-]."""
     law: str
-    """``"pbc_lse"`` or ``"pbc"``."""
+    """The law's name."""
     c_type: str
     """``"double"`` or ``"float"``."""
     newton_cap: int
@@ -44,16 +74,25 @@ class HeaderInfo:
     """``fjr_params`` field -> default values (scalars as 1-tuples), every field of :attr:`layout`."""
     n_angles: int = 0
     """Number of trigonometric arguments (``FJR_NA``) [-]."""
+    spec: LawSpec | None = None
+    """The law's spec (``None``: the built-in law named :attr:`law`)."""
+    design_note: str = ""
+    """How designed parameters were made (LQR: the q_d and dt of L), for the banner."""
+
+    @property
+    def law_spec(self) -> LawSpec:
+        """The law's spec."""
+        return self.spec if self.spec is not None else law_spec(self.law)
 
     @property
     def layout(self) -> ParamLayout:
         """The ``fjr_params`` layout of :attr:`law`."""
-        return param_layout(self.law)
+        return param_layout(self.law_spec)
 
     @property
     def newton_max_iter(self) -> int:
-        """Default run-time Newton iteration limit (``fjr_default_params``) [-]."""
-        return int(self.defaults["newton_max_iter"][0])
+        """Default run-time Newton iteration limit (``fjr_default_params``) [-] (0 for a law without (11))."""
+        return int(self.defaults["newton_max_iter"][0]) if "newton_max_iter" in self.defaults else 0
 
 
 def c_literal(x: float, c_type: str) -> str:
@@ -74,10 +113,12 @@ def banner_values(info: HeaderInfo) -> dict[str, str]:
 
 def header(info: HeaderInfo) -> str:
     """``fjr_controller.h``: the public API (a contract: firmware links against it)."""
-    _, title, eq = LAW_TITLES[info.law]
+    spec = info.law_spec
     layout = info.layout
-    return render("fjr_controller.in.h", {
-        **banner_values(info), "LAW_TITLE": title, "EQ": eq, "NEWTON_CAP": str(info.newton_cap),
+    template = "fjr_controller.in.h" if spec.uses_qbar else "fjr_controller_direct.in.h"
+    return render(template, {
+        **banner_values(info), "LAW_LINE": law_line(spec), "STEP_LINE": step_line(spec),
+        "STATE_DOC": state_doc(spec), "NEWTON_CAP": str(info.newton_cap), "DESIGN_NOTE": info.design_note,
         "LAW_UPPER": info.law.upper(), "NA": str(info.n_angles), "GAIN_DOCS": c_gain_docs(layout),
         "PARAM_FIELDS": c_fields(layout)})
 

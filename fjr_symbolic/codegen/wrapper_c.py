@@ -21,7 +21,8 @@ from fjr_symbolic.codegen.render import render
 from fjr_symbolic.codegen.templates import HeaderInfo, banner_values, c_literal
 from fjr_symbolic.codegen.trig import SHIFT_MAX, SHIFT_SMALL, SHIFT_TINY, TERMS, taylor_coefficients
 
-__all__ = ["SHIFT_MAX", "SHIFT_SMALL", "SHIFT_TINY", "TERMS", "TRIG_REFRESH", "trig_polynomials", "wrapper"]
+__all__ = ["SHIFT_MAX", "SHIFT_SMALL", "SHIFT_TINY", "TERMS", "TRIG_REFRESH", "direct_wrapper", "trig_polynomials",
+           "wrapper"]
 
 TRIG_REFRESH = {"double": 64, "float": 16}
 """Ticks after which ``fjr_step`` recomputes the cached sin/cos with libm (bounds the drift)."""
@@ -57,13 +58,30 @@ def _work_decls(k: Kernel) -> tuple[str, str]:
 def _kernel_args(k: Kernel, local: dict[str, str], layout: ParamLayout, indent: str = "    ") -> str:
     """Assignments of a kernel's ``arg`` pointers; inputs not in ``local`` are ``fjr_params``
     fields: ``p->name`` (an array) or ``&p->name`` (a scalar)."""
-    scalar = {f.name for f in layout.fields if not f.vector}
+    scalar = {f.name for f in layout.fields if not f.vector and not f.matrix}
     return "\n".join(f"{indent}arg[{i}] = {local.get(name, ('&p->' if name in scalar else 'p->') + name)};"
                      for i, name in enumerate(k.inputs))
 
 
+def direct_wrapper(info: HeaderInfo, kernels: dict[str, Kernel], casadi_source: str) -> str:
+    """``fjr_controller.c`` of a law without (11): the law kernel and the direct wrapper
+    (``c_templates/fjr_controller_direct.in.c``)."""
+    ct = info.c_type
+    law = kernels["fjr_cg_law"]
+    decl, call = _work_decls(law)
+    return render("fjr_controller_direct.in.c", {
+        **banner_values(info), "LAW": info.law, "FLOATNOTE": ", float math and literals" if ct == "float" else "",
+        "CASADI": casadi_source, **c_checks(info.layout),
+        "DEFAULTS": c_defaults(info.layout, info.defaults, lambda x: c_literal(x, ct)),
+        "LAW_ARGS": _kernel_args(law, {"q": "q", "theta": "theta", "dq": "dq", "dtheta": "dtheta", "z": "z"},
+                                 info.layout),
+        "LAW_DECL": decl, "LAW_CALL": call})
+
+
 def wrapper(info: HeaderInfo, kernels: dict[str, Kernel], casadi_source: str, n_angles: int) -> str:
     """``fjr_controller.c`` for ``info`` with the post-processed CasADi kernels."""
+    if "fjr_cg_newton" not in kernels:
+        return direct_wrapper(info, kernels, casadi_source)
     if n_angles < 1:
         raise RuntimeError("the model has no trigonometric arguments to lift (not a planar chain?)")
     ct = info.c_type

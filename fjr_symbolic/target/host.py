@@ -19,6 +19,7 @@ import numpy as np
 
 from fjr_symbolic.codegen import param_layout
 from fjr_symbolic.functions import named_function
+from fjr_symbolic.laws import LawLike, law_spec
 from fjr_symbolic.model import FJRModel, rk4_hold
 
 STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
@@ -69,19 +70,30 @@ def data_symbols(obj: str | Path, nm: str = "nm") -> list[str]:
                   if len(line.split()) >= 2 and line.split()[-2] in "DdBbCGgSs")
 
 
-def param_fields(law: str, n: int) -> list[tuple[str, int]]:
+def _length(f, n: int) -> int:
+    """Entries of a ``fjr_params`` field: 0 for an ``int``, 1 for a scalar, n (4 n) per joint (state), 4 n^2."""
+    if f.c_type == "int":
+        return 0
+    if f.matrix:
+        return 4 * n * n
+    return n * f.rows if f.vector else 1
+
+
+def param_fields(law: LawLike, n: int) -> list[tuple[str, int]]:
     """``fjr_params`` fields in declaration order (:func:`fjr_symbolic.codegen.layout.param_layout`),
     as (name, length); length 0 = an ``int``, 1 = a scalar ``fjr_real``."""
-    return [(f.name, 0 if f.c_type == "int" else (n if f.vector else 1)) for f in param_layout(law).fields]
+    return [(f.name, _length(f, n)) for f in param_layout(law).fields]
 
 
-def params_struct(law: str, n: int, real: type[ctypes.c_double] | type[ctypes.c_float] = ctypes.c_double
+def params_struct(law: LawLike, n: int, real: type[ctypes.c_double] | type[ctypes.c_float] = ctypes.c_double
                   ) -> type[ctypes.Structure]:
     """The ctypes twin of ``fjr_params`` (:func:`fjr_symbolic.codegen.layout.param_layout`) for
     ``n`` joints with ``fjr_real`` = ``real``."""
-    return type("Params", (ctypes.Structure,), {"_fields_": [
-        (f.name, ctypes.c_int if f.c_type == "int" else (real * n if f.vector else real))
-        for f in param_layout(law).fields]})
+    fields = []
+    for f in param_layout(law).fields:
+        k = _length(f, n)
+        fields.append((f.name, ctypes.c_int if k == 0 else (real * k if (f.vector or f.matrix) else real)))
+    return type("Params", (ctypes.Structure,), {"_fields_": fields})
 
 
 @dataclass
@@ -92,8 +104,8 @@ class ControllerLib:
     """Shared library path."""
     n: int
     """Number of joints."""
-    law: str
-    """``"pbc_lse"`` or ``"pbc"``."""
+    law: LawLike
+    """The law (a name of a built-in law or any law's spec)."""
     single: bool = False
     """``fjr_real`` is ``float``."""
     n_angles: int = 0
@@ -105,7 +117,14 @@ class ControllerLib:
         self.np_real = np.float32 if self.single else np.float64
         n = self.n
 
-        Params = params_struct(self.law, n, real)
+        self.spec = law_spec(self.law)
+        self.newton = self.spec.uses_qbar
+        Params = params_struct(self.spec, n, real)
+        if not self.newton:
+            class Direct(ctypes.Structure):
+                _fields_ = [("z", real * n)]
+            self._setup(Params, Direct, 8)
+            return
 
         if not self.n_angles:
             header = (Path(self.path).parent / "fjr_controller.h").read_text()
@@ -120,13 +139,16 @@ class ControllerLib:
                         ("trig_a", real * na), ("trig_s", real * na), ("trig_c", real * na),
                         ("trig_age", ctypes.c_int)]
 
+        self._setup(Params, State, 9)
+
+    def _setup(self, Params: type, State: type, law_args: int) -> None:
         self.Params, self.State = Params, State
         self.lib = ctypes.CDLL(str(self.path))
         vp = ctypes.c_void_p
         self.lib.fjr_default_params.argtypes = [vp]
         self.lib.fjr_reset.argtypes = [vp] * 4
         self.lib.fjr_step.argtypes = [vp] * 7
-        self.lib.fjr_law.argtypes = [vp] * 9
+        self.lib.fjr_law.argtypes = [vp] * law_args
         for f in ("fjr_reset", "fjr_step", "fjr_law"):
             getattr(self.lib, f).restype = ctypes.c_int
 
@@ -139,7 +161,7 @@ class ControllerLib:
     def params_dict(self, p: ctypes.Structure) -> dict[str, np.ndarray]:
         """The struct as name -> float array (``newton_max_iter`` as a 1-array)."""
         out = {}
-        for k, _ in param_fields(self.law, self.n):
+        for k, _ in param_fields(self.spec, self.n):
             v = getattr(p, k)
             out[k] = np.array(list(v) if isinstance(v, ctypes.Array) else [v], dtype=float)
         return out
@@ -175,12 +197,14 @@ class ControllerLib:
 
     def law_call(self, p: ctypes.Structure, q: np.ndarray, theta: np.ndarray, dq: np.ndarray, dtheta: np.ndarray,
                  ep: np.ndarray, qbar: np.ndarray) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
-        """``fjr_law``; returns (code, qbar out, tau, ep_dot)."""
+        """``fjr_law``; returns (code, qbar out, tau, ep_dot).  ``ep`` is the law state (z of a law without
+        (11), whose ``fjr_law`` takes no q_bar: ``qbar`` is returned as given)."""
         args = [self.vec(x) for x in (q, theta, dq, dtheta, ep)]
         qb = self.vec(qbar).copy()
         tau = np.zeros(self.n, dtype=self.np_real)
         epd = np.zeros(self.n, dtype=self.np_real)
-        rc = self.lib.fjr_law(ctypes.byref(p), *(a.ctypes.data for a in args), qb.ctypes.data, tau.ctypes.data,
+        extra = [qb.ctypes.data] if self.newton else []
+        rc = self.lib.fjr_law(ctypes.byref(p), *(a.ctypes.data for a in args), *extra, tau.ctypes.data,
                               epd.ctypes.data)
         return rc, qb.astype(float), tau.astype(float), epd.astype(float)
 
