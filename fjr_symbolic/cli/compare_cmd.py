@@ -100,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
                             backend=args.backend)
         print("\nAblation: what the energy feedback buys (same robot, set point and cases)")
         print(format_ablation(rows))
-    pil = compare_pil(args, robot, gains, {c: scenario_from_args(args, robot, c.value) for c in cases}) \
+    pil = compare_pil(args, robot, gains, {c: scenario_from_args(args, robot, c.value) for c in cases}, laws) \
         if args.pil else None
     if args.json:
         doc["laws"] = {spec.name: {"title": spec.title, "equation": spec.equation} for spec in laws}

@@ -13,7 +13,8 @@ import warnings
 
 from fjr_symbolic.cli import options
 from fjr_symbolic.cli.outputs import format_metrics, metrics_json, write_csv, write_json, write_plot
-from fjr_symbolic.gains import GainSet, LawName
+from fjr_symbolic.gains import GainSet
+from fjr_symbolic.laws import LawLike, LawSpec, law_name, law_spec
 from fjr_symbolic.robot import Robot
 from fjr_symbolic.sim import Scenario
 from fjr_symbolic.target import (
@@ -42,12 +43,12 @@ def add_pil_args(p: argparse.ArgumentParser) -> None:
     options.clamp_tolerance(p)
 
 
-def run_pil_cli(args: argparse.Namespace, robot: Robot, gains: GainSet, law: LawName,
+def run_pil_cli(args: argparse.Namespace, robot: Robot, gains: GainSet, law: LawLike,
                 scenario: Scenario) -> int:
     """Run, print the indexes and the comparison, write CSV/JSON/plot; 0 if it matches, else 1."""
     board = Board(args.pil)
     policy = "clamp" if args.clamp_tolerance else "refuse"
-    if law in PIL_LAWS and policy == "refuse":  # refuse an unreachable tolerance before needing any tool
+    if policy == "refuse":  # refuse an unreachable tolerance before needing any tool
         check_tolerance(robot, gains, law, args.pil_precision, policy)
     require_tools()
     with warnings.catch_warnings(record=True) as caught:
@@ -57,7 +58,7 @@ def run_pil_cli(args: argparse.Namespace, robot: Robot, gains: GainSet, law: Law
     for w in caught:
         print(f"fjr simulate: warning: {w.message}", file=sys.stderr)
     spec = TARGETS[board]
-    print(f"{robot.name}: {law.value}, case {scenario.case.value}, q_d = {list(scenario.qd)} rad, "
+    print(f"{robot.name}: {law_name(law)}, case {scenario.case.value}, q_d = {list(scenario.qd)} rad, "
           f"{scenario.duration} s at dt = {scenario.dt} s, {'exact state' if args.ideal else 'encoders'}; "
           f"controller on {board.value} ({spec.machine}, QEMU, {args.pil_transport}), "
           f"fjr_real = {result.precision.c_type}")
@@ -81,28 +82,30 @@ def run_pil_cli(args: argparse.Namespace, robot: Robot, gains: GainSet, law: Law
     return 0
 
 
-def compare_pil(args: argparse.Namespace, robot: Robot, gains: GainSet, scenarios: dict) -> dict:
-    """``fjr compare --pil``: the PIL run of each generated law (PBC-LSE, PBC) per case, printed.
+def compare_pil(args: argparse.Namespace, robot: Robot, gains: GainSet, scenarios: dict,
+                laws: tuple[LawSpec, ...] | None = None) -> dict:
+    """``fjr compare --pil``: the PIL run of each compared law per case, printed.
 
     Returns ``{case: {law: PILResult.to_dict()}}``.
     """
     board = Board(args.pil)
     policy = "clamp" if args.clamp_tolerance else "refuse"
-    for law in PIL_LAWS:
+    specs = laws if laws is not None else tuple(law_spec(x) for x in PIL_LAWS[:2])
+    for law in specs:
         check_tolerance(robot, gains, law, args.pil_precision, policy)
     require_tools()
     print(f"Processor in the loop on {board.value} ({TARGETS[board].machine}, QEMU), fjr_real = "
           f"{'float' if args.pil_precision == 'single' else 'double'}: max |q_PIL - q_host| per joint [rad]")
     out: dict = {}
     for case, scenario in scenarios.items():
-        for law in PIL_LAWS:
+        for law in specs:
             with warnings.catch_warnings(record=True):
                 warnings.simplefilter("always")
                 result = run_pil(robot, gains, law, scenario, board, args.pil_precision, tolerance_policy=policy,
                                  transport=args.pil_transport)
-            out.setdefault(case.value, {})[law.value] = result.to_dict()
+            out.setdefault(case.value, {})[law.name] = result.to_dict()
             diff = ", ".join(f"{d:.3g}" for d in result.max_q_difference)
-            print(f"  {case.value:<12} {law.value:<8} [{diff}] "
+            print(f"  {case.value:<12} {law.name:<9} [{diff}] "
                   f"{'match' if result.matches() else 'MISMATCH'} (tolerance {MATCH_TOLERANCE:g})")
     return out
 

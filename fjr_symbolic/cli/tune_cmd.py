@@ -75,11 +75,6 @@ def run(args: argparse.Namespace) -> int:
     robot, gainset, registry = load_all(args)
     study = load_study(args.study, registry)
     scheduler = parse_scheduler(args.scheduler) if args.scheduler else None
-    popsize = study.optimiser.popsize
-    study = study.with_overrides(budget=args.budget, seed=args.seed)
-    if study.optimiser.popsize != popsize:
-        print(f"note: --budget {study.budget} is less than two generations of {popsize} x {study.dimension} "
-              f"candidates; popsize reduced to {study.optimiser.popsize}", file=sys.stderr)
     out = Path(args.out)
     report_backend()
     if args.laws is not None:
@@ -93,6 +88,11 @@ def run(args: argparse.Namespace) -> int:
             print(line, file=sys.stderr)
         for law in laws:
             st = study_for_law(study, law)
+            popsize = st.optimiser.popsize
+            st = st.with_overrides(budget=args.budget, seed=args.seed)
+            if st.optimiser.popsize != popsize:
+                print(f"note: {law.name}: --budget {st.budget} is less than two generations of {popsize} x "
+                      f"{st.dimension} candidates; popsize reduced to {st.optimiser.popsize}", file=sys.stderr)
             start = gainset.for_law(law.name, robot.n)
             ckpt = out.with_name(f"{out.name}.{law.name}.ckpt.npz")
             outcomes.append(tune(robot, st, start, checkpoint=ckpt, resume=args.resume, progress=not args.quiet,

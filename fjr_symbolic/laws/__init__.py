@@ -58,8 +58,8 @@ LawLike = LawName | str | LawSpec
 
 __all__ = ["LAWS", "PRACTITIONER_LAWS", "Design", "LawLike", "LawName", "LawOutput", "LawRegistry", "LawSignals",
            "LawSpec", "ProxyScheme", "build_law_function", "gain_names", "gain_sizes", "gain_symbols", "gain_vector",
-           "is_designed", "law_key", "law_name", "law_registry", "law_signals", "law_spec", "load_law_file", "param_names", "param_sizes",
-           "sat", "split_gains", "split_params"]
+           "is_designed", "law_key", "law_name", "law_registry", "law_signals", "law_spec", "load_law_file",
+           "param_names", "param_sizes", "sat", "split_gains", "split_params"]
 
 
 def law_spec(law: LawLike) -> LawSpec:

@@ -25,6 +25,7 @@ from enum import Enum
 from pathlib import Path
 
 from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.laws import LawLike, LawSpec, law_spec
 from fjr_symbolic.target.files import PIL_SOURCES, linker_script, render
 from fjr_symbolic.target.host import STRICT_FLAGS
 
@@ -126,18 +127,22 @@ class Firmware:
     """Joints of the controller [-]."""
     single: bool
     """``fjr_real`` is ``float``."""
-    law: str
-    """``"pbc_lse"`` or ``"pbc"``."""
+    law: LawSpec
+    """The controller's law."""
     transport: Transport = Transport.SEMIHOSTING
     """How the firmware talks to the host."""
 
 
-def _controller_facts(ctl_dir: Path) -> tuple[int, bool, str]:
+def _controller_facts(ctl_dir: Path, law: LawLike | None) -> tuple[int, bool, LawSpec]:
+    """Joints, precision and law of a generated directory (the law named by ``FJR_LAW_<NAME>`` of the header
+    when ``law`` is not given: a built-in law; a user law's spec must be given)."""
     header = (ctl_dir / "fjr_controller.h").read_text()
     n = int(header.split("#define FJR_NJ ", 1)[1].split()[0])
     single = "typedef float fjr_real;" in header
-    law = "pbc_lse" if "FJR_LAW_PBC_LSE" in header else "pbc"
-    return n, single, law
+    if law is None:
+        name = header.split("#define FJR_LAW_", 1)[1].split()[0].lower()
+        law = name
+    return n, single, law_spec(law)
 
 
 def _run(cmd: list[str], cwd: Path) -> None:
@@ -147,7 +152,7 @@ def _run(cmd: list[str], cwd: Path) -> None:
 
 
 def build_firmware(ctl_dir: str | Path, work: str | Path, board: Board | str = Board.CORTEX_M4,
-                   transport: Transport | str = Transport.SEMIHOSTING) -> Firmware:
+                   transport: Transport | str = Transport.SEMIHOSTING, law: LawLike | None = None) -> Firmware:
     """Compile and link the controller in ``ctl_dir`` with the generated PIL firmware.
 
     The controller and the firmware are compiled with the strict warning set as errors
@@ -155,6 +160,9 @@ def build_firmware(ctl_dir: str | Path, work: str | Path, board: Board | str = B
     and datum (so ``--gc-sections`` keeps only what is called), newlib-nano and its libm;
     ``-fstack-usage`` and ``-fcallgraph-info=su`` write the per-function frames and the call
     graph beside the objects.
+
+    ``law``: the controller's law (default: the built-in law its header names; a user law's spec
+    must be given).
 
     Raises
     ------
@@ -185,5 +193,5 @@ def build_firmware(ctl_dir: str | Path, work: str | Path, board: Board | str = B
         objects.append(obj)
     _run([CROSS_GCC, *spec.cpu_flags, "-nostartfiles", "--specs=nano.specs", "--specs=nosys.specs", "-T", "link.ld",
           "-Wl,--gc-sections", "-Wl,-Map=firmware.map", *objects, "-lm", "-o", "firmware.elf"], out)
-    n, single, law = _controller_facts(ctl)
-    return Firmware(spec, out / "firmware.elf", out / "firmware.map", out, n, single, law, transport)
+    n, single, spec_law = _controller_facts(ctl, law)
+    return Firmware(spec, out / "firmware.elf", out / "firmware.map", out, n, single, spec_law, transport)

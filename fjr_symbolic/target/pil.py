@@ -34,6 +34,7 @@ from fjr_symbolic.codegen import CodegenOptions, Precision, check_newton_tol, ge
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.gains import GainSet, LawName
+from fjr_symbolic.laws import LAWS, LawLike, law_spec
 from fjr_symbolic.robot import Robot
 from fjr_symbolic.sim import (
     Scenario,
@@ -42,6 +43,7 @@ from fjr_symbolic.sim import (
     encoder,
     plant_parameters,
     plant_step,
+    reads_exact_state,
     resolution_vector,
     simulation_plant,
     uses_ideal_sensors,
@@ -50,8 +52,8 @@ from fjr_symbolic.sim import (
 from fjr_symbolic.target.firmware import Board, Transport, build_firmware
 from fjr_symbolic.target.session import TargetSession
 
-PIL_LAWS = (LawName.PBC_LSE, LawName.PBC)
-"""Laws the C generator (and so the PIL target) supports."""
+PIL_LAWS = tuple(LawName(k) for k in LAWS)
+"""The built-in laws the PIL target runs: every one (the C generator supports every law, a user's too)."""
 
 MATCH_TOLERANCE = 1e-3
 """Largest ``|q_PIL - q_host|`` on any joint and tick for a PIL run to count as matching [rad]."""
@@ -95,7 +97,7 @@ class PILResult:
                 "mean_newton_iterations": float(self.newton_iterations.mean())}
 
 
-def _plant_step(robot: Robot, scenario: Scenario, law: LawName) -> ca.Function:
+def _plant_step(robot: Robot, scenario: Scenario, law: LawLike) -> ca.Function:
     """x(t_k + dt) from x(t_k), the held torque and t_k: the simulator's own plant step
     (:func:`fjr_symbolic.sim.plant_step`: RK4, joint torque or push disturbance)."""
     n = robot.n
@@ -118,15 +120,18 @@ def _sensor(robot: Robot, scenario: Scenario) -> ca.Function:
     return named_function("fjr_pil_sensor", {"x": x, "mem": mem}, {"meas": meas, "mem_next": mem_next})
 
 
-def check_tolerance(robot: Robot, gains: GainSet, law: LawName, precision: Precision | str,
+def check_tolerance(robot: Robot, gains: GainSet, law: LawLike, precision: Precision | str,
                     policy: str) -> float:
     """The ``newton_tol`` the target runs for ``law`` (:func:`~fjr_symbolic.codegen.check_newton_tol`:
-    refused, or clamped with a warning, when ``precision`` cannot reach it)."""
-    g = gains.for_proxy_law(law, robot.n)
-    return check_newton_tol(robot, g.newton_tol, precision, policy, g.source)
+    refused, or clamped with a warning, when ``precision`` cannot reach it); 0 for a law without (11)."""
+    spec = law_spec(law)
+    if not spec.uses_qbar:
+        return 0.0
+    g = gains.for_law(spec.name, robot.n)
+    return check_newton_tol(robot, g.newton_tol, precision, policy, g.source)  # type: ignore[attr-defined]
 
 
-def run_pil(robot: Robot, gains: GainSet, law: LawName | str, scenario: Scenario,
+def run_pil(robot: Robot, gains: GainSet, law: LawLike, scenario: Scenario,
             board: Board | str = Board.CORTEX_M4, precision: Precision | str = Precision.SINGLE,
             target_gains: GainSet | None = None, work: str | Path | None = None,
             tolerance_policy: str = "refuse", transport: Transport | str = Transport.SEMIHOSTING) -> PILResult:
@@ -135,7 +140,7 @@ def run_pil(robot: Robot, gains: GainSet, law: LawName | str, scenario: Scenario
     Parameters
     ----------
     robot, gains, law, scenario
-        As for :class:`~fjr_symbolic.sim.Simulator`; ``law`` must be PBC-LSE (29) or PBC (28).
+        As for :class:`~fjr_symbolic.sim.Simulator`; ``law`` any law (a user law's spec too).
     board : Board
         ``cortex-m4`` (MPS2-AN386, FPU) or ``cortex-m3`` (MPS2-AN385, soft float).
     precision : Precision
@@ -153,41 +158,37 @@ def run_pil(robot: Robot, gains: GainSet, law: LawName | str, scenario: Scenario
     Raises
     ------
     FJRInputError
-        For a law without C generation, a Newton tolerance the precision cannot reach
+        For a Newton tolerance the precision cannot reach
         (:func:`~fjr_symbolic.codegen.tolerance.check_newton_tol`), or missing tools.
     """
-    law, board, precision = LawName(law), Board(board), Precision(precision)
-    if law not in PIL_LAWS:
-        raise FJRInputError(scenario.source, "--law", f"--pil runs the generated C, which exists for "
-                            f"{' and '.join(x.value for x in PIL_LAWS)}, not {law.value}")
+    spec, board, precision = law_spec(law), Board(board), Precision(precision)
     compiled = target_gains if target_gains is not None else gains
-    check_tolerance(robot, compiled, law, precision, tolerance_policy)
-    host = Simulator(robot, law, scenario).run(gains.for_law(law, robot.n))
+    check_tolerance(robot, compiled, spec, precision, tolerance_policy)
+    host = Simulator(robot, spec, scenario).run(gains.for_law(spec.name, robot.n))
     with tempfile.TemporaryDirectory(prefix="fjr_pil_") as tmp:
         base = Path(work) if work is not None else Path(tmp)
-        options = CodegenOptions(precision=precision, law="pbc_lse" if law is LawName.PBC_LSE else "pbc",
-                                 qd=tuple(scenario.qd), dt=scenario.dt, tolerance_policy=tolerance_policy,
-                                 source=scenario.source)
+        options = CodegenOptions(precision=precision, law=spec, qd=tuple(scenario.qd), dt=scenario.dt,
+                                 tolerance_policy=tolerance_policy, source=scenario.source)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # check_newton_tol above has warned once
             generated = generate(robot, compiled, options)
         write_files(generated, base / "controller")
-        firmware = build_firmware(base / "controller", base / "firmware", board, transport)
+        firmware = build_firmware(base / "controller", base / "firmware", board, transport, law=spec)
         with TargetSession(firmware) as target:
-            run = _closed_loop(robot, law, scenario, target)
+            run = _closed_loop(robot, spec, scenario, target)
     traj, tau, codes, iters = run
     n, T = robot.n, scenario.ticks
     sat = np.abs(tau) >= robot.vector("torque_limit")[:, None]
-    result = SimResult(law, scenario, np.arange(T) * scenario.dt, traj[:n], traj[n:2 * n], traj[2 * n:3 * n],
+    result = SimResult(host.law, scenario, np.arange(T) * scenario.dt, traj[:n], traj[n:2 * n], traj[2 * n:3 * n],
                        traj[3 * n:], tau, sat, np.asarray(scenario.qd, dtype=float), scenario.q0_array())
     return PILResult(board, precision, result, host, codes, iters)
 
 
-def _closed_loop(robot: Robot, law: LawName, scenario: Scenario, target: TargetSession
+def _closed_loop(robot: Robot, law: LawLike, scenario: Scenario, target: TargetSession
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     n, T = robot.n, scenario.ticks
     plant, sensor = _plant_step(robot, scenario, law), _sensor(robot, scenario)
-    ideal = uses_ideal_sensors(robot, scenario)
+    ideal = uses_ideal_sensors(robot, scenario) or reads_exact_state(law, scenario)  # EGC: as the host simulation
     q0 = scenario.q0_array()
     x = np.concatenate([q0, q0, np.zeros(2 * n)])
     res = resolution_vector(robot)

@@ -23,7 +23,7 @@ import numpy as np
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.target.firmware import QEMU, RETURN_CODES, Firmware, Transport
-from fjr_symbolic.target.host import param_fields
+from fjr_symbolic.target.host import params_struct
 
 
 class TargetError(RuntimeError):
@@ -49,11 +49,7 @@ class TargetSession:
         n = firmware.n
         real = self.real
 
-        class Params(ctypes.Structure):
-            _fields_ = [(k, ctypes.c_int if m == 0 else (real if m == 1 and k in ("KH", "dt", "newton_tol")
-                                                          else real * m))
-                        for k, m in param_fields(firmware.law, n)]
-
+        Params = params_struct(firmware.law, n, real)
         self.Params = Params
         cmd = [QEMU, "-M", firmware.spec.machine, "-display", "none", "-monitor", "none"]
         if firmware.transport is Transport.UART:

@@ -21,8 +21,9 @@
  *   'Q'                                          (exit 0 through semihosting)
  *
  * 'M' runs a tick at rest and a worst-case tick (moving, newton_tol 1e-30, newton_max_iter =
- * FJR_NEWTON_CAP) between calls of fjr_pil_mark, whose entries an instruction trace of the
- * emulator delimits, and measures each tick's stack depth on a painted stack.
+ * FJR_NEWTON_CAP; a law without Newton (11), FJR_HAS_NEWTON 0, has one straight-line path)
+ * between calls of fjr_pil_mark, whose entries an instruction trace of the emulator delimits,
+ * and measures each tick's stack depth on a painted stack.
  * 'F' is the fault campaign: random bit patterns, extreme, non-finite and ordinary values in
  * the measurements, the parameters and the state; every result is checked against the
  * return-code contract of fjr_controller.h.  A hard fault sends 'X' uint32 kind, CFSR, HFSR
@@ -33,6 +34,12 @@
 #include <string.h>
 
 #include "fjr_controller.h"
+
+#if FJR_HAS_NEWTON
+#define FJR_PIL_ITER(s) ((uint32_t)(s).newton_iter)  /* Newton iterations of the last call */
+#else
+#define FJR_PIL_ITER(s) 0u                             /* a law without Newton (11) */
+#endif
 
 #define UART_DATA  (*(volatile uint32_t *)0x40004000u)
 #define UART_STATE (*(volatile uint32_t *)0x40004004u)
@@ -229,7 +236,7 @@ static void measure(fjr_params *p)
     (void)fjr_reset(&s, p, x, x + FJR_NJ);
     (void)fjr_step(&s, p, x, x + FJR_NJ, x + 2 * FJR_NJ, x + 3 * FJR_NJ, tau);  /* warm-up tick */
     rest = step_depth(&s, p, x, tau, 2);
-    iter_rest = (uint32_t)s.newton_iter;
+    iter_rest = FJR_PIL_ITER(s);
     for (i = 0; i < FJR_NJ; ++i) {
         x[i] = (fjr_real)(0.5 - 0.1 * i);                   /* q */
         x[FJR_NJ + i] = x[i] + (fjr_real)0.05;              /* theta: the springs loaded */
@@ -239,10 +246,12 @@ static void measure(fjr_params *p)
     (void)fjr_reset(&s, p, x, x + FJR_NJ);
     (void)fjr_step(&s, p, x, x + FJR_NJ, x + 2 * FJR_NJ, x + 3 * FJR_NJ, tau);
     for (i = 0; i < FJR_NJ; ++i) x[i] += (fjr_real)5e-4;   /* the arm moved on by one tick */
+#if FJR_HAS_NEWTON
     p->newton_tol = (fjr_real)1e-30;
     p->newton_max_iter = FJR_NEWTON_CAP;
+#endif
     worst = step_depth(&s, p, x, tau, 4);
-    iter_worst = (uint32_t)s.newton_iter;
+    iter_worst = FJR_PIL_ITER(s);
     fjr_pil_mark(6);  /* a branch-free function, to check the count against its disassembly */
     fjr_default_params(p);
     fjr_pil_mark(7);
@@ -307,14 +316,26 @@ static int keeps_contract(int rc, const fjr_params *p, const fjr_state *before, 
     case FJR_OK:
     case FJR_E_NEWTON:
         for (i = 0; i < FJR_NJ; ++i) if (!(tau[i] <= p->torque_limit[i] && tau[i] >= -p->torque_limit[i])) return 0;
+#if FJR_HAS_NEWTON
         return all_finite(after->ep, FJR_NJ) && all_finite(after->qbar, FJR_NJ);
+#else
+        return rc == FJR_OK && all_finite(after->z, FJR_NJ);
+#endif
     case FJR_E_PARAM:
     case FJR_E_INPUT:
         return all_zero(tau) && memcmp(before, after, sizeof *before) == 0;
+#if FJR_HAS_NEWTON
     case FJR_E_STATE:
         return all_zero(tau) && all_zero(after->ep) && equal(after->qbar, theta);
     case FJR_E_NUMERIC:
         return all_zero(tau) && equal(after->qbar, theta) && equal(after->ep, before->ep);
+#else
+    case FJR_E_STATE:
+        (void)theta;
+        return all_zero(tau) && all_zero(after->z);
+    case FJR_E_NUMERIC:
+        return all_zero(tau) && equal(after->z, before->z);
+#endif
     default:
         return 0;
     }
@@ -342,11 +363,19 @@ static void campaign(fjr_params *p)
             fjr_real *field = (fjr_real *)(void *)p;
             unsigned m = (unsigned)(sizeof *p / sizeof(fjr_real));
             unsigned j = rnd() % m;
+#if FJR_HAS_NEWTON
             if ((void *)&field[j] == (void *)&p->newton_max_iter) p->newton_max_iter = (int)(rnd() % 20u) - 5;
             else field[j] = wild();
+#else
+            field[j] = wild();
+#endif
         }
         if (what == 2u) {  /* a state entry wild */
+#if FJR_HAS_NEWTON
             if (rnd() & 1u) s.ep[rnd() % FJR_NJ] = wild(); else s.qbar[rnd() % FJR_NJ] = wild();
+#else
+            s.z[rnd() % FJR_NJ] = wild();
+#endif
         }
         before = s;
         for (i = 0; i < FJR_NJ; ++i) tau[i] = (fjr_real)NAN;
@@ -400,7 +429,7 @@ int main(void)
             rc = fjr_step(&state, &params, x, x + FJR_NJ, x + 2 * FJR_NJ, x + 3 * FJR_NJ, tau);
             put_byte('s');
             put(&rc, 4);
-            rc = state.newton_iter;
+            rc = (int32_t)FJR_PIL_ITER(state);
             put(&rc, 4);
             put(tau, FJR_NJ * sizeof(fjr_real));
             break;
