@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import MISSING, dataclass, field, fields, replace
+from enum import Enum
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -61,9 +62,10 @@ class GainSet:
         out.update({g.law: g for g in self.user})
         return out
 
-    def for_law(self, law: str, n: int | None = None) -> LawGains:
-        """The gains of one law (a built-in name or a user law's), checked against ``n`` joints when given."""
-        name = str(getattr(law, "value", law))
+    def for_law(self, law: object, n: int | None = None) -> LawGains:
+        """The gains of one law (a :class:`LawName`, a name, or a law's spec), checked against ``n`` joints
+        when given."""
+        name = _law_name(law)
         gains = self.tables().get(name)
         if gains is None:
             raise FJRInputError(self.source, name, f"no [{name}] table in the gains file")
@@ -89,6 +91,15 @@ class GainSet:
     def to_toml(self) -> str:
         """The whole set in the gains-file format."""
         return "\n".join(g.to_toml() for g in self.tables().values())
+
+
+def _law_name(law: object) -> str:
+    """A law's name from a :class:`LawName`, a string, or anything with a ``name`` (a law's spec)."""
+    if isinstance(law, Enum):
+        return str(law.value)
+    if isinstance(law, str):
+        return law
+    return str(getattr(law, "name", law))
 
 
 def parse_gains(data: dict[str, Any], source: str = _API,

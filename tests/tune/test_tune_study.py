@@ -13,7 +13,14 @@ from repo_paths import TUNING
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import LawName, paper_gains
 from fjr_symbolic.sim import Case, Scenario
-from fjr_symbolic.tune import gains_from_vector, load_study, parse_study, search_bounds, vector_from_gains
+from fjr_symbolic.tune import (
+    gains_from_vector,
+    load_study,
+    parse_study,
+    search_bounds,
+    study_for_law,
+    vector_from_gains,
+)
 
 
 @pytest.fixture(scope="module")
@@ -21,10 +28,11 @@ def tiny_data() -> dict:
     return tomllib.loads((TUNING / "tiny_2dof.toml").read_text())
 
 
-@pytest.mark.parametrize("name", ["paper_2dof.toml", "tiny_2dof.toml"])
+@pytest.mark.parametrize("name", ["paper_2dof.toml", "tiny_2dof.toml", "all_laws_2dof.toml"])
 def test_shipped_studies_load(name: str) -> None:
     study = load_study(TUNING / name)
-    assert study.law is LawName.PBC_LSE
+    assert study.law.name == LawName.PBC_LSE.value
+    study = study_for_law(study, study.law)      # a multi-law study's own study of its first law
     assert study.n == 2
     lo, hi, log = search_bounds(study)
     assert lo.shape == hi.shape == log.shape == (study.dimension,)
@@ -96,7 +104,7 @@ _DELETE = object()
     ("budget", 5, "budget"),                                       # less than two generations
     ("budget", 2.5, "budget"),
     ("seed", -1, "seed"),
-    ("law", "lqr", "law"),
+    ("law", "lqrr", "law"),
     ("tune.Kp.lower", [300.0, 5.0], "tune.Kp"),                    # inverted bounds
     ("tune.Kp.lower", [20.0], "tune.Kp.lower"),                    # wrong length
     ("tune.Kp.lower", [0.0, 5.0], "tune.Kp.lower"),                # non-positive
@@ -159,7 +167,7 @@ def test_study_for_another_law_keeps_the_shared_bounds() -> None:
     from fjr_symbolic.tune.run import study_for_law
     paper = load_study(TUNING / "paper_2dof.toml")
     pbc = study_for_law(paper, "pbc")
-    assert pbc.law is LawName.PBC and {b.name for b in pbc.tune} == {"Kp", "Kd", "S", "Gamma", "Km"}
+    assert pbc.law.name == LawName.PBC.value and {b.name for b in pbc.tune} == {"Kp", "Kd", "S", "Gamma", "Km"}
     assert {b.name: b for b in pbc.tune} == {b.name: b for b in paper.tune if b.name not in ("rho", "KH")}
     assert (pbc.scenarios, pbc.uncertainty, pbc.budget, pbc.seed) == (paper.scenarios, paper.uncertainty,
                                                                         paper.budget, paper.seed)
