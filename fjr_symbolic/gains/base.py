@@ -37,8 +37,8 @@ class LawName(str, Enum):
     """Discrete-time LQR on the plant linearised at (q_d, theta_d), exact zero-order hold."""
 
 
-PAPER_LAWS = (LawName.PBC_LSE, LawName.PBC, LawName.EGC, LawName.PID)
-"""The paper's four laws (the default of ``fjr compare``)."""
+PAPER_LAWS = (LawName.EGC, LawName.PID, LawName.PBC, LawName.PBC_LSE)
+"""The paper's four laws, in the order of its tables (the default of ``fjr compare``)."""
 
 
 class Size(str, Enum):

@@ -172,9 +172,9 @@ def load_law_file(path: str | Path, model: FJRModel) -> LawSpec:
     names = _gain_names(module, path)
     law, rate = _callable(module, path, "law", True), _callable(module, path, "state_rate", False)
     n = model.n
-    s = LawSignals(q=ca.SX.sym("q", n), theta=ca.SX.sym("theta", n), dq=ca.SX.sym("dq", n),
-                   dtheta=ca.SX.sym("dtheta", n), z=ca.SX.sym("z", n), qbar=ca.SX.sym("qbar", n),
-                   qd=ca.SX.sym("qd", n), dt=ca.SX.sym("dt"), gains={k: ca.SX.sym(k, n) for k in names})
+    # probe symbols with names of their own, so that a leftover model symbol (q_0, ...) is named in the error
+    sym = {k: ca.SX.sym(f"s.{k}", n) for k in ("q", "theta", "dq", "dtheta", "z", "qbar", "qd")}
+    s = LawSignals(**sym, dt=ca.SX.sym("s.dt"), gains={k: ca.SX.sym(f"s.gains.{k}", n) for k in names})
     allowed = ca.vertcat(s.q, s.theta, s.dq, s.dtheta, s.qbar, s.qd, s.dt, *s.gains.values(),
                          *([s.z] if rate is not None else []))
     outputs = {}

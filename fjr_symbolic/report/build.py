@@ -2,7 +2,8 @@
 
 Stages, in the order of the data flow: with logs, the identification (the robot given is then
 the prior and every later stage uses the identified robot); the robot and its assumptions, the proof obligations
-(verify), the paper's comparison (sim), the gain tuning (sim -> tune), the generated C
+(verify), the paper's comparison (sim), every law beside what practitioners use (sim), the gain
+tuning (sim -> tune), the generated C
 (codegen, for the tuned gains).  Each stage prints its progress and its wall time, and the
 report ends with a table of the stage times.
 """
@@ -19,7 +20,13 @@ from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GainSet
 from fjr_symbolic.report.document import Report, Section, table, write_report
 from fjr_symbolic.report.identification import identification_section
-from fjr_symbolic.report.stages import codegen_section, compare_section, robot_section, verify_section
+from fjr_symbolic.report.stages import (
+    codegen_section,
+    compare_section,
+    practitioners_section,
+    robot_section,
+    verify_section,
+)
 from fjr_symbolic.report.tuning import tuning_section
 from fjr_symbolic.robot import Robot, RobotDescription
 from fjr_symbolic.tune import Study
@@ -73,6 +80,7 @@ def build_report(inputs: ReportInputs, log: Callable[[str], None] | None = None)
         ("robot", lambda: robot_section(robot, qd)),
         ("verify", lambda: verify_section(robot, inputs.gains)),
         ("compare", lambda: compare_section(robot, inputs.gains, qd)),
+        ("practitioners", lambda: practitioners_section(robot, inputs.gains, qd)),
         ("tune", tune_stage),
         ("codegen", lambda: codegen_section(robot, tuned["gains"], qd)),
     ]

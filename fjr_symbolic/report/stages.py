@@ -15,9 +15,10 @@ import numpy as np
 from fjr_symbolic.codegen import CodegenOptions, Precision, generate, write_files
 from fjr_symbolic.energy import energy_functions
 from fjr_symbolic.gains import GainSet
+from fjr_symbolic.laws import LAWS, law_name
 from fjr_symbolic.metrics import RunMetrics
 from fjr_symbolic.model import FJRModel, build_model
-from fjr_symbolic.report.document import Block, Code, Image, Paragraph, Section, table
+from fjr_symbolic.report.document import Block, Code, Image, Paragraph, Section, markdown_blocks, table
 from fjr_symbolic.robot import Robot, UrdfRobotDescription
 from fjr_symbolic.sim import (
     LAW_ORDER,
@@ -25,9 +26,13 @@ from fjr_symbolic.sim import (
     TABLES,
     Case,
     Scenario,
+    law_modes,
     mode_name,
+    modes_json,
+    plain_words,
     run_ablation,
     run_comparison,
+    side_by_side_markdown,
     write_plots,
 )
 from fjr_symbolic.target import (
@@ -237,3 +242,26 @@ def codegen_section(robot: Robot, gains: GainSet, qd: tuple[float, ...]) -> Sect
         "parameters (struct fjr_params) defaulting to the report's gains, no heap, no I/O, no static mutable "
         "state, Newton (11) bounded by a compile-time cap."))
     return Section("The generated C controller (fjr codegen)", tuple(blocks))
+
+
+def practitioners_section(robot: Robot, gains: GainSet, qd: tuple[float, ...]) -> Section:
+    """Beside what practitioners use: every law with gains in ``gains`` (the paper's four, the practitioners'
+    five), both cases, indexes and slowest modes side by side, and what the numbers say in plain words."""
+    laws = [spec for name, spec in LAWS.items() if name in gains.tables()]
+    cases = (Case.NOMINAL, Case.DISTURBANCE)
+    _, metrics = run_comparison(robot, gains, lambda case: Scenario(qd=qd, case=case), cases, laws=laws)
+    doc: dict[str, object] = {c.value: {law_name(k): m.to_dict() for k, m in metrics[c].items()} for c in cases}
+    doc["modes"] = {s.name: modes_json(law_modes(robot, s, gains.for_law(s.name, robot.n), qd)) for s in laws}
+    missing = [name for name in LAWS if name not in gains.tables()]
+    blocks: list[Block] = [Paragraph(
+        "The laws the paper's introduction names as what an arm owner runs today -- Tomei's PD with constant "
+        "gravity compensation (pd_cgc), De Luca, Siciliano and Zollo's PD with on-line gravity compensation "
+        "(pd_ogc), Ott et al.'s PD with gravity at the static link position (pd_qbar), Albu-Schaffer et al.'s "
+        "joint-torque feedback (torque_fb) -- and the discrete-time LQR on the linearised plant (lqr), beside "
+        "the paper's four, on the same robot, set point, cases and sensors, each at the report's gains"
+        + (f" (no gains for {', '.join(missing)}: left out)" if missing else "") + ". Each cell lists joint 1 / "
+        "joint 2 / ...; the modes are the linearised sampled loop's (local).")]
+    blocks += markdown_blocks(side_by_side_markdown(doc))
+    if "pbc_lse" in doc["nominal"]:  # type: ignore[operator]
+        blocks.append(Paragraph(" ".join(plain_words(doc))))
+    return Section("Beside what practitioners use (fjr compare --laws all)", tuple(blocks))

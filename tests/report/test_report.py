@@ -27,7 +27,7 @@ def report_dir(tmp_path_factory) -> Path:
 def test_report_files_and_sections(report_dir):
     md = (report_dir / "report.md").read_text()
     for title in ("The robot and its assumptions", "Verification of the stability proof", "Table 1 - case 1",
-                  "Table 3 - case 2", "Gain tuning", "certified decay", "The generated C controller",
+                  "Table 3 - case 2", "Beside what practitioners use", "Where pbc_lse is best", "Gain tuning", "certified decay", "The generated C controller",
                   "Cortex-M4F", "How long each stage took"):
         assert title in md, title
     figs = re.findall(r"\(fig_(\w+)\.png\)", md)
