@@ -32,6 +32,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_verify.py
 	$(PY) benchmarks/bench_tune.py
 	$(PY) benchmarks/bench_target.py
+	$(PY) benchmarks/bench_laws.py
 	$(PY) benchmarks/bench_cluster.py
 	$(PY) benchmarks/bench_robustness.py
 	$(PY) benchmarks/bench_panel.py

@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     if any(spec.name not in {x.value for x in PAPER_LAWS} for spec in laws):
         print("\nBeside what practitioners use: every law's indexes (joint 1 / joint 2 / ...) and slowest modes")
         print(side_by_side_markdown(doc))
-        print("\n".join(plain_words(doc)) if "pbc_lse" in doc[cases[0].value] else "")
+        print("\n".join(plain_words(doc)) if "pbc_lse" in metrics[cases[0]] else "")
     rows = []
     paper_four = all(gains.tables().get(x.value) is not None for x in PAPER_LAWS)
     if (args.ablation or args.json) and paper_four:

@@ -56,7 +56,8 @@ def run(args: argparse.Namespace) -> int:
     report = verify(robot, gains, opts)
     # with --json -, stdout carries the JSON alone and the table goes to stderr
     table_out = sys.stderr if args.json == "-" else sys.stdout
-    print(f"robot {robot.name} ({robot.source}), {law.label} gains from {gains.for_law(law.name).source}, "
+    print(f"robot {robot.name} ({robot.source}), {law.label} gains from "
+          f"{getattr(gains.for_law(law.name), 'source', gains.source)}, "
           f"dt {opts.dt:g} s, {opts.scheme.value} proxy", file=table_out)
     print(report.table(), file=table_out)
     if report.findings:

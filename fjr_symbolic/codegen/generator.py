@@ -143,17 +143,19 @@ def build_info(robot: Robot, gains: GainSet, options: CodegenOptions) -> HeaderI
     spec = options.spec
     g = gains.for_law(spec.name, n)
     cap = 0
+    source = str(getattr(g, "source", "<api>"))
+    newton = {k: getattr(g, k) for k in ("newton_tol", "newton_max_iter") if hasattr(g, k)}
     if spec.uses_qbar:
-        it = int(g.newton_max_iter)  # type: ignore[attr-defined]  # a law with Newton has the setting
+        it = int(newton["newton_max_iter"])
         cap = options.cap_for(it)
         if it > cap:
-            raise FJRInputError(g.source, f"{spec.name}.newton_max_iter",
+            raise FJRInputError(source, f"{spec.name}.newton_max_iter",
                                 f"{it} exceeds the generation-time Newton cap {cap} "
                                 f"(raise --newton-cap, or omit it to follow the gains file)")
     defaults = _default_values(param_layout(spec), robot, g, options, spec)
     if spec.uses_qbar:
-        defaults["newton_tol"] = (check_newton_tol(robot, float(g.newton_tol), options.precision,
-                                                   options.tolerance_policy, g.source),)
+        defaults["newton_tol"] = (check_newton_tol(robot, float(newton["newton_tol"]), options.precision,
+                                                   options.tolerance_policy, source),)
     design = ""
     if spec.design.value != "none":
         qd = [0.0] * n if options.qd is None else list(options.qd)

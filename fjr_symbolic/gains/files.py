@@ -144,7 +144,7 @@ def parse_gains(data: dict[str, Any], source: str = _API,
                 kwargs[key] = tuple(value)
             else:
                 kwargs[key] = value
-        gains = cls(**kwargs, source=source)
+        gains = cls(**kwargs, source=source)  # type: ignore[call-arg]  # every gains class has a source
         if law in (user or {}):
             users.append(gains)
         else:

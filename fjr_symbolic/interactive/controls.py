@@ -114,12 +114,13 @@ def gains_with(base: LawGains, values: Mapping[str, float]) -> LawGains:
         For a key that is not a slider of the law, or a value the gains class refuses.
     """
     law = base.LAW
+    law_name = base.law
     keys = {key: (gain, joint) for key, gain, joint in slider_keys(law, base.n)}
     kw = {f.name: getattr(base, f.name) for f in fields(base) if f.name != "source"}
     vectors = {name: list(kw[name]) for name in type(base).VECTOR}
     for key, value in values.items():
         if key not in keys:
-            raise FJRInputError(API, key, f"is not a slider of {law.value} (sliders: {', '.join(keys)})")
+            raise FJRInputError(API, key, f"is not a slider of {law_name} (sliders: {', '.join(keys)})")
         gain, joint = keys[key]
         if joint is None:
             kw[gain] = float(value)

@@ -39,7 +39,7 @@ def tuning_section(robot: Robot, gains: GainSet, study: Study, out_dir: Path,
         held = "held-out" if "start/held-out" in o.evaluations else "tuning"
         amp, over = _joint1(o, f"tuned/{held}", "amp"), _joint1(o, f"tuned/{held}", "overshoot")
         cert = o.linear["tuned/tuning"].certificate
-        rows.append([o.study.law.value, f"{100 * o.improvement('tuning'):.1f} %",
+        rows.append([o.study.law.name, f"{100 * o.improvement('tuning'):.1f} %",
                      f"{100 * o.improvement(held):.1f} %", f"{1e3 * amp[0]:.3f} / {1e3 * amp[1]:.3f}",
                      f"{over[0]:.2f} / {over[1]:.2f}",
                      f"{cert.decay_rate:.3g}" if cert.certified else "not certified", f"{o.seconds:.0f}"])
@@ -57,9 +57,9 @@ def tuning_section(robot: Robot, gains: GainSet, study: Study, out_dir: Path,
     with tempfile.TemporaryDirectory() as tmp:
         for o in outcomes:
             blocks += markdown_blocks(outcome_report(o))
-            png = Path(tmp) / f"steps_{o.study.law.value}.png"
+            png = Path(tmp) / f"steps_{o.study.law.name}.png"
             plot_steps(TuneProblem(robot, o.study, o.start, o.sets.tuning), {"paper": o.x_start, "tuned": o.x_tuned},
                        png)
-            blocks.append(Image(f"tune_{o.study.law.value}", png.read_bytes(),
-                                f"{o.study.law.value}: step responses before (paper) and after tuning, nominal robot"))
+            blocks.append(Image(f"tune_{o.study.law.name}", png.read_bytes(),
+                                f"{o.study.law.name}: step responses before (paper) and after tuning, nominal robot"))
     return Section("Gain tuning (fjr tune)", tuple(blocks)), tuned

@@ -15,6 +15,7 @@ import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import MappingProxyType
+from typing import cast
 
 from fjr_symbolic.gains import GainSet, LawName
 from fjr_symbolic.laws import LawLike, law_key, law_name, law_spec
@@ -84,7 +85,8 @@ def format_tables(metrics: dict[Case, dict[LawName | str, RunMetrics]]) -> str:
             for name, _, pattern in cols:
                 value = _fmt(getattr(sim, name), pattern)
                 if key:
-                    row += f" | {_fmt(PAPER_TABLES[key].get(law, {}).get(name), pattern):>16s} {value:>9s}"
+                    paper = cast(dict, PAPER_TABLES[key]).get(law, {}).get(name)
+                    row += f" | {_fmt(paper, pattern):>16s} {value:>9s}"
                 else:
                     row += f" | {value:>16s}"
             out.append(row)

@@ -123,7 +123,7 @@ def modes(A: np.ndarray, dt: float, groups: Mapping[str, Sequence[int]] | None =
     return tuple(sorted(out, key=lambda md: md.decay_rate))
 
 
-def modes_table(modes_by_name: dict[str, Sequence[Mode]], count: int = 6) -> str:
+def modes_table(modes_by_name: Mapping[str, Sequence[Mode]], count: int = 6) -> str:
     """Markdown table of the slowest ``count`` modes of each named loop (e.g. gain sets or laws)."""
     lines = ["| loop | # | frequency [Hz] | damping [-] | decay rate [1/s] | lives in (participation) |",
              "|---|---|---|---|---|---|"]

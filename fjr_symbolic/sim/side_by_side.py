@@ -91,7 +91,9 @@ def _ranking(doc: Mapping, case: str, key: str) -> list[tuple[str, float]]:
 def plain_words(doc: Mapping, focus: str = "pbc_lse") -> list[str]:
     """What the comparison says in words: per case, the best law on each index and where ``focus`` ranks;
     then the slowest modes; then, for ``focus``, where it wins and where it does not."""
-    lines, wins, losses = [], [], []
+    lines: list[str] = []
+    wins: list[tuple[str, str]] = []
+    losses: list[tuple[str, str]] = []
     for case, heading in CASES:
         if case not in doc or focus not in doc[case]:
             continue

@@ -24,12 +24,13 @@ from fjr_symbolic.target.firmware import (
 )
 from fjr_symbolic.target.host import STRICT_FLAGS, ControllerLib, compile_shared, find_tool, param_fields, params_struct
 from fjr_symbolic.target.host_measure import closed_loop, m4_size, measure_controller
-from fjr_symbolic.target.measure import CLOCK_HZ, CPI, TargetCost, format_cost, measure_cost
+from fjr_symbolic.target.measure import CLOCK_HZ, CPI, TargetCost, costs_markdown, format_cost, measure_cost
 from fjr_symbolic.target.pil import MATCH_TOLERANCE, PIL_LAWS, PILResult, check_tolerance, run_pil
 from fjr_symbolic.target.session import TargetError, TargetSession
 
 __all__ = ["CLOCK_HZ", "CPI", "MATCH_TOLERANCE", "PIL_LAWS", "STRICT_FLAGS", "TARGETS", "Board", "ControllerLib",
            "Firmware", "PILResult", "TargetCost", "TargetError", "TargetSession", "Transport", "build_firmware",
+           "costs_markdown",
            "check_tolerance", "closed_loop", "compile_shared", "find_tool", "format_cost", "m4_size",
            "measure_controller", "measure_cost", "missing_tools", "param_fields", "params_struct", "require_tools",
            "run_pil"]

@@ -322,7 +322,9 @@ def format_cost(cost: TargetCost) -> str:
         (f"{cost.board.value} ({'FPU' if cost.board is Board.CORTEX_M4 else 'soft float'}), fjr_real = {ctype}, "
          f"{cost.n} joints:"),
         (f"  instructions per fjr_step: {cost.instructions_rest} at rest ({cost.newton_rest} Newton iteration(s)), "
-         f"{cost.instructions_worst} worst case ({cost.newton_worst} iterations, the cap)"),
+         f"{cost.instructions_worst} worst case ({cost.newton_worst} iterations, the cap)" if cost.newton_worst else
+         f"  instructions per fjr_step: {cost.instructions_rest} at rest, {cost.instructions_worst} worst case "
+         "(no Newton iteration: a straight-line kernel)"),
         (f"  worst case: {clo:,.0f}-{chi:,.0f} cycles (CPI {CPI[cost.board][0]}-{CPI[cost.board][1]}, estimate), "
          f"{100 * lo:.2f}-{100 * hi:.2f} % of a 1 kHz tick at {mhz:.0f} MHz"),
         (f"  stack: {cost.stack_static} bytes worst path ({' > '.join(cost.stack_path)}), "
@@ -332,3 +334,22 @@ def format_cost(cost: TargetCost) -> str:
          + ")"),
     ]
     return "\n".join(lines)
+
+
+def costs_markdown(rows: list[dict]) -> str:
+    """The Markdown table of per-law costs on the emulated Cortex-M4F (``benchmarks/bench_laws.py``'s
+    ``results.laws``): instructions per ``fjr_step`` at rest and worst case, their ratio to PBC-LSE's,
+    the cycle estimate's share of a 1 kHz tick, stack, flash, and the PIL run's accuracy."""
+    ref = next((r for r in rows if r["law"] == "pbc_lse"), rows[0])
+    lo, hi = CPI[Board.CORTEX_M4]
+    out = ["| law | Newton (11) | instructions per tick, at rest / worst | worst / PBC-LSE's | "
+           f"share of 1 kHz at {CLOCK_HZ[Board.CORTEX_M4] / 1e6:.0f} MHz (CPI {lo}-{hi}) | stack [B] | flash [B] | "
+           "PIL max abs(q - q_host) [rad] |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        share = (100 * lo * r["instructions_worst"] * 1e3 / CLOCK_HZ[Board.CORTEX_M4],
+                 100 * hi * r["instructions_worst"] * 1e3 / CLOCK_HZ[Board.CORTEX_M4])
+        out.append(f"| {r['law']} | {'yes' if r['newton'] else 'no'} | {r['instructions_rest']:,} / "
+                   f"{r['instructions_worst']:,} | {r['instructions_worst'] / ref['instructions_worst']:.2f} | "
+                   f"{share[0]:.2f}-{share[1]:.2f} % | {r['stack_static']} | {r['flash']:,} | "
+                   f"{r['pil_max_q_difference']:.2g} |")
+    return "\n".join(out) + "\n"

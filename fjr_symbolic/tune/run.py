@@ -247,7 +247,8 @@ def outcome_summary(o: TuneOutcome) -> list[str]:
 def outcome_report(o: TuneOutcome) -> str:
     """The Markdown results of a tuning run: summary, tuned gains, before/after table, modes."""
     order = [k for k in ("start/tuning", "tuned/tuning", "start/held-out", "tuned/held-out") if k in o.evaluations]
-    label = {k: k.replace("start", "paper" if o.start.source.endswith("paper.toml") else "start") for k in order}
+    paper = str(getattr(o.start, "source", "")).endswith("paper.toml")
+    label = {k: k.replace("start", "paper" if paper else "start") for k in order}
     cols = {label[k]: o.evaluations[k] for k in order}
     certs = {label[k]: o.linear[k] for k in order}
     gains_line = "tuned gains: " + ", ".join(

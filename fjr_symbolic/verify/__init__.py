@@ -25,10 +25,10 @@ This package imports only robot, gains, model, energy, laws, functions and error
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Any
+from typing import Any, cast
 
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import GainSet, LawGains, LawName, default_gains
+from fjr_symbolic.gains import GainSet, LawGains, LawName, PBCGains, PBCLSEGains, default_gains
 from fjr_symbolic.laws import LawLike, LawSpec, law_spec
 from fjr_symbolic.model import FJRModel, build_model
 from fjr_symbolic.robot import Robot, RobotDescription, UrdfRobotDescription
@@ -140,7 +140,8 @@ def verify(robot_or_model: Robot | FJRModel, gains: GainSet | LawGains | None = 
     spec = law_spec(options.law_name)
     if spec.name in (LawName.PBC_LSE.value, LawName.PBC.value):
         ctx: Context = Context(name=name, numeric=numeric, symbolic=symbolic,
-                               gains=load_gainset(gains, numeric.n, LawName(spec.name)), options=options)
+                               gains=load_gainset(cast(GainSet | PBCLSEGains | PBCGains, gains), numeric.n,
+                                                  LawName(spec.name)), options=options)
     else:
         law_gains = _law_gains(gains, spec, numeric.n)
         ctx = LawContext(name=name, numeric=numeric, symbolic=symbolic, gains=carrier_gains(law_gains, numeric.n),
