@@ -19,6 +19,7 @@ extern "C" {
 #define FJR_NJ 2
 #define FJR_NEWTON_CAP 8  /* newton_max_iter must lie in [1, FJR_NEWTON_CAP] */
 #define FJR_LAW_PBC_LSE 1
+#define FJR_HAS_NEWTON 1  /* this law solves (11) for q_bar: fjr_state has qbar, newton_iter */
 #define FJR_NA 2  /* number of trigonometric arguments of the model (link angles) */
 
 /* Return codes.  Every function always leaves a finite tau and a usable state. */

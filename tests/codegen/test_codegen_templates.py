@@ -37,17 +37,18 @@ from fjr_symbolic.target.host import param_fields, params_struct
 ROOT = REPO
 
 PRE_MOVE_DIGESTS = {
-    (3, "pbc_lse", "double"): "1f4b899408825a633e2f918d480b0a6f378587857594164b34a284567b31f6e6",
-    (3, "pbc_lse", "single"): "cefc0510030041d3d40a4148d5cc535ab52e1068f8a9f778e7de0f75f52d87b5",
-    (3, "pbc", "double"): "9b46d6abfbcf400fb117f3d7288a6ac9b2025e2285c17b2ef84c2895ef0474fb",
-    (3, "pbc", "single"): "a5fb6b6341c630be2237083018d7b122bbc261ee57c59c874d38b10a9286ba98",
-    (2, "pbc", "double"): "de252c17f92df6487a5978a0eb3e6498261a136dbb4a812bbd6c975a8dcb966d",
-    (2, "pbc", "single"): "f862f7a15de8352a2c499dd399c161325a0c5db20875a65ae495e1a45d55f88d",
+    (3, "pbc_lse", "double"): "4ee834316f0eb6450cb5f173eee6cf0800cb49cc9e38ba51b38601d1026b1318",
+    (3, "pbc_lse", "single"): "9c036e1987b6712a51eaca087e1ff6dcfc443cf33b9e521332f69a170bc5da7e",
+    (3, "pbc", "double"): "adb2c8f0f9ad03667193dcb2280e08f18a2099a22dcb49f397be6cbe722c6f79",
+    (3, "pbc", "single"): "84bef25da9a8e7f1a00540abb2eb76a5bc9f5330607c102cbd283fbcff2e349f",
+    (2, "pbc", "double"): "8dbb6b7e65f996039e40f449875a4a9a7279691b69b971d933b2a19344178fb2",
+    (2, "pbc", "single"): "edf1253cc0b84645b33500fd4b8cda3419131fb64fa3b5c3fa980873c7af5257",
 }
 """SHA-256 of ``name NUL bytes NUL`` over :data:`PRE_MOVE_FILES`, as written by the generator before the
-templates moved to files (commit 161e45f; paper gains, q_d = (0.6, 0.5[, 0.4]), default cap 8).
-After a deliberate change of the generated code, print the new digests with :func:`_digest`
-and review the diff of the committed ``codegen/`` directories."""
+templates moved to files (commit 161e45f; paper gains, q_d = (0.6, 0.5[, 0.4]), default cap 8), plus the one
+header line ``#define FJR_HAS_NEWTON 1`` of issue 24 (C for every law; without that line the digests are
+the pre-move ones).  After a deliberate change of the generated code, print the new digests with
+:func:`_digest` and review the diff of the committed ``codegen/`` directories."""
 
 PRE_MOVE_FILES = ("fjr_controller.h", "fjr_controller.c", "Makefile", "README.md")
 """The files the generator wrote before the move (``CMakeLists.txt`` came later, with the PIL work)."""
@@ -102,7 +103,7 @@ def test_every_template_ships_as_package_data_and_is_used():
         "fjr_symbolic"]
     names = template_names()
     assert names == ["Makefile.in", "README.in.md", "bench_harness.in.c", "fjr_controller.in.c",
-                     "fjr_controller.in.h"]
+                     "fjr_controller.in.h", "fjr_controller_direct.in.c", "fjr_controller_direct.in.h"]
     for name in names:
         assert any(fnmatch.fnmatch(f"codegen/c_templates/{name}", p) for p in patterns), name
     src = "".join(p.read_text() for d in ("codegen", "target") for p in (ROOT / "fjr_symbolic" / d).glob("*.py"))
@@ -163,8 +164,8 @@ def test_header_documents_every_layout_field(law):
 
 
 def _gain_units() -> dict[str, set[str]]:
-    """Units in brackets of the gain classes' field docstrings in fjr_symbolic/gains.py."""
-    tree = ast.parse((ROOT / "fjr_symbolic" / "gains.py").read_text())
+    """Units in brackets of the gain classes' field docstrings in fjr_symbolic/gains/classes.py."""
+    tree = ast.parse((ROOT / "fjr_symbolic" / "gains" / "classes.py").read_text())
     units: dict[str, set[str]] = {}
     for cls in (n for n in tree.body if isinstance(n, ast.ClassDef) and n.name in ("PBCLSEGains", "PBCGains")):
         for a, b in zip(cls.body, cls.body[1:]):
@@ -191,8 +192,8 @@ def test_layout_refuses_what_the_c_cannot_check(monkeypatch):
     with pytest.raises(ValueError, match="no C check"):
         ParamField("x", "fjr_real", False, "a bound", "Nm", Check.POSITIVE_OR_INF, Source.ROBOT)
     from fjr_symbolic.codegen import layout
-    monkeypatch.setattr(layout, "law_gain_names", lambda law: ("Kp", "Kq"))
-    with pytest.raises(KeyError, match="'Kq'"):
+    monkeypatch.delitem(layout._GAIN_DOCS, "Km")
+    with pytest.raises(KeyError, match="'Km' of pbc"):
         layout.param_layout("pbc")
 
 
