@@ -82,7 +82,7 @@ def gen2():
 # ---- options -------------------------------------------------------------------------
 
 @pytest.mark.parametrize("kwargs, field", [
-    ({"precision": "half"}, "precision"), ({"law": "egc"}, "law"), ({"newton_cap": 0}, "newton_cap"),
+    ({"precision": "half"}, "precision"), ({"law": "egcc"}, "law"), ({"newton_cap": 0}, "newton_cap"),
     ({"newton_cap": 51}, "newton_cap"), ({"newton_cap": 2.0}, "newton_cap"), ({"dt": 0.0}, "dt"),
     ({"dt": float("nan")}, "dt"), ({"qd": (0.1, float("inf"))}, "qd"), ({"qd": ()}, "qd"),
 ])
