@@ -100,12 +100,12 @@ def test_fault_campaign_sees_a_controller_without_saturation(tmp_path, robot2, g
     assert report["first_bad_code"] in (0, 4)
 
 
-def test_compare_pil_runs_both_generated_laws(tmp_path, capsys):
+def test_compare_pil_runs_every_compared_law(tmp_path, capsys):
     out = tmp_path / "c.json"
     assert main(["compare", "--pil", "cortex-m4", "--ideal", "--duration", "0.3", "--case", "nominal",
                  "--json", str(out)]) == 0
     doc = json.loads(out.read_text())["pil"]["nominal"]
-    assert set(doc) == {"pbc_lse", "pbc"} and all(r["matches"] for r in doc.values())
+    assert set(doc) == {"egc", "pid", "pbc", "pbc_lse"} and all(r["matches"] for r in doc.values())
 
 
 def test_codegen_measure_prints_the_cost_on_both_boards(tmp_path, capsys):
