@@ -30,16 +30,17 @@ class Command:
 
 COMMANDS: tuple[Command, ...] = (
     Command("model", "print the robot summary: M(q), g(q), the A1 margin, theta_d", "fjr_symbolic.cli.model_cmd"),
-    Command("verify", "check every proof obligation of the PBC-LSE stability argument (section 5)",
+    Command("verify", "check every proof obligation of the PBC-LSE stability argument (section 5), or another law's",
             "fjr_symbolic.cli.verify_cmd"),
     Command("simulate", "simulate one law at the firmware rate and print the paper's indexes",
             "fjr_symbolic.cli.simulate_cmd"),
-    Command("compare", "run the four laws and print the paper's Tables 1-3 beside the simulation",
+    Command("compare", "run the four laws (or --laws all) and print the paper's Tables 1-3 beside the simulation",
             "fjr_symbolic.cli.compare_cmd"),
     Command("tune", "tune the gains of a law against the simulated indexes (study file)", "fjr_symbolic.cli.tune_cmd"),
     Command("robustness", "Monte-Carlo of gains over many perturbed robots x the study's scenarios",
             "fjr_symbolic.cli.robustness_cmd"),
-    Command("codegen", "generate the C controller for firmware (PBC-LSE (29) or PBC (28)) from verified gains",
+    Command("codegen", "generate the C controller for firmware (any law: the paper's, practitioners', your own) "
+                       "from verified gains",
             "fjr_symbolic.cli.codegen_cmd"),
     Command("excitation", "design an excitation trajectory for identification", "fjr_symbolic.cli.excitation_cmd"),
     Command("identify", "identify the arm's parameters from logged experiments", "fjr_symbolic.cli.identify_cmd"),

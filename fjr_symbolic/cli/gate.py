@@ -14,8 +14,8 @@ import sys
 from fjr_symbolic.codegen import VerdictStamp
 from fjr_symbolic.conditions import Precision, Sensors
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import GainSet, LawName
-from fjr_symbolic.laws import ProxyScheme
+from fjr_symbolic.gains import GainSet
+from fjr_symbolic.laws import LawLike, ProxyScheme, law_name
 from fjr_symbolic.robot import Robot
 from fjr_symbolic.verify import Verdict, verdict
 
@@ -25,7 +25,7 @@ def stamp_of(v: Verdict) -> VerdictStamp:
     return VerdictStamp(*v.stamp_fields())
 
 
-def consult(command: str, robot: Robot, gains: GainSet, law: LawName | str, dt: float, precision: Precision | str,
+def consult(command: str, robot: Robot, gains: GainSet, law: LawLike, dt: float, precision: Precision | str,
             sensors: Sensors | None, qd: tuple[float, ...], allow_unverified: bool,
             scheme: ProxyScheme = ProxyScheme.EXPLICIT) -> tuple[Verdict, VerdictStamp]:
     """The verdict for what ``command`` is about to build; refuses a failed one unless ``allow_unverified``.
@@ -40,7 +40,7 @@ def consult(command: str, robot: Robot, gains: GainSet, law: LawName | str, dt: 
     print(f"fjr {command}: fjr verify: {v.result} ({v.counted}; {v.keys_line()}; {how})", file=sys.stderr)
     if not v.passed:
         if not allow_unverified:
-            raise FJRInputError(gains.source, LawName(law).value, v.refusal())
+            raise FJRInputError(gains.source, law_name(law), v.refusal())
         print(f"fjr {command}: warning: writing UNVERIFIED output (--allow-unverified): "
               + "; ".join(f.line() for f in v.failed), file=sys.stderr)
     if v.scope:

@@ -17,7 +17,8 @@ import warnings
 from fjr_symbolic.cli import options
 from fjr_symbolic.cli.outputs import format_metrics, metrics_json, write_csv, write_json, write_plot
 from fjr_symbolic.conditions import Sensors
-from fjr_symbolic.gains import GainSet, LawName
+from fjr_symbolic.gains import GainSet
+from fjr_symbolic.laws import LawLike, LawSpec, law_name, law_spec
 from fjr_symbolic.robot import Robot
 from fjr_symbolic.sim import Scenario, uses_ideal_sensors
 from fjr_symbolic.target import (
@@ -51,19 +52,17 @@ def _sensors(robot: Robot, scenario: Scenario) -> Sensors:
     return Sensors.EXACT if uses_ideal_sensors(robot, scenario) else Sensors.ENCODERS
 
 
-def run_pil_cli(args: argparse.Namespace, robot: Robot, gains: GainSet, law: LawName,
+def run_pil_cli(args: argparse.Namespace, robot: Robot, gains: GainSet, law: LawLike,
                 scenario: Scenario) -> int:
     """Run, print the indexes and the comparison, write CSV/JSON/plot; 0 if it matches, else 1."""
     from fjr_symbolic.cli.gate import consult  # fjr verify (and SymPy) only for a PIL run
 
     board = Board(args.pil)
     policy = "clamp" if args.clamp_tolerance else "refuse"
-    stamp = None
-    if law in PIL_LAWS:
-        if policy == "refuse":  # refuse an unreachable tolerance before needing any tool
-            check_tolerance(robot, gains, law, args.pil_precision, policy)
-        _, stamp = consult("simulate", robot, gains, law, scenario.dt, args.pil_precision,
-                           _sensors(robot, scenario), tuple(scenario.qd), args.allow_unverified, scenario.scheme)
+    if policy == "refuse":  # refuse an unreachable tolerance before needing any tool
+        check_tolerance(robot, gains, law, args.pil_precision, policy)
+    _, stamp = consult("simulate", robot, gains, law, scenario.dt, args.pil_precision,
+                       _sensors(robot, scenario), tuple(scenario.qd), args.allow_unverified, scenario.scheme)
     require_tools()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -72,7 +71,7 @@ def run_pil_cli(args: argparse.Namespace, robot: Robot, gains: GainSet, law: Law
     for w in caught:
         print(f"fjr simulate: warning: {w.message}", file=sys.stderr)
     spec = TARGETS[board]
-    print(f"{robot.name}: {law.value}, case {scenario.case.value}, q_d = {list(scenario.qd)} rad, "
+    print(f"{robot.name}: {law_name(law)}, case {scenario.case.value}, q_d = {list(scenario.qd)} rad, "
           f"{scenario.duration} s at dt = {scenario.dt} s, {'exact state' if args.ideal else 'encoders'}; "
           f"controller on {board.value} ({spec.machine}, QEMU, {args.pil_transport}), "
           f"fjr_real = {result.precision.c_type}")
@@ -98,8 +97,9 @@ def run_pil_cli(args: argparse.Namespace, robot: Robot, gains: GainSet, law: Law
     return 0
 
 
-def compare_pil(args: argparse.Namespace, robot: Robot, gains: GainSet, scenarios: dict) -> dict:
-    """``fjr compare --pil``: the PIL run of each generated law (PBC-LSE, PBC) per case, printed.
+def compare_pil(args: argparse.Namespace, robot: Robot, gains: GainSet, scenarios: dict,
+                laws: tuple[LawSpec, ...] | None = None) -> dict:
+    """``fjr compare --pil``: the PIL run of each compared law per case, printed.
 
     Returns ``{case: {law: PILResult.to_dict()}}``.
     """
@@ -108,7 +108,8 @@ def compare_pil(args: argparse.Namespace, robot: Robot, gains: GainSet, scenario
     board = Board(args.pil)
     policy = "clamp" if args.clamp_tolerance else "refuse"
     stamps = {}
-    for law in PIL_LAWS:
+    specs = laws if laws is not None else tuple(law_spec(x) for x in PIL_LAWS[:2])
+    for law in specs:
         check_tolerance(robot, gains, law, args.pil_precision, policy)
         for case, scenario in scenarios.items():
             _, stamps[(law, case)] = consult("compare", robot, gains, law, scenario.dt, args.pil_precision,
@@ -119,14 +120,14 @@ def compare_pil(args: argparse.Namespace, robot: Robot, gains: GainSet, scenario
           f"{'float' if args.pil_precision == 'single' else 'double'}: max |q_PIL - q_host| per joint [rad]")
     out: dict = {}
     for case, scenario in scenarios.items():
-        for law in PIL_LAWS:
+        for law in specs:
             with warnings.catch_warnings(record=True):
                 warnings.simplefilter("always")
                 result = run_pil(robot, gains, law, scenario, board, args.pil_precision, tolerance_policy=policy,
                                  transport=args.pil_transport, stamp=stamps[(law, case)])
-            out.setdefault(case.value, {})[law.value] = result.to_dict()
+            out.setdefault(case.value, {})[law.name] = result.to_dict()
             diff = ", ".join(f"{d:.3g}" for d in result.max_q_difference)
-            print(f"  {case.value:<12} {law.value:<8} [{diff}] "
+            print(f"  {case.value:<12} {law.name:<9} [{diff}] "
                   f"{'match' if result.matches() else 'MISMATCH'} (< {result.criterion.n_counts:g} link count)")
     return out
 

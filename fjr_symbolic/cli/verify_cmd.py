@@ -7,14 +7,15 @@ import sys
 
 from fjr_symbolic.cli import options
 from fjr_symbolic.cli.commands import help_of
-from fjr_symbolic.cli.common import load_inputs, setpoint
+from fjr_symbolic.cli.common import chosen_law, load_all, setpoint
 from fjr_symbolic.conditions import Precision, sensors_of
 from fjr_symbolic.fileio import atomic_write
 from fjr_symbolic.gains import LawName
 from fjr_symbolic.laws import ProxyScheme
 from fjr_symbolic.verify import DEFAULT_SAMPLES, DTHETA_MAX, VerifyOptions, verdict, verify
 
-LAW_LABEL = {LawName.PBC_LSE: "PBC-LSE (29)", LawName.PBC: "PBC (28)"}
+LAW_LABEL = {LawName.PBC_LSE.value: "PBC-LSE (29)", LawName.PBC.value: "PBC (28)"}
+"""How the table's first line names the paper's proxy laws (any other law: its name and source)."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -25,14 +26,17 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "stability proof rests on ((4)-(51)): exactly (SymPy) where the identity is exact, "
                     "by a proof where an argument exists, and numerically at seeded random points; and "
                     "the discrete-time controller the firmware runs (proxy update, Newton cap, sampled-data "
-                    "loop, single precision) at --dt. Exit status 0 only if every required obligation "
-                    "passes; an assumption that does not hold (A3 (44), the actuator bound) is reported as a "
-                    "finding. The verdict is recorded (robot and gains SHA-256, law, dt, precision, sensors) for "
-                    "fjr codegen, simulate --pil and report, which refuse gains it rejects.")
+                    "loop, single precision) at --dt. Any other law (--law, --law-file) gets what applies to "
+                    "any law (the plant, the equilibrium at q_d, the discrete-time loop, precision, the "
+                    "actuator) and its source's stability condition; what cannot be checked is listed. Exit "
+                    "status 0 only if every required obligation passes; an assumption that does not hold "
+                    "(A3 (44), the actuator bound) is reported as a finding. The verdict is recorded (robot, "
+                    "gains and law file SHA-256, law, dt, precision, sensors) for fjr codegen, simulate --pil "
+                    "and report, which refuse gains it rejects.")
     options.robot(p)
     options.gains(p)
-    options.law(p, choices=(LawName.PBC_LSE, LawName.PBC),
-                what="the law whose proof is checked (pbc runs every obligation that applies)")
+    options.law(p, what="the law verified (pbc_lse and pbc: the whole proof)")
+    options.law_file(p)
     options.dt(p, what="control period of the discrete-time obligations")
     p.add_argument("--newton-max-iter", type=int, default=None, metavar="N", action=options.Checked,
                    check=options.at_least(1), help="Newton (11) iteration cap (default: the gains file's "
@@ -53,8 +57,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the obligations, print the table, write JSON; 0 if all required ones pass, 1 otherwise."""
-    robot, gains = load_inputs(args)
-    law = LawName(args.law)
+    robot, gains, registry = load_all(args)
+    law = chosen_law(args, registry)
     qd = setpoint(args, robot.n)
     sensors = sensors_of(robot, args.ideal)
     opts = VerifyOptions(samples=args.samples, seed=args.seed, law_name=law, scheme=ProxyScheme(args.scheme),
@@ -67,7 +71,8 @@ def run(args: argparse.Namespace) -> int:
                      newton_max_iter=args.newton_max_iter, dtheta_max=args.dtheta_max, report=report)
     # with --json -, stdout carries the JSON alone and the table goes to stderr
     table_out = sys.stderr if args.json == "-" else sys.stdout
-    print(f"robot {robot.name} ({robot.source}), {LAW_LABEL[law]} gains from {gains.source}, dt {opts.dt:g} s, "
+    print(f"robot {robot.name} ({robot.source}), {LAW_LABEL.get(law.name, law.label)} gains from "
+          f"{getattr(gains.for_law(law.name), 'source', gains.source)}, dt {opts.dt:g} s, "
           f"{opts.scheme.value} proxy, {opts.precision.value} precision, sensors {sensors.value}", file=table_out)
     print(report.table(), file=table_out)
     print(f"verdict: {record.result}; robot file SHA-256 {record.robot_sha256}, gains file SHA-256 "

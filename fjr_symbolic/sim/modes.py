@@ -27,8 +27,8 @@ import scipy.linalg
 from fjr_symbolic.checks import API
 from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import LawGains, LawName
-from fjr_symbolic.laws import ProxyScheme, gain_vector
+from fjr_symbolic.gains import LawGains
+from fjr_symbolic.laws import LawLike, ProxyScheme, gain_vector, law_spec
 from fjr_symbolic.linear import largest_stable_dt, linearise, robot_loop, spectral_radius
 from fjr_symbolic.model import parameter_vector
 from fjr_symbolic.robot import Robot
@@ -124,7 +124,7 @@ def modes(A: np.ndarray, dt: float, groups: Mapping[str, Sequence[int]] | None =
     return tuple(sorted(out, key=lambda md: md.decay_rate))
 
 
-def modes_table(modes_by_name: dict[str, Sequence[Mode]], count: int = 6) -> str:
+def modes_table(modes_by_name: Mapping[str, Sequence[Mode]], count: int = 6) -> str:
     """Markdown table of the slowest ``count`` modes of each named loop (e.g. gain sets or laws)."""
     lines = ["| loop | # | frequency [Hz] | damping [-] | decay rate [1/s] | lives in (participation) |",
              "|---|---|---|---|---|---|"]
@@ -135,7 +135,7 @@ def modes_table(modes_by_name: dict[str, Sequence[Mode]], count: int = 6) -> str
     return "\n".join(lines)
 
 
-def law_modes(robot: Robot, law: LawName | str, gains: LawGains, qd: Sequence[float],
+def law_modes(robot: Robot, law: LawLike, gains: LawGains, qd: Sequence[float],
               dt: float = CONTROL_PERIOD, sensors: bool = False,
               scheme: ProxyScheme | str = ProxyScheme.EXPLICIT) -> tuple[Mode, ...]:
     """Modes of one law's sampled closed loop on the nominal robot, linearised at its equilibrium.
@@ -166,17 +166,17 @@ def law_modes(robot: Robot, law: LawName | str, gains: LawGains, qd: Sequence[fl
     FJRInputError
         When no unsaturated equilibrium is found.
     """
-    law = LawName(law)
-    tf = robot.sensors.velocity_filter if sensors and robot.sensors is not None and law is not LawName.EGC else None
-    lin = linearise(robot_loop(robot, law, ProxyScheme(scheme)), np.atleast_2d(np.asarray(qd, dtype=float)),
-                    gain_vector(law, gains, robot.n)[None], parameter_vector(robot)[None], dt,
+    spec = law_spec(law)
+    tf = robot.sensors.velocity_filter if sensors and robot.sensors is not None and not spec.exact_state else None
+    lin = linearise(robot_loop(robot, spec, ProxyScheme(scheme)), np.atleast_2d(np.asarray(qd, dtype=float)),
+                    gain_vector(spec, gains, robot.n)[None], parameter_vector(robot)[None], dt,
                     robot.vector("torque_limit"), velocity_filter=tf)
     if not lin.ok[0]:
-        raise FJRInputError(API, "qd", f"no unsaturated equilibrium of {law.value} found at q_d = {list(qd)}")
+        raise FJRInputError(API, "qd", f"no unsaturated equilibrium of {spec.name} found at q_d = {list(qd)}")
     return modes(lin.A[0], dt, lin.groups)
 
 
-def largest_stable_period(robot: Robot, law: LawName | str, gains: LawGains, qd: Sequence[float],
+def largest_stable_period(robot: Robot, law: LawLike, gains: LawGains, qd: Sequence[float],
                           sensors: bool = False, scheme: ProxyScheme | str = ProxyScheme.EXPLICIT) -> float:
     """The largest control period dt at which the law's sampled loop is Schur stable on (0, dt] [s].
 
@@ -193,10 +193,10 @@ def largest_stable_period(robot: Robot, law: LawName | str, gains: LawGains, qd:
     float
         The period [s]; 0 if the loop is unstable at 10 us, ``inf`` if stable up to 1 s.
     """
-    law = LawName(law)
-    tf = robot.sensors.velocity_filter if sensors and robot.sensors is not None and law is not LawName.EGC else None
-    loop = robot_loop(robot, law, ProxyScheme(scheme))
-    columns = (np.atleast_2d(np.asarray(qd, dtype=float)), gain_vector(law, gains, robot.n)[None],
+    spec = law_spec(law)
+    tf = robot.sensors.velocity_filter if sensors and robot.sensors is not None and not spec.exact_state else None
+    loop = robot_loop(robot, spec, ProxyScheme(scheme))
+    columns = (np.atleast_2d(np.asarray(qd, dtype=float)), gain_vector(spec, gains, robot.n)[None],
                parameter_vector(robot)[None])
 
     def radius(dt: float) -> float:

@@ -2,7 +2,11 @@
 
 ``verify(robot, gains)`` checks, for the user's own robot and gains, every identity and
 inequality the stability proof of PBC-LSE (29) rests on, each named after the paper's
-equation, and returns a :class:`VerificationReport`::
+equation, and returns a :class:`VerificationReport`; ``law_name=`` any other law (EGC, PID,
+the practitioners' five, a user law's spec) gets what applies to any law -- the plant's
+obligations, the equilibrium at q_d, the discrete-time loop, precision, the actuator --
+and the stability condition its source proves (:mod:`fjr_symbolic.verify.general`,
+:mod:`fjr_symbolic.verify.practitioners`), with what cannot be checked listed::
 
     from fjr_symbolic.verify import verify, assert_verified
     report = verify(robot, gains)
@@ -29,11 +33,13 @@ This package imports only robot, gains, model, energy, laws, linear, conditions,
 from __future__ import annotations
 
 from fjr_symbolic.gains import LawName
+from fjr_symbolic.laws import LawLike
 from fjr_symbolic.verify.context import DEFAULT_SAMPLES, DTHETA_MAX, VERIFIED_LAWS, VerifyOptions
 from fjr_symbolic.verify.report import Method, ObligationResult, VerificationReport
 from fjr_symbolic.verify.required import (
     DISCRETE_CHECKS,
     LAW_OBLIGATIONS,
+    QBAR_CHECKS,
     LawObligations,
     NotApplicable,
     law_obligations,
@@ -57,17 +63,19 @@ PBC_OBLIGATIONS = law_obligations(LawName.PBC).checks
 ``n/a``), plus the chain of the Lyapunov function derived for PBC (``*_pbc``)."""
 
 __all__ = ["DEFAULT_SAMPLES", "DISCRETE_CHECKS", "DTHETA_MAX", "LAW_OBLIGATIONS", "OBLIGATIONS", "PBC_OBLIGATIONS",
-           "VERIFIED_LAWS", "LawObligations", "Method", "NotApplicable", "ObligationResult", "Verdict",
+           "QBAR_CHECKS", "VERIFIED_LAWS", "LawObligations", "Method", "NotApplicable", "ObligationResult", "Verdict",
            "VerificationReport", "VerifyOptions", "assert_verified", "file_digest", "gains_digest", "law_obligations",
            "not_applicable", "obligation_names", "obligations", "robot_digest", "verdict", "verdict_and_report",
            "verdict_from_report", "verify"]
 
 
-def obligations(law: LawName | str = LawName.PBC_LSE) -> tuple:
-    """The obligation checks run for ``law`` (PBC-LSE or PBC), in order (the ``n/a`` rows are not among them)."""
+def obligations(law: LawLike = LawName.PBC_LSE) -> tuple:
+    """The obligation checks run for ``law``, in order (the ``n/a`` rows are not among them): the whole
+    proof for PBC-LSE and PBC; for any other law the plant's obligations, its source's stability condition
+    and :func:`~fjr_symbolic.verify.general.general_obligations`."""
     return law_obligations(law).checks
 
 
-def obligation_names(law: LawName | str = LawName.PBC_LSE) -> tuple[str, ...]:
+def obligation_names(law: LawLike = LawName.PBC_LSE) -> tuple[str, ...]:
     """Names of every row of ``law``'s report, in order: the checks run and the rows that do not apply."""
     return law_obligations(law).names

@@ -118,8 +118,16 @@ def tick_function(ctx: Context) -> ca.Function:
                    dt=ca.SX(ctx.options.dt), gains=s0.gains)
     out = ctx.law(m, s, ctx.options.scheme)
     tau, ep_dot = (ctx.bind_gains(e, s0) for e in (out.tau, out.z_dot))
-    return named_function("verify_tick", {"q": m.q, "theta": m.theta, "dq": m.dq, "dtheta": m.dtheta, "ep": s0.z,
-                                          "qbar0": qbar0, "qd": s0.qd}, {"tau": tau, "qbar": qbar, "ep_dot": ep_dot})
+    return named_function("verify_tick", {"q": m.q, "theta": m.theta, "dq": m.dq, "dtheta": m.dtheta, "z": s0.z,
+                                          "qbar0": qbar0, "qd": s0.qd}, {"tau": tau, "qbar": qbar, "z_dot": ep_dot})
+
+
+def law_tick(ctx: Context) -> ca.Function:
+    """The tick replayed: the context's own (``ctx.tick()``, e.g. any law of
+    :class:`~fjr_symbolic.verify.general.LawContext`) or the proxy laws' :func:`tick_function`;
+    inputs ``(q, theta, dq, dtheta, z, qbar0, qd)``, outputs named ``tau``, ``qbar``, ``z_dot``."""
+    own = getattr(ctx, "tick", None)
+    return own() if callable(own) else tick_function(ctx)
 
 
 def _plant_step(ctx: Context) -> ca.Function:
@@ -143,8 +151,9 @@ def reference_runs(ctx: Context, ticks: int) -> tuple[np.ndarray, np.ndarray, np
     """
     m = ctx.numeric
     n, dt = m.n, ctx.options.dt
-    fn = tick_function(ctx)
+    fn = law_tick(ctx)
     f32 = float32_program(fn)
+    out_of = [fn.name_out().index(k) for k in ("tau", "qbar", "z_dot")]
     step = _plant_step(ctx)
     theta = ca.SX.sym("theta", n)
     exact = ctx.newton(m, theta, theta, ca.SX(1e-13), ca.SX(NEWTON_CHECK_CAP), NEWTON_CHECK_CAP)[0]
@@ -175,11 +184,12 @@ def reference_runs(ctx: Context, ticks: int) -> tuple[np.ndarray, np.ndarray, np
             else:
                 meas = [x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:]]
             if single:
-                tau32, qbar, ep_dot = f32([*meas, ep, qbar, qd])
+                tau32, qbar, ep_dot = (f32([*meas, ep, qbar, qd])[i] for i in out_of)
                 ep = (ep + _F(dt) * ep_dot).astype(_F)
                 tau = tau32.astype(float)
             else:
-                tau, qbar, ep_dot = (np.array(v).ravel() for v in fn(*meas, ep, qbar, qd))
+                outs = fn(*meas, ep, qbar, qd)
+                tau, qbar, ep_dot = (np.array(outs[i]).ravel() for i in out_of)
                 ep = ep + dt * ep_dot
             tau = np.clip(tau, -lim, lim)
             taus[:, k] = tau

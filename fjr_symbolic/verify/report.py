@@ -129,6 +129,10 @@ class VerificationReport:
     """Seed of the random points [-]."""
     source: str = field(default="<api>", compare=False)
     """Robot file or ``"<api>"``."""
+    law: str = "pbc_lse"
+    """The law verified."""
+    not_checked: tuple[str, ...] = ()
+    """What verify cannot check for this law (e.g. global stability of a user law), one phrase each."""
 
     @property
     def passed(self) -> bool:
@@ -173,9 +177,12 @@ class VerificationReport:
 
     def scope_note(self) -> str:
         """What the global result covers, when a finding limits it (empty otherwise)."""
-        if self.unlimited_actuator_only:
+        if self.unlimited_actuator_only and self.law in ("pbc_lse", "pbc"):
             return ("the global asymptotic stability of (50)-(51) then holds for an unlimited actuator only: "
                     "on the sublevel set {V <= V(0)} the law may ask for more than torque_limit (actuator_bound)")
+        if self.unlimited_actuator_only:
+            return ("any stability result then holds for an unlimited actuator only: the law asks for more than "
+                    "torque_limit between the run's start and the equilibrium (actuator_bound)")
         return ""
 
     def __str__(self) -> str:
@@ -209,16 +216,19 @@ class VerificationReport:
                      f"{self.samples} samples per sampled check, seed {self.seed}, {total:.1f} s)")
         if self.scope_note():
             lines.append(self.scope_note())
+        lines += [f"not checked for {self.law}: {t}" for t in self.not_checked]
         return "\n".join(lines)
 
     def to_dict(self) -> dict:
         """The JSON document (docs/guide/verify.md), plus ``findings`` (the assumptions not
-        met) and ``by_construction`` (the obligations shown but not counted)."""
+        met), ``by_construction`` (the obligations shown but not counted), ``law`` and
+        ``not_checked`` (what verify cannot check for the law)."""
         return {"robot": self.robot, "obligations": [o.to_dict() for o in self.obligations],
                 "passed": self.passed, "findings": [o.name for o in self.findings],
                 "by_construction": [o.name for o in self.obligations if o.by_construction],
                 "not_applicable": [o.name for o in self.not_applicable],
-                "unlimited_actuator_only": self.unlimited_actuator_only}
+                "unlimited_actuator_only": self.unlimited_actuator_only,
+                "law": self.law, "not_checked": list(self.not_checked)}
 
     def to_json(self) -> str:
         """:meth:`to_dict` as JSON text."""

@@ -12,9 +12,15 @@ check's own ``required`` flag.
   (``*_pbc``: (35), (36)-(40), (42) with H for 1/2 K_H H^2) in place of PBC-LSE's K_H chain; the
   K_H rows -- (33) (PBC has no u), (35), (36)-(40) and (42) with the V of (35) -- do not apply.
 
-A new law adds one :class:`LawObligations` to :data:`LAW_OBLIGATIONS` (and its name to
-:data:`~fjr_symbolic.verify.context.VERIFIED_LAWS`): the checks that apply to it, in order, and
-the rows of the other laws' arguments it does not need, with the reason.
+* Every other law (EGC, PID, the practitioners' five, a user's law file): the plant's
+  obligations (the q_bar ones (9)-(14) only for a law that reads q_bar), its source's stability
+  condition (:data:`~fjr_symbolic.verify.practitioners.CONDITIONS`) and the obligations any
+  controller of (1) gets (:func:`~fjr_symbolic.verify.general.general_obligations`), built by
+  :func:`law_obligations` from the law's spec.
+
+A new law with a proof of its own adds one :class:`LawObligations` to :data:`LAW_OBLIGATIONS`
+(and its name to :data:`~fjr_symbolic.verify.context.VERIFIED_LAWS`): the checks that apply to
+it, in order, and the rows of the other laws' arguments it does not need, with the reason.
 """
 
 from __future__ import annotations
@@ -25,9 +31,11 @@ from types import MappingProxyType
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import LawName
+from fjr_symbolic.laws import LawLike, law_spec
 from fjr_symbolic.verify.actuator import actuator_bound
 from fjr_symbolic.verify.context import VERIFIED_LAWS, Check
 from fjr_symbolic.verify.discrete import DISCRETE_PROXY_NEWTON
+from fjr_symbolic.verify.general import general_obligations
 from fjr_symbolic.verify.law_checks import (
     LAW_CHECKS,
     energy_rate_term_dissipative,
@@ -35,6 +43,7 @@ from fjr_symbolic.verify.law_checks import (
     lyapunov_rate,
 )
 from fjr_symbolic.verify.model_checks import MODEL_CHECKS
+from fjr_symbolic.verify.practitioners import CONDITIONS
 from fjr_symbolic.verify.precision import single_precision
 from fjr_symbolic.verify.proof_rest import PBC_V_CHECKS, REST_CHECKS, a3_assumption, lyapunov_positive
 from fjr_symbolic.verify.report import Method, ObligationResult
@@ -70,15 +79,15 @@ def not_applicable(check: Check, reason: str) -> NotApplicable:
 class LawObligations:
     """A law's rows of the report, in order: the checks it runs and the rows that do not apply."""
 
-    law: LawName
-    """The law."""
+    law: str
+    """The law's name."""
     entries: tuple[Check | NotApplicable, ...]
     """Checks (run) and :class:`NotApplicable` rows, in the order of the argument."""
 
     def __post_init__(self) -> None:
         names = self.names
         if len(set(names)) != len(names):
-            raise ValueError(f"{self.law.value}: an obligation is listed twice: {names}")
+            raise ValueError(f"{self.law}: an obligation is listed twice: {names}")
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -123,25 +132,31 @@ def _pbc_entries() -> tuple[Check | NotApplicable, ...]:
 
 
 LAW_OBLIGATIONS: Mapping[LawName, LawObligations] = MappingProxyType({
-    LawName.PBC_LSE: LawObligations(LawName.PBC_LSE, MODEL_CHECKS + LAW_CHECKS + _rest_with_actuator()
+    LawName.PBC_LSE: LawObligations(LawName.PBC_LSE.value, MODEL_CHECKS + LAW_CHECKS + _rest_with_actuator()
                                     + DISCRETE_CHECKS),
-    LawName.PBC: LawObligations(LawName.PBC, _pbc_entries()),
+    LawName.PBC: LawObligations(LawName.PBC.value, _pbc_entries()),
 })
 """Law -> its rows (the laws of :data:`~fjr_symbolic.verify.context.VERIFIED_LAWS`)."""
 
 
-def law_obligations(law: LawName | str = LawName.PBC_LSE) -> LawObligations:
-    """The rows of ``law``.
+QBAR_CHECKS = ("static_gradient", "newton_fixed_point", "implicit_derivative")
+"""The plant obligations about q_bar (9)-(14), run only for a law that reads it."""
+
+
+def law_obligations(law: LawLike = LawName.PBC_LSE) -> LawObligations:
+    """The rows of ``law``: the table's for PBC-LSE and PBC, else built from the law's spec (module docstring).
 
     Raises
     ------
     FJRInputError
-        For a law whose obligations ``verify`` does not know.
+        For a law the registry does not know.
     """
     try:
-        name = LawName(law)
-    except ValueError:
-        name = None
-    if name not in VERIFIED_LAWS or name not in LAW_OBLIGATIONS:
-        raise FJRInputError("<api>", "law_name", f"must be one of {[x.value for x in VERIFIED_LAWS]}, got {law!r}")
-    return LAW_OBLIGATIONS[name]
+        spec = law_spec(law)
+    except FJRInputError as exc:
+        raise FJRInputError("<api>", "law_name", exc.reason) from None
+    if spec.file is None and spec.name in (x.value for x in VERIFIED_LAWS):
+        return LAW_OBLIGATIONS[LawName(spec.name)]
+    model = MODEL_CHECKS if spec.uses_qbar else tuple(c for c in MODEL_CHECKS if c.obligation not in QBAR_CHECKS)
+    own = CONDITIONS.get(spec.name, ()) if spec.file is None else ()
+    return LawObligations(spec.name, (*model, *own, *general_obligations(spec)))

@@ -3,30 +3,34 @@
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Any
+from typing import Any, cast
 
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import GainSet, PBCGains, PBCLSEGains, paper_gains
+from fjr_symbolic.gains import GainSet, LawGains, LawName, PBCGains, PBCLSEGains, default_gains
+from fjr_symbolic.laws import LawSpec, law_spec
 from fjr_symbolic.model import FJRModel, build_model
 from fjr_symbolic.robot import Robot, RobotDescription, UrdfRobotDescription
 from fjr_symbolic.verify.context import Context, VerifyOptions, load_gainset
+from fjr_symbolic.verify.general import LawContext, carrier_gains, not_checked
 from fjr_symbolic.verify.report import ObligationResult, VerificationReport
 from fjr_symbolic.verify.required import NotApplicable, law_obligations
 
 
-def verify(robot_or_model: Robot | FJRModel, gains: GainSet | PBCLSEGains | PBCGains | None = None,
+def verify(robot_or_model: Robot | FJRModel, gains: GainSet | LawGains | None = None,
            options: VerifyOptions | None = None, only: tuple[str, ...] | None = None,
            **overrides: Any) -> VerificationReport:
-    """Check every proof obligation of section 5 for one robot and one set of PBC-LSE gains.
+    """Check every proof obligation of a law's rows (:mod:`~fjr_symbolic.verify.required`) for one robot
+    and one set of gains: section 5 for PBC-LSE (29) and PBC (28), the plant's, the source's condition and
+    the discrete-time ones for any other law (:mod:`~fjr_symbolic.verify.general`).
 
     Parameters
     ----------
     robot_or_model : RobotDescription or FJRModel
         A robot description (exact checks then use ``build_model(robot, symbolic=True)``),
         or a model, e.g. from ``build_model_from_expressions`` (exact checks run on it as it is).
-    gains : GainSet, PBCLSEGains or PBCGains, optional
-        The gains (``GainSet.pbc_lse``, or ``.pbc`` with ``law_name=LawName.PBC``); default: the
-        paper's gains for n joints.
+    gains : GainSet or a law's gains, optional
+        The gains (``GainSet.pbc_lse``, or the table of ``law_name``); default: the paper's gains
+        and the practitioners' starting gains for n joints.
     options : VerifyOptions, optional
         Samples, seed, the law (``law_name``), the discrete-time settings (``dt``,
         ``newton_max_iter``, ``dtheta_max``, ``scheme``) and the overrides for negative tests.
@@ -68,10 +72,17 @@ def verify(robot_or_model: Robot | FJRModel, gains: GainSet | PBCLSEGains | PBCG
                             f"must be a RobotDescription or FJRModel, got {type(robot_or_model).__name__}")
     if options.model_variant is not None:
         numeric, symbolic = options.model_variant(numeric), options.model_variant(symbolic)
-    gains = paper_gains(numeric.n) if gains is None else gains
-    ctx = Context(name=name, numeric=numeric, symbolic=symbolic,
-                  gains=load_gainset(gains, numeric.n, options.law_name), options=options)
-    table = law_obligations(options.law_name)
+    gains = default_gains(numeric.n) if gains is None else gains
+    spec = law_spec(options.law_name)
+    table = law_obligations(spec)
+    if spec.file is None and spec.name in (LawName.PBC_LSE.value, LawName.PBC.value):
+        ctx: Context = Context(name=name, numeric=numeric, symbolic=symbolic,
+                               gains=load_gainset(cast(GainSet | PBCLSEGains | PBCGains, gains), numeric.n,
+                                                  LawName(spec.name)), options=options)
+    else:
+        law_gains = _law_gains(gains, spec, numeric.n)
+        ctx = LawContext(name=name, numeric=numeric, symbolic=symbolic, gains=carrier_gains(law_gains, numeric.n),
+                         options=options, spec=spec, law_gains=law_gains)
     names = table.names
     if only is not None:
         unknown = sorted(set(only) - set(names))
@@ -86,11 +97,22 @@ def verify(robot_or_model: Robot | FJRModel, gains: GainSet | PBCLSEGains | PBCG
         elif only is None or entry.obligation in only:
             done[entry.obligation] = entry(ctx, done)
     return VerificationReport(robot=name, obligations=tuple(done.values()), samples=options.samples,
-                              seed=options.seed, source=source)
+                              seed=options.seed, source=source, law=spec.name, not_checked=not_checked(spec))
+
+
+def _law_gains(gains: GainSet | LawGains, spec: LawSpec, n: int) -> LawGains:
+    """The gains of ``spec`` from a gains set or as given, checked for ``n`` joints."""
+    if isinstance(gains, GainSet):
+        return gains.for_law(spec.name, n)
+    if spec.gains_class is None or not isinstance(gains, spec.gains_class):
+        raise FJRInputError("<api>", "gains", f"must be a GainSet or the gains of {spec.name}, "
+                                              f"got {type(gains).__name__}")
+    gains.check_joints(n)
+    return gains
 
 
 def assert_verified(robot_or_model: Robot | FJRModel,
-                    gains: GainSet | PBCLSEGains | PBCGains | None = None,
+                    gains: GainSet | LawGains | None = None,
                     options: VerifyOptions | None = None, **overrides: Any) -> VerificationReport:
     """Raise ``AssertionError`` naming every failed obligation; return the report otherwise.
 

@@ -31,7 +31,7 @@ from fjr_symbolic.defaults import CONTROL_PERIOD, DTHETA_MAX
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write, cache_dir
 from fjr_symbolic.gains import GainSet, LawName, load_gains
-from fjr_symbolic.laws import ProxyScheme
+from fjr_symbolic.laws import LawLike, ProxyScheme, law_spec
 from fjr_symbolic.robot import Robot, UrdfRobotDescription, load_robot
 from fjr_symbolic.verify.context import DEFAULT_SAMPLES, VerifyOptions
 from fjr_symbolic.verify.report import VerificationReport
@@ -129,8 +129,8 @@ class Verdict:
     """SHA-256 of the gains file (hex)."""
     gains_hashed: str
     """What :attr:`gains_sha256` is the digest of."""
-    law: LawName
-    """The law."""
+    law: str
+    """The law's name (a built-in law's, or the name a law file gives)."""
     dt: float
     """Control period [s]."""
     precision: Precision
@@ -155,6 +155,8 @@ class Verdict:
     """``fjr-workbench <version>`` that made the record."""
     scope: str = ""
     """What the result covers when a finding limits it (empty otherwise)."""
+    law_sha256: str = ""
+    """SHA-256 of the law file (hex) for a user's law (``--law-file``); empty for a built-in law."""
     cached: bool = field(default=False, compare=False)
     """Read from the cache (not recomputed) in this process."""
 
@@ -165,7 +167,7 @@ class Verdict:
 
     def keys_line(self) -> str:
         """``law pbc_lse, dt 0.001 s, precision double, sensors encoders, explicit proxy, q_d [..] rad``."""
-        return (f"law {self.law.value}, dt {self.dt:g} s, precision {self.precision.value}, sensors "
+        return (f"law {self.law}, dt {self.dt:g} s, precision {self.precision.value}, sensors "
                 f"{self.sensors.value}, {self.scheme.value} proxy, q_d {list(self.qd)} rad")
 
     def record_lines(self) -> list[str]:
@@ -173,6 +175,7 @@ class Verdict:
         lines = [f"fjr verify record ({self.version}):",
                  f"  robot file SHA-256 {self.robot_sha256} ({self.robot}; {self.robot_hashed})",
                  f"  gains file SHA-256 {self.gains_sha256} ({self.gains_hashed})",
+                 *([f"  law file SHA-256 {self.law_sha256}"] if self.law_sha256 else []),
                  f"  {self.keys_line()}",
                  f"  result: {self.result} ({self.counted})"]
         lines += [f"  FAILED {f.line()}" for f in self.failed]
@@ -198,7 +201,8 @@ class Verdict:
         def fail(f: Failure) -> dict:
             return {"name": f.name, "equation": f.equation, "figure": f.figure, "fix": f.fix}
         return {"robot": self.robot, "robot_sha256": self.robot_sha256, "robot_hashed": self.robot_hashed,
-                "gains_sha256": self.gains_sha256, "gains_hashed": self.gains_hashed, "law": self.law.value,
+                "gains_sha256": self.gains_sha256, "gains_hashed": self.gains_hashed, "law": self.law,
+                "law_sha256": self.law_sha256,
                 "dt": self.dt, "precision": self.precision.value, "sensors": self.sensors.value,
                 "scheme": self.scheme.value, "qd": list(self.qd), "passed": self.passed,
                 "failed": [fail(f) for f in self.failed], "findings": [fail(f) for f in self.findings],
@@ -211,12 +215,25 @@ class Verdict:
         def fail(x: dict) -> Failure:
             return Failure(str(x["name"]), str(x["equation"]), str(x["figure"]), str(x.get("fix", "")))
         return cls(robot=str(d["robot"]), robot_sha256=str(d["robot_sha256"]), robot_hashed=str(d["robot_hashed"]),
-                   gains_sha256=str(d["gains_sha256"]), gains_hashed=str(d["gains_hashed"]), law=LawName(d["law"]),
+                   gains_sha256=str(d["gains_sha256"]), gains_hashed=str(d["gains_hashed"]), law=str(d["law"]),
+                   law_sha256=str(d.get("law_sha256", "")),
                    dt=float(d["dt"]), precision=Precision(d["precision"]), sensors=Sensors(d["sensors"]),
                    scheme=ProxyScheme(d["scheme"]), qd=tuple(float(x) for x in d["qd"]), passed=bool(d["passed"]),
                    failed=tuple(fail(x) for x in d["failed"]), findings=tuple(fail(x) for x in d["findings"]),
                    not_applicable=tuple(str(x) for x in d["not_applicable"]), counted=str(d["counted"]),
                    version=str(d["version"]), scope=str(d.get("scope", "")), cached=cached)
+
+
+def _law_name(options: VerifyOptions) -> str:
+    """The verified law's name."""
+    law = options.law_name
+    return law.value if isinstance(law, LawName) else law.name
+
+
+def _law_digest(options: VerifyOptions) -> str:
+    """SHA-256 of a user's law file (empty for a built-in law)."""
+    law = options.law_name
+    return "" if isinstance(law, LawName) else (law.digest or "")
 
 
 def verdict_from_report(report: VerificationReport, robot: Robot, gains: GainSet, options: VerifyOptions,
@@ -225,7 +242,8 @@ def verdict_from_report(report: VerificationReport, robot: Robot, gains: GainSet
     rd, gd = robot_digest(robot), gains_digest(gains)
     counted = [o for o in report.obligations if o.required and not o.by_construction and o.applies]
     return Verdict(robot=report.robot, robot_sha256=rd.sha256, robot_hashed=rd.what, gains_sha256=gd.sha256,
-                   gains_hashed=gd.what, law=options.law_name, dt=float(options.dt), precision=options.precision,
+                   gains_hashed=gd.what, law=_law_name(options), law_sha256=_law_digest(options),
+                   dt=float(options.dt), precision=options.precision,
                    sensors=sensors, scheme=options.scheme, qd=tuple(float(x) for x in qd), passed=report.passed,
                    failed=tuple(Failure(o.name, o.equation, o.headline, o.fix) for o in report.failed),
                    findings=tuple(Failure(o.name, o.equation, o.headline, o.fix) for o in report.findings),
@@ -237,7 +255,8 @@ def verdict_from_report(report: VerificationReport, robot: Robot, gains: GainSet
 def _key(robot: Robot, gains: GainSet, options: VerifyOptions, qd: tuple[float, ...], sensors: Sensors) -> str:
     rd, gd = robot_digest(robot), gains_digest(gains)
     content = {"robot": rd.sha256, "urdf": getattr(robot, "digest", ""), "gains": gd.sha256,
-               "law": options.law_name.value, "dt": repr(float(options.dt)), "precision": options.precision.value,
+               "law": _law_name(options), "law_sha256": _law_digest(options), "dt": repr(float(options.dt)),
+               "precision": options.precision.value,
                "sensors": sensors.value, "scheme": options.scheme.value, "qd": [repr(float(x)) for x in qd],
                "samples": options.samples, "seed": options.seed, "newton_max_iter": options.newton_max_iter,
                "dtheta_max": repr(float(options.dtheta_max)), "duration": repr(float(options.precision_duration)),
@@ -245,7 +264,7 @@ def _key(robot: Robot, gains: GainSet, options: VerifyOptions, qd: tuple[float, 
     return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()
 
 
-def verdict(robot: Robot, gains: GainSet, law: LawName | str = LawName.PBC_LSE, dt: float = CONTROL_PERIOD,
+def verdict(robot: Robot, gains: GainSet, law: LawLike = LawName.PBC_LSE, dt: float = CONTROL_PERIOD,
             precision: Precision | str = Precision.DOUBLE, sensors: Sensors | str | None = None,
             scheme: ProxyScheme | str = ProxyScheme.EXPLICIT, qd: tuple[float, ...] | None = None,
             samples: int = DEFAULT_SAMPLES, seed: int = 0, newton_max_iter: int | None = None,
@@ -277,7 +296,7 @@ def verdict(robot: Robot, gains: GainSet, law: LawName | str = LawName.PBC_LSE, 
                               dtheta_max, cache, report)[0]
 
 
-def verdict_and_report(robot: Robot, gains: GainSet, law: LawName | str = LawName.PBC_LSE,
+def verdict_and_report(robot: Robot, gains: GainSet, law: LawLike = LawName.PBC_LSE,
                        dt: float = CONTROL_PERIOD,
             precision: Precision | str = Precision.DOUBLE, sensors: Sensors | str | None = None,
             scheme: ProxyScheme | str = ProxyScheme.EXPLICIT, qd: tuple[float, ...] | None = None,
@@ -285,7 +304,9 @@ def verdict_and_report(robot: Robot, gains: GainSet, law: LawName | str = LawNam
             dtheta_max: float = DTHETA_MAX, cache: bool = True,
             report: VerificationReport | None = None) -> tuple[Verdict, VerificationReport | None]:
     """:func:`verdict`, and the full report when one was computed (``None`` when the record came from the cache)."""
-    options = VerifyOptions(samples=samples, seed=seed, law_name=LawName(law), dt=dt, precision=Precision(precision),
+    spec = law_spec(law)
+    options = VerifyOptions(samples=samples, seed=seed, law_name=spec if spec.file is not None else LawName(spec.name),
+                            dt=dt, precision=Precision(precision),
                             sensors=None if sensors is None else Sensors(sensors), scheme=ProxyScheme(scheme),
                             newton_max_iter=newton_max_iter, dtheta_max=dtheta_max, qd=qd)
     if qd is None:

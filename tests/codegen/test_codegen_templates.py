@@ -47,7 +47,8 @@ PRE_MOVE_DIGESTS = {
 """SHA-256 of ``name NUL bytes NUL`` over :data:`PRE_MOVE_FILES`, as written by the generator before the
 templates moved to files (commit 161e45f; paper gains, q_d = (0.6, 0.5[, 0.4]), default cap 8), updated
 deliberately for issue 25 (the verdict record's place in the header and README, the list of conditions the C
-checks, the explicit proxy bound and the Newton certificate's premise in ``fjr_check_params``).
+checks, the explicit proxy bound and the Newton certificate's premise in ``fjr_check_params``) and issue 24
+(the header line ``#define FJR_HAS_NEWTON 1``: C for every law).
 After a deliberate change of the generated code, print the new digests with :func:`_digest`
 and review the diff of the committed ``codegen/`` directories."""
 
@@ -104,7 +105,7 @@ def test_every_template_ships_as_package_data_and_is_used():
         "fjr_symbolic"]
     names = template_names()
     assert names == ["Makefile.in", "README.in.md", "bench_harness.in.c", "fjr_controller.in.c",
-                     "fjr_controller.in.h"]
+                     "fjr_controller.in.h", "fjr_controller_direct.in.c", "fjr_controller_direct.in.h"]
     for name in names:
         assert any(fnmatch.fnmatch(f"codegen/c_templates/{name}", p) for p in patterns), name
     src = "".join(p.read_text() for d in ("codegen", "target") for p in (ROOT / "fjr_symbolic" / d).glob("*.py"))
@@ -165,8 +166,8 @@ def test_header_documents_every_layout_field(law):
 
 
 def _gain_units() -> dict[str, set[str]]:
-    """Units in brackets of the gain classes' field docstrings in fjr_symbolic/gains.py."""
-    tree = ast.parse((ROOT / "fjr_symbolic" / "gains.py").read_text())
+    """Units in brackets of the gain classes' field docstrings in fjr_symbolic/gains/classes.py."""
+    tree = ast.parse((ROOT / "fjr_symbolic" / "gains" / "classes.py").read_text())
     units: dict[str, set[str]] = {}
     for cls in (n for n in tree.body if isinstance(n, ast.ClassDef) and n.name in ("PBCLSEGains", "PBCGains")):
         for a, b in zip(cls.body, cls.body[1:]):
@@ -193,8 +194,8 @@ def test_layout_refuses_what_the_c_cannot_check(monkeypatch):
     with pytest.raises(ValueError, match="no C check"):
         ParamField("x", "fjr_real", False, "a bound", "Nm", Check.POSITIVE_OR_INF, Source.ROBOT)
     from fjr_symbolic.codegen import layout
-    monkeypatch.setattr(layout, "law_gain_names", lambda law: ("Kp", "Kq"))
-    with pytest.raises(KeyError, match="'Kq'"):
+    monkeypatch.delitem(layout._GAIN_DOCS, "Km")
+    with pytest.raises(KeyError, match="'Km' of pbc"):
         layout.param_layout("pbc")
 
 
