@@ -12,8 +12,10 @@ precision on the MPS2-AN386 (Cortex-M4F):
 * beside them, the accuracy of that same build: max |q_PIL - q_host| of a 1 s PIL run (the
   float controller on the board against the double simulation on the host).
 
-Writes ``benchmarks/results/laws_target.json`` (the table of docs/comparison/practitioners.md is
-rendered from it by :func:`fjr_symbolic.target.costs_markdown`; a test keeps the two equal).
+Writes ``benchmarks/results/laws_target.json`` and ``laws_target.md``, the table of
+``docs/comparison/practitioners.md`` rendered from the JSON's rows by
+:func:`fjr_symbolic.target.costs_markdown` (``tests/test_bench_laws.py`` keeps the table's figures
+equal to the JSON's).
 
 Usage: ``python benchmarks/bench_laws.py``.  Skips (exit 0, a message) without qemu-system-arm or
 arm-none-eabi-gcc.
@@ -68,11 +70,13 @@ def main() -> None:
             print(f"{name:<10} instructions rest {cost.instructions_rest:>6,} worst {cost.instructions_worst:>6,}  "
                   f"stack {cost.stack_static:>5} B  flash {cost.controller_flash():>6,} B  "
                   f"PIL max |q - q_host| {rows[-1]['pil_max_q_difference']:.2g} rad", flush=True)
+    markdown = costs_markdown(rows)
     print()
-    print(costs_markdown(rows))
+    print(markdown)
     path = record("laws_target", {"robot": robot.name, "board": Board.CORTEX_M4.value, "precision": "single",
                                   "gains": str(TUNED.relative_to(REPO)), "qd": list(QD), "laws": rows,
-                                  "seconds": round(time.perf_counter() - t0, 1)})
+                                  "seconds": round(time.perf_counter() - t0, 1)},
+                  markdown=markdown, script=Path(__file__).name)
     print(f"written to {path}")
 
 

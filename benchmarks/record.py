@@ -61,23 +61,28 @@ def provenance(doc: dict[str, Any]) -> str:
     load = "/".join(f"{x:g}" for x in m["load_average"])
     commit = (doc["commit"] or "unknown")[:12] + (" (uncommitted changes)" if str(doc["commit"]).endswith("-dirty")
                                                   else "")
-    return (f"*Measured by `benchmarks/bench_{doc['benchmark']}.py` on {doc['date'][:10]}, commit {commit}, "
+    script = doc.get("script") or f"bench_{doc['benchmark']}.py"
+    return (f"*Measured by `benchmarks/{script}` on {doc['date'][:10]}, commit {commit}, "
             f"{m['arch']}, {m['cores']} cores, load average {load} at the end of the run.*")
 
 
 def record(name: str, results: dict[str, Any], markdown: str | Mapping[str, str] | None = None,
-           directory: Path = RESULTS) -> Path:
+           directory: Path = RESULTS, script: str | None = None) -> Path:
     """Write ``results`` (JSON-serialisable) with the machine, date and commit to ``<directory>/<name>.json``,
     and ``markdown`` (the benchmark's tables), under a :func:`provenance` line, to ``<name>.md``; a mapping
     ``{part: text}`` writes ``<name>_<part>.md`` per part (``<name>.md`` for the part ``""``), for pages
     that show one table of a benchmark.
 
-    The files are replaced atomically; returns the JSON file's path.
+    ``script``: the benchmark's file name when it is not ``bench_<name>.py`` (one script that writes
+    several results, e.g. ``bench_laws.py``'s ``laws_target``); the JSON keeps it and the provenance
+    line names it.  The files are replaced atomically; returns the JSON file's path.
     """
     if not name or not name.replace("_", "").isalnum():
         raise ValueError(f"benchmark name must be letters, digits and '_', got {name!r}")
     doc = {"benchmark": name, "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
            "commit": _commit(), "machine": machine(), "results": results}
+    if script is not None:
+        doc["script"] = script
     directory.mkdir(parents=True, exist_ok=True)
     path = directory / f"{name}.json"
     texts = {path: json.dumps(doc, indent=2, allow_nan=False) + "\n"}
