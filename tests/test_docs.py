@@ -149,6 +149,7 @@ SPECIFIED: dict[str, dict[str, str]] = {
     "guide/commands.md": {"4x": "bench_cli's limit", "8x": "bench_cli's limit"},
     "guide/firmware.md": {"1 s": "the length of the PIL run"},
     "guide/identification.md": {"30 s": "the experiment's length"},
+    "guide/law-file.md": {"1 ms": "the control period"},
     "guide/panel.md": {"4 s": "the panel's run length"},
     "guide/robot-file.md": {"1 ms": "the control period", "4x": "quadrature decoding",
                             "11 minutes": "why the URDF identities are sampled: SymPy had not finished (an "
