@@ -11,7 +11,13 @@ proves), in the configuration ``fjr verify`` uses by default on the nominal robo
   for a URDF arm);
 * ``sampled_data_stable``: the sampled loop (exact zero-order hold at the study's dt) is Schur
   stable on every tuning plant at the study's set points, and on the nominal robot at those and
-  at the paper's default set point with the robot's sensors (what ``fjr verify`` checks).
+  at the paper's default set point with the robot's sensors (what ``fjr verify`` checks);
+* ``law_condition``: the stability condition the law's source proves, where it depends on the
+  gains (``fjr verify --law L``'s rows of :mod:`fjr_symbolic.verify.practitioners`):
+  ``pd_cgc``, Tomei's lambda_min([[K, -K], [-K, K + Kp]]) > zeta_2; ``torque_fb``, the dissipative
+  torque damping (1 - B_i / J_i) D_i >= 0, i.e. B_i <= J_i wherever D_i > 0.  zeta_2 is the
+  planar chain's closed-form bound (6) on ||dg/dq|| (not checked here for a URDF arm).  The other
+  laws' conditions hold for any gains of a search box (Kp, Kd > 0; A1 is the robot's).
 
 A candidate that breaks one is never simulated: its value is :data:`INFEASIBLE` plus the sum
 of its violations (each normalised to about 1 per unit of relative excess), so every feasible
@@ -28,7 +34,7 @@ import numpy as np
 
 from fjr_symbolic.conditions import NewtonConstants, explicit_proxy_limit, guaranteed_speed, planar_newton_constants
 from fjr_symbolic.defaults import DTHETA_MAX, default_setpoint
-from fjr_symbolic.gains import PBCGains, PBCLSEGains
+from fjr_symbolic.gains import PBCGains, PBCLSEGains, PDCGCGains, TorqueFBGains
 from fjr_symbolic.laws import ProxyScheme
 from fjr_symbolic.linear import linearise, robot_loop, spectral_radius
 from fjr_symbolic.model import parameter_vector
@@ -36,7 +42,7 @@ from fjr_symbolic.robot import RobotDescription
 from fjr_symbolic.tune.space import gains_from_vector, search_bounds, set_points
 from fjr_symbolic.tune.study import Study
 
-CONSTRAINTS = ("proxy_discretisation", "newton_cap", "sampled_data_stable")
+CONSTRAINTS = ("proxy_discretisation", "newton_cap", "sampled_data_stable", "law_condition")
 """The obligations of ``fjr verify`` that are constraints of the search, by their names."""
 INFEASIBLE = 1e12
 """Base value of a candidate that breaks a constraint (above any objective a feasible one can have) [-]."""
@@ -74,6 +80,36 @@ def setup(robot, study: Study) -> ConstraintSetup:
     return ConstraintSetup(qd, vf, newton)
 
 
+def tomei_margin(K: np.ndarray, Kp: np.ndarray, zeta2: float) -> float:
+    """lambda_min([[K, -K], [-K, K + Kp]]) - zeta_2 for diagonal K, Kp (Tomei 1991, as restated by De Luca,
+    Siciliano, Zollo 2005): ``pd_cgc``'s equilibrium is globally asymptotically stable when it is > 0 (Kd > 0).
+
+    Per joint the 2 x 2 block [[k, -k], [-k, k + kp]] has the eigenvalues
+    k + kp/2 -+ sqrt(k^2 + kp^2/4); the smallest over the joints counts.
+    """
+    k, kp = np.asarray(K, dtype=float), np.asarray(Kp, dtype=float)
+    return float(np.min(k + kp / 2 - np.sqrt(k ** 2 + kp ** 2 / 4)) - zeta2)
+
+
+def _law_conditions(robot, gains: list) -> np.ndarray:
+    """``law_condition``'s violation per candidate: relative shortfall of Tomei's margin (pd_cgc) or the
+    relative excess of B over J where D > 0 (torque_fb); 0 for every other law, and on a URDF arm."""
+    out = np.zeros(len(gains))
+    if not isinstance(robot, RobotDescription):
+        return out
+    K, J = robot.vector("stiffness"), robot.vector("motor_inertia")
+    zeta2 = float(robot.gravity_hessian_bound())
+    for i, g in enumerate(gains):
+        if isinstance(g, PDCGCGains):
+            margin = tomei_margin(K, np.asarray(g.Kp), zeta2)
+            out[i] = 0.0 if margin > 0 else -margin / max(zeta2, 1e-12) + 1e-9
+        elif isinstance(g, TorqueFBGains):
+            B, D = np.asarray(g.B, dtype=float), np.asarray(g.D, dtype=float)
+            excess = float(np.max(np.where(D > 0, B / J - 1, 0.0)))
+            out[i] = 0.0 if excess <= 0 else excess + 1e-9
+    return out
+
+
 def violations(problem, X: np.ndarray, G: np.ndarray, rates: np.ndarray) -> dict[str, np.ndarray]:
     """Per constraint the violation of each candidate (0 where it holds), shape (C,).
 
@@ -84,6 +120,7 @@ def violations(problem, X: np.ndarray, G: np.ndarray, rates: np.ndarray) -> dict
     C = X.shape[0]
     out = {k: np.zeros(C) for k in CONSTRAINTS}
     gains = [gains_from_vector(study, problem.base, x) for x in X]
+    out["law_condition"] = _law_conditions(robot, gains)
     if not all(isinstance(g, (PBCLSEGains, PBCGains)) for g in gains):
         return out                                            # a law without the proxy and Newton (11)
     cfg = setup(robot, study)

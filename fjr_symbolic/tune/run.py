@@ -226,7 +226,8 @@ def outcome_summary(o: TuneOutcome) -> list[str]:
              f"evaluations {o.result.evaluations} ({o.result.replayed} replayed from the checkpoint), "
              f"wall time {o.seconds:.1f} s",
              f"{broke} of {len(o.result.F)} candidates broke fjr verify's discrete obligations (explicit proxy bound, "
-             "Newton certificate, sampled-data stability at dt: constraints of the search, not simulated); the tuned "
+             "Newton certificate, sampled-data stability at dt, the law's own stability condition: constraints of the "
+             "search, not simulated); the tuned "
              "gains meet them",
              f"objective on the tuning set   ({len(o.sets.tuning)} robots x {len(s.scenarios)} scenarios): "
              f"start {float(ev['start/tuning'].objective[0]):.4g} -> tuned {float(ev['tuned/tuning'].objective[0]):.4g}"

@@ -10,11 +10,13 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 from repo_paths import DATA
 
 from fjr_symbolic.cli import main
 from fjr_symbolic.robot import builtin_robot_path
+from fjr_symbolic.tune.constraints import tomei_margin
 
 ROBOTS = {2: None, 3: builtin_robot_path("planar_3dof"), 4: DATA / "planar_4dof.toml"}
 STUDIES = DATA / "tuning"
@@ -55,3 +57,25 @@ def test_a_box_without_feasible_gains_says_what_binds_and_writes_nothing(tmp_pat
     assert "proxy_discretisation binds everywhere in the box" in err
     assert "joint 1" in err and "2 min(0.31, 0.01/100)" in err and "tune.Kd" in err
     assert not out.exists()
+
+
+def test_tomei_margin_is_the_smallest_eigenvalue_of_the_block_matrix() -> None:
+    """The closed form the search uses equals numpy's eigenvalues of [[K, -K], [-K, K + Kp]] minus zeta_2."""
+    K, zeta2 = np.array([21.02, 17.75]), 6.7434
+    for Kp in ([9.6, 10.6], [32.0, 28.0], [17.0, 300.0]):
+        k, kp = np.diag(K), np.diag(Kp)
+        expected = float(np.linalg.eigvalsh(np.block([[k, -k], [-k, k + kp]])).min()) - zeta2
+        assert tomei_margin(K, np.array(Kp), zeta2) == pytest.approx(expected, rel=1e-12, abs=1e-12)
+
+
+@pytest.mark.parametrize("law", ["pd_cgc", "torque_fb"])
+def test_tuned_gains_meet_the_law_s_own_condition(law: str, tmp_path: Path, capsys) -> None:
+    """A box with gains that break Tomei's condition (pd_cgc) or the dissipative torque damping (torque_fb):
+    the tuned gains pass ``fjr verify --law L``, the law's condition included."""
+    out = tmp_path / f"{law}.toml"
+    assert main(["tune", "--study", str(STUDIES / "gate_conditions_2dof.toml"), "--laws", law, "--out", str(out),
+                 "--workers", "1", "--no-plot", "--quiet"]) == 0
+    text = capsys.readouterr().out
+    broke = re.search(r"(\d+) of (\d+) candidates broke fjr verify's discrete obligations", text)
+    assert broke is not None and int(broke.group(1)) > 0, text      # the box holds gains the condition rejects
+    assert main(["verify", "--law", law, "--gains", str(out), "--samples", "2000"]) == 0, capsys.readouterr().err
