@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from repo_paths import DATA
+from repo_paths import DATA, TUNING
 
 from fjr_symbolic.cli import main
 from fjr_symbolic.robot import builtin_robot_path
@@ -79,3 +79,10 @@ def test_tuned_gains_meet_the_law_s_own_condition(law: str, tmp_path: Path, caps
     broke = re.search(r"(\d+) of (\d+) candidates broke fjr verify's discrete obligations", text)
     assert broke is not None and int(broke.group(1)) > 0, text      # the box holds gains the condition rejects
     assert main(["verify", "--law", law, "--gains", str(out), "--samples", "2000"]) == 0, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("law", ["egc", "pid", "pbc", "pbc_lse", "pd_cgc", "pd_ogc", "pd_qbar", "torque_fb", "lqr"])
+def test_the_shipped_tuned_gains_of_every_law_pass_verify(law: str, capsys) -> None:
+    """``tuning/all_laws_2dof_tuned_gains.toml`` (the comparison's gains) passes ``fjr verify --law L`` for every law."""
+    gains = TUNING / "all_laws_2dof_tuned_gains.toml"
+    assert main(["verify", "--law", law, "--gains", str(gains), "--samples", "2000"]) == 0, capsys.readouterr().err
