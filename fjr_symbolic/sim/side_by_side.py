@@ -90,7 +90,10 @@ def _ranking(doc: Mapping, case: str, key: str) -> list[tuple[str, float]]:
 
 def plain_words(doc: Mapping, focus: str = "pbc_lse") -> list[str]:
     """What the comparison says in words: per case, the best law on each index and where ``focus`` ranks;
-    then the slowest modes; then, for ``focus``, where it wins and where it does not."""
+    then the slowest modes; then, for ``focus``, where it wins and where it does not.
+
+    Laws with exactly equal values (e.g. several without residual vibration, Amp = 0) share a rank
+    (competition ranking: 1, 1, 3, ...); a first place shared is said so ("tied with ...")."""
     lines: list[str] = []
     wins: list[tuple[str, str]] = []
     losses: list[tuple[str, str]] = []
@@ -99,17 +102,23 @@ def plain_words(doc: Mapping, focus: str = "pbc_lse") -> list[str]:
             continue
         n_laws = len(doc[case])
         for key in ("amp", "e_ss", "t_s", "overshoot_pct", "peak_torque", "saturated_fraction"):
-            ranking = _ranking(doc, case, key)
-            best, value = ranking[0]
-            rank = 1 + [r[0] for r in ranking].index(focus)
+            ranking = dict(_ranking(doc, case, key))
+            low = min(ranking.values())
+            best = [law for law, v in ranking.items() if v == low]          # exact ties share the first place
+            rank = 1 + sum(v < ranking[focus] for v in ranking.values())    # competition ranking: ties share a rank
             what = f"{WORDS[key]} in {heading.split(' (')[0].lower()}"
-            (wins if rank == 1 else losses).append((what, best))
-            lines.append(f"{heading}: {WORDS[key]}: {best}; {focus} ranks {rank} of {n_laws}.")
+            others = [law for law in best if law != focus]
+            if rank == 1:
+                wins.append((what + (f" (tied with {', '.join(others)})" if others else ""), focus))
+            else:
+                losses.append((what, ", ".join(best)))
+            tie = f" (tied, {len(best)} laws)" if len(best) > 1 else ""
+            lines.append(f"{heading}: {WORDS[key]}: {', '.join(best)}{tie}; {focus} ranks {rank} of {n_laws}.")
     modes = doc.get("modes", {})
     if focus in modes and modes[focus]:
         rates = sorted(((law, ms[0]["rate"] if ms and ms[0]["rate"] is not None else math.inf)
                         for law, ms in modes.items()), key=lambda r: -r[1])
-        rank = 1 + [r[0] for r in rates].index(focus)
+        rank = 1 + sum(r > dict(rates)[focus] for _, r in rates)
         lines.append(f"Linearised loop: {WORDS['rate']}: {rates[0][0]} ({rates[0][1]:.3g} 1/s); {focus}'s slowest "
                      f"mode decays at {dict(rates)[focus]:.3g} 1/s, rank {rank} of {len(rates)}.")
         (wins if rank == 1 else losses).append((WORDS["rate"] + " of the linearised loop", rates[0][0]))
