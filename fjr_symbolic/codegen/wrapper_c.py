@@ -71,7 +71,7 @@ def direct_wrapper(info: HeaderInfo, kernels: dict[str, Kernel], casadi_source: 
     decl, call = _work_decls(law)
     return render("fjr_controller_direct.in.c", {
         **banner_values(info), "LAW": info.law, "FLOATNOTE": ", float math and literals" if ct == "float" else "",
-        "CASADI": casadi_source, **c_checks(info.layout),
+        "CASADI": casadi_source, **c_checks(info.layout), "ARRAY_HELPERS": render("array_helpers.in.c", {}),
         "DEFAULTS": c_defaults(info.layout, info.defaults, lambda x: c_literal(x, ct)),
         "LAW_ARGS": _kernel_args(law, {"q": "q", "theta": "theta", "dq": "dq", "dtheta": "dtheta", "z": "z"},
                                  info.layout),
@@ -97,7 +97,7 @@ def wrapper(info: HeaderInfo, kernels: dict[str, Kernel], casadi_source: str, n_
         "NEWTON_CHECK": "1" if info.newton_c is not None else "0",
         "NEWTON_C": c_literal(info.newton_c or 0.0, ct), "NEWTON_DRIFT": c_literal(info.newton_drift, ct),
         "DTHETA_MAX": f"{info.dtheta_max:g}",
-        **c_checks(info.layout),
+        **c_checks(info.layout), "ARRAY_HELPERS": render("array_helpers.in.c", {}),
         "SIN": "sinf" if ct == "float" else "sin", "COS": "cosf" if ct == "float" else "cos",
         "SIN_TINY": sin_tiny, "COS_TINY": cos_tiny, "SIN_SMALL": sin_small, "COS_SMALL": cos_small,
         "SIN_LARGE": sin_large, "COS_LARGE": cos_large,

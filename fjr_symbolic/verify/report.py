@@ -100,11 +100,14 @@ class ObligationResult:
         return self.figure or f"max residual {self.max_residual:.3g}"
 
     def to_dict(self) -> dict:
-        """The JSON record of one obligation (name, equation, method, max_residual, passed, seconds; ``samples``
-        for a sampled check, ``figure`` and ``fix`` when the check states them)."""
+        """The JSON record of one obligation (name, equation, method, max_residual, passed, required,
+        by_construction, seconds; ``samples`` for a sampled check, ``figure`` and ``fix`` when the check
+        states them).  ``required``: whether the verdict counts it (false for a reported assumption and for
+        an ``n/a`` row); ``by_construction``: it holds by how the model is built (shown, not counted)."""
         res = float(self.max_residual)
         out = {"name": self.name, "equation": self.equation, "method": self.method.value,
                "max_residual": res if math.isfinite(res) else None, "passed": bool(self.passed),
+               "required": bool(self.required), "by_construction": bool(self.by_construction),
                "seconds": round(float(self.seconds), 4)}
         if self.samples:
             out["samples"] = self.samples

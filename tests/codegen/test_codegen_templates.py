@@ -37,18 +37,19 @@ from fjr_symbolic.target.host import param_fields, params_struct
 ROOT = REPO
 
 PRE_MOVE_DIGESTS = {
-    (3, "pbc_lse", "double"): "0deeb1c58bef7c5df7b56d7c33b4027e1e91f66ac0d846f05815fd009cf5ce90",
-    (3, "pbc_lse", "single"): "425f6baafa7e9509a077b2f45a7264f924d51e2e4f51a45c8530f3797839adf8",
-    (3, "pbc", "double"): "d0978861b8382787efe135aabfcdcef692c2d143fda69f1bba51bb8cd7892ba0",
-    (3, "pbc", "single"): "ac628e0927483107cd7420088de3b6e6cbcf42047fe78a32112a71f0b7fe2ceb",
-    (2, "pbc", "double"): "15a3db2802a94abb89e2f6e63461b94aa71c656d2af02ac4bd0e8ba766c6ad28",
-    (2, "pbc", "single"): "d0cc42bd47385d6308a9357b442d93e2469b246e04bb63b31a4ca055c96c4dcf",
+    (3, "pbc_lse", "double"): "e3eb3e6f29912d6614704fe2f3ca137ea18f371db447bf653ef07c07e6cb9e73",
+    (3, "pbc_lse", "single"): "7f30ee42bf153e5ae312561273850839f873af7dadc7c5fba9a01089ef3489e1",
+    (3, "pbc", "double"): "3e1d8356b903fe1b0d2629fb2c3256534553a3098e8600d46d8677c925ab676e",
+    (3, "pbc", "single"): "c89354a5df6ae3be5782c57f8db7f8f2bda04dc85488896d976800ef393f03ea",
+    (2, "pbc", "double"): "2f6507911dfb952c20fe41528028b527b6b93d96ecdfd1857731b3232c5eed35",
+    (2, "pbc", "single"): "86e180b40789f461a16e7d826d28c3d8fbbe3162dc5fc655f28850e5843fedc1",
 }
 """SHA-256 of ``name NUL bytes NUL`` over :data:`PRE_MOVE_FILES`, as written by the generator before the
 templates moved to files (commit 161e45f; paper gains, q_d = (0.6, 0.5[, 0.4]), default cap 8), updated
 deliberately for issue 25 (the verdict record's place in the header and README, the list of conditions the C
 checks, the explicit proxy bound and the Newton certificate's premise in ``fjr_check_params``) and issue 24
-(the header line ``#define FJR_HAS_NEWTON 1``: C for every law).
+(the header line ``#define FJR_HAS_NEWTON 1``: C for every law; the merge of the two was checked to differ
+from issue 25's output by that line alone).
 After a deliberate change of the generated code, print the new digests with :func:`_digest`
 and review the diff of the committed ``codegen/`` directories."""
 

@@ -138,8 +138,12 @@ def test_json_format(report2: VerificationReport) -> None:
     assert doc["not_applicable"] == ["single_precision"]          # a double build
     assert len(doc["obligations"]) == len(EXPECTED_METHOD)
     for rec in doc["obligations"]:
-        assert list(rec)[:6] == ["name", "equation", "method", "max_residual", "passed", "seconds"]
-        assert set(rec) - set(list(rec)[:6]) <= {"samples", "figure", "fix"}
+        assert list(rec)[:8] == ["name", "equation", "method", "max_residual", "passed", "required",
+                                 "by_construction", "seconds"]
+        assert set(rec) - set(list(rec)[:8]) <= {"samples", "figure", "fix"}
+        # the flags say what the verdict counts: a finding or an n/a row is not required
+        assert rec["required"] is (rec["name"] not in ("a3_assumption", "actuator_bound", "single_precision"))
+        assert rec["by_construction"] is (rec["name"] in doc["by_construction"])
         assert rec["method"] in ("exact", "proof", "local", "sampled", "n/a")
         assert ("samples" in rec) is (rec["method"] == "sampled")
         assert isinstance(rec["seconds"], float)

@@ -14,30 +14,7 @@
 /* ---- Part 2: wrapper -------------------------------------------------------------------- */
 
 /* 0 iff every entry is finite: x - x is 0 for finite x and NaN for inf or NaN (no libm). */
-static fjr_real fjr_nonfinite(const fjr_real x[FJR_NJ])
-{
-    fjr_real acc = 0;
-    int i;
-    for (i = 0; i < FJR_NJ; ++i) acc += x[i] - x[i];
-    return acc;
-}
-
-static int fjr_finite(const fjr_real x[FJR_NJ])
-{
-    return fjr_nonfinite(x) == 0;
-}
-
-static void fjr_zero(fjr_real x[FJR_NJ])
-{
-    int i;
-    for (i = 0; i < FJR_NJ; ++i) x[i] = 0;
-}
-
-static void fjr_copy(fjr_real dst[FJR_NJ], const fjr_real src[FJR_NJ])
-{
-    int i;
-    for (i = 0; i < FJR_NJ; ++i) dst[i] = src[i];
-}
+@ARRAY_HELPERS@
 
 /* The gains as fjr_params documents them, dt > 0, qd finite, torque_limit > 0 (+inf allowed).
  * acc (x - x summed) is 0 iff all are finite, mn is the smallest value that must be > 0. */
