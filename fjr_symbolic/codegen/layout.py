@@ -281,8 +281,14 @@ def c_conditions(layout: ParamLayout, newton_speed: float | None) -> str:
     ``newton_speed``: the |theta'|_max [rad/s] whose Newton certificate premise the C checks (a closed form
     of the arm), or ``None`` when the C does not check it."""
     newton = any(f.name == "newton_max_iter" for f in layout.fields)
-    rules = ["every gain, dt" + (" and newton_tol" if newton else "") + " finite and > 0; qd finite; torque_limit > 0 "
-             "(INFINITY allowed);"] + (["newton_max_iter in 1..FJR_NEWTON_CAP;"] if newton else [])
+    gains = [f for f in layout.fields if f.gain]
+    if all(f.check is Check.POSITIVE for f in gains):
+        first = "every gain, dt" + (" and newton_tol" if newton else "") + " finite and > 0;"
+    else:  # e.g. LQR's L (any finite entry) or a damping that may be 0: each as fjr_params documents it
+        first = ("every gain finite and within the range fjr_params states for it (> 0, >= 0 or any finite value); "
+                 "dt" + (" and newton_tol" if newton else "") + " finite and > 0;")
+    rules = [first + " qd finite; torque_limit > 0 (INFINITY allowed);"] + (
+        ["newton_max_iter in 1..FJR_NEWTON_CAP;"] if newton else [])
     if has_proxy(layout):
         rules.append("the explicit proxy bound dt < 2 min(S_i, Kd_i/Kp_i): the update e_p += dt e_p' of (25) is a "
                      "contraction;")
