@@ -36,13 +36,15 @@ def machine() -> dict[str, Any]:
 
 
 def _commit() -> str | None:
-    """``git rev-parse HEAD`` of the repository, ``-dirty`` appended if the work tree has changes."""
+    """``git rev-parse HEAD`` of the repository, ``-dirty`` appended if the work tree has changes (other than
+    the results files themselves, which every benchmark run rewrites)."""
     def git(*argv: str) -> str:
         return subprocess.run(["git", *argv], cwd=RESULTS.parent, capture_output=True, text=True, timeout=10,
                               check=True).stdout.strip()
     try:
         head = git("rev-parse", "HEAD")
-        dirty = bool(git("status", "--porcelain", "--untracked-files=no"))
+        dirty = bool(git("status", "--porcelain", "--untracked-files=no", "--", ":(top)",
+                         ":(top,exclude)benchmarks/results"))
     except (OSError, subprocess.SubprocessError):
         return None
     return f"{head}-dirty" if dirty and head else (head or None)
