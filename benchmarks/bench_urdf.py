@@ -35,6 +35,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from urdf_helpers import PANDA_URDF, package_urdf, write_panda_robot  # noqa: E402
 
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files  # noqa: E402
+from fjr_symbolic.errors import FJRInputError  # noqa: E402
 from fjr_symbolic.functions import named_function  # noqa: E402
 from fjr_symbolic.gains import LawName, load_gains, paper_gains  # noqa: E402
 from fjr_symbolic.model import build_model  # noqa: E402
@@ -140,10 +141,19 @@ def main() -> None:
                                                        "mean Newton iterations per tick",
                                                        "Cortex-M4F text, single -O2 [bytes]",
                                                        "Cortex-M4F text, single -Os [bytes]")}
+        refused: list[str] = []
         for label, robot, gains, qd in (("panda", panda, pg, PANDA_QD), ("planar", planar, bg, (0.6, 0.5))):
             d, single = work / f"c_{label}", work / f"s_{label}"
             write_files(generate(robot, gains, CodegenOptions(qd=qd)), d)
-            write_files(generate(robot, gains, CodegenOptions(qd=qd, precision="single")), single)
+            try:
+                write_files(generate(robot, gains, CodegenOptions(qd=qd, precision="single")), single)
+                mark = ""
+            except FJRInputError as exc:   # the precision criterion refuses float for this arm: size only
+                print(f"{label}: {exc.reason}; the float build for the size rows uses --clamp-tolerance")
+                write_files(generate(robot, gains, CodegenOptions(qd=qd, precision="single",
+                                                                   tolerance_policy="clamp")), single)
+                mark = " (*)"
+                refused.append(label)
             t0 = time.perf_counter()
             subprocess.run(["gcc", "-std=c99", "-O2", "-c", str(d / "fjr_controller.c"), "-o", str(work / "o.o")],
                            check=True)
@@ -157,16 +167,19 @@ def main() -> None:
             for key, flags in (("Cortex-M4F text, single -O2 [bytes]", ("-O2",)),
                                ("Cortex-M4F text, single -Os [bytes]", ("-Os",))):
                 size = m4_size(single, work, flags)
-                rows[key].append(f"{size:,}" if size else "n/a")
+                rows[key].append(f"{size:,}{mark}" if size else "n/a")
         for key, (a, b) in rows.items():
             print(f"{key:<44}{a:>18}{b:>16}")
             md_rows.append([f"generated C: {key}", a, b])
         load = [round(x, 2) for x in os.getloadavg()]
-    out = {"reps": args.reps, "rows": md_rows, "load_average_end": load}
+    out = {"reps": args.reps, "rows": md_rows, "load_average_end": load, "float_refused": refused}
     md = table(["quantity", "Panda (7 joints, URDF)", "built-in planar 2-dof"], md_rows)
     md += ("\n\nPanda of example-robot-data with the series-elastic drives of `tests/urdf_helpers.py` and the "
            "gains `tests/data/urdf/panda_gains.toml`; the generated C's time and instructions per `fjr_step` on a "
-           "recorded 3 s closed loop (gcc -O2, generic x86-64, callgrind).")
+           "recorded 3 s closed loop (gcc -O2, generic x86-64, callgrind)." +
+           (" (*): `fjr codegen --precision single` refuses this arm (float resolves q_bar to more than one count "
+            "of its finest link encoder: the precision criterion); the size is of the build with --clamp-tolerance."
+            if refused else ""))
     print(f"results written to {record('urdf', out, md)}")
 
 
