@@ -92,7 +92,11 @@ def test_compare_tables_json_plots(tmp_path: Path, capsys: pytest.CaptureFixture
     # the paper's numbers are printed beside the simulated ones
     assert f"{PAPER_TABLES['table1'][LAW_ORDER[0]]['overshoot_pct']:.3f}" in text
     doc = json.loads(out_json.read_text())
-    assert set(doc) == {"nominal", "disturbance", "modes", "ablation"}
+    assert set(doc) == {"nominal", "disturbance", "modes", "ablation", "laws", "setup", "orderings"}
+    assert set(doc["laws"]) == {"pbc_lse", "pbc", "egc", "pid"} and doc["setup"]["duration"] == 1.0
+    # the hardware's ordering of Table 1's Amp, from the paper, beside the simulation's
+    amp1 = next(r for r in doc["orderings"] if r["table"] == "table1" and r["index"] == "Amp")
+    assert amp1["paper"] == "pbc_lse < pbc < pid < egc"
     for case in (doc["nominal"], doc["disturbance"]):
         assert set(case) == {"pbc_lse", "pbc", "egc", "pid"}
         assert len(case["pbc_lse"]["joints"]) == 2
@@ -109,7 +113,8 @@ def test_compare_single_case(tmp_path: Path, capsys: pytest.CaptureFixture) -> N
     assert main(["compare", "--case", "nominal", "--duration", "1.0", "--json", str(out_json)]) == 0
     assert "Table 3" not in capsys.readouterr().out
     doc = json.loads(out_json.read_text())
-    assert set(doc) == {"nominal", "modes", "ablation"} and {r["case"] for r in doc["ablation"]} == {"nominal"}
+    assert set(doc) == {"nominal", "modes", "ablation", "laws", "setup", "orderings"}
+    assert {r["case"] for r in doc["ablation"]} == {"nominal"}
 
 
 def test_compare_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:

@@ -16,7 +16,7 @@ from fjr_symbolic.codegen import FILES, CodegenOptions, Precision, generate, wri
 from fjr_symbolic.codegen.cfloat import check_single, double_constructs, to_single
 from fjr_symbolic.codegen.templates import c_literal
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import paper_gains
+from fjr_symbolic.gains import default_gains, paper_gains
 from fjr_symbolic.robot import load_robot
 
 ROOT = REPO
@@ -200,8 +200,10 @@ def test_generation_is_deterministic(gen2, tmp_path):
 
     again = generate(load_robot(None), paper_gains(2), CodegenOptions(qd=(0.6, 0.5)))
     assert again.files == gen2.files
-    record = verdict(load_robot(None), paper_gains(2), qd=(0.6, 0.5))
-    stamped = generate(load_robot(None), paper_gains(2), CodegenOptions(qd=(0.6, 0.5)),
+    # without --gains the CLI's gains are default_gains (the paper's and the practitioners' tables): the record
+    # carries the digest of that set
+    record = verdict(load_robot(None), default_gains(2), qd=(0.6, 0.5))
+    stamped = generate(load_robot(None), default_gains(2), CodegenOptions(qd=(0.6, 0.5)),
                        stamp=VerdictStamp(*record.stamp_fields())).files
     script = ("import sys; from fjr_symbolic.cli import codegen_cmd as c; import argparse; "
               "p = argparse.ArgumentParser(); s = p.add_subparsers(); c.register(s); "

@@ -105,7 +105,7 @@ def test_every_template_ships_as_package_data_and_is_used():
     patterns = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"][
         "fjr_symbolic"]
     names = template_names()
-    assert names == ["Makefile.in", "README.in.md", "bench_harness.in.c", "fjr_controller.in.c",
+    assert names == ["Makefile.in", "README.in.md", "array_helpers.in.c", "bench_harness.in.c", "fjr_controller.in.c",
                      "fjr_controller.in.h", "fjr_controller_direct.in.c", "fjr_controller_direct.in.h"]
     for name in names:
         assert any(fnmatch.fnmatch(f"codegen/c_templates/{name}", p) for p in patterns), name

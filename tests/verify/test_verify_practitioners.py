@@ -16,9 +16,9 @@ from fjr_symbolic.verify.general import USER_NOT_CHECKED
 SAMPLES = 300
 
 
-def _run(robot, law, gains=None, broken=None, only=None):
+def _run(robot, law, gains=None, broken=None, only=None, **options):
     return verify(robot, gains if gains is not None else default_gains(robot.n), law_name=law, samples=SAMPLES,
-                  exact=False, law=broken, only=only)
+                  exact=False, law=broken, only=only, **options)
 
 
 def _g(m, q):
@@ -92,9 +92,11 @@ def test_single_precision_fails_for_a_law_that_cancels_in_float32(robot2):
     # theta through 1e6: in float32 its spacing there is 0.0625 rad (CasADi keeps the detour: fmax is not folded)
     broken = lambda m, s, sc: _out(m, s.gains["Kp"] * (theta_d(m, s.qd) - (ca.fmax(s.theta + 1e6, 0) - 1e6))  # noqa
                                    - s.gains["Kd"] * s.dtheta + _g(m, s.qd))
-    assert _run(robot2, "pd_cgc", only=("single_precision",))["single_precision"].passed
-    res = _run(robot2, "pd_cgc", broken=broken, only=("single_precision",))["single_precision"]
+    # the precision criterion of every law: the reference step with the law's tick in double and in float32
+    assert _run(robot2, "pd_cgc", only=("single_precision",), precision="single")["single_precision"].passed
+    res = _run(robot2, "pd_cgc", broken=broken, only=("single_precision",), precision="single")["single_precision"]
     assert not res.passed, res.detail
+    assert _run(robot2, "pd_cgc", only=("single_precision",))["single_precision"].method.value == "n/a"
 
 
 def test_a_user_law_gets_the_general_obligations_and_says_what_is_not_checked(robot2, model2):
