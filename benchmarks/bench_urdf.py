@@ -147,12 +147,8 @@ def main() -> None:
             write_files(generate(robot, gains, CodegenOptions(qd=qd)), d)
             try:
                 write_files(generate(robot, gains, CodegenOptions(qd=qd, precision="single")), single)
-                mark = ""
-            except FJRInputError as exc:   # the precision criterion refuses float for this arm: size only
-                print(f"{label}: {exc.reason}; the float build for the size rows uses --clamp-tolerance")
-                write_files(generate(robot, gains, CodegenOptions(qd=qd, precision="single",
-                                                                   tolerance_policy="clamp")), single)
-                mark = " (*)"
+            except FJRInputError as exc:   # the precision criterion refuses a float build for this arm
+                print(f"{label}: fjr codegen --precision single refused: {exc.reason}")
                 refused.append(label)
             t0 = time.perf_counter()
             subprocess.run(["gcc", "-std=c99", "-O2", "-c", str(d / "fjr_controller.c"), "-o", str(work / "o.o")],
@@ -166,8 +162,8 @@ def main() -> None:
             rows["mean Newton iterations per tick"].append(f"{meas['mean_newton_iterations']:.2f}")
             for key, flags in (("Cortex-M4F text, single -O2 [bytes]", ("-O2",)),
                                ("Cortex-M4F text, single -Os [bytes]", ("-Os",))):
-                size = m4_size(single, work, flags)
-                rows[key].append(f"{size:,}{mark}" if size else "n/a")
+                size = None if label in refused else m4_size(single, work, flags)
+                rows[key].append("refused (*)" if label in refused else f"{size:,}" if size else "n/a")
         for key, (a, b) in rows.items():
             print(f"{key:<44}{a:>18}{b:>16}")
             md_rows.append([f"generated C: {key}", a, b])
