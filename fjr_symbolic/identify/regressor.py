@@ -74,7 +74,7 @@ def planar_robot_from_lumped(prior: RobotDescription, pi: np.ndarray, name: str 
                              source: str = "<identified>") -> RobotDescription:
     """The planar robot description with the lumped parameters ``pi`` and the prior's measured fields.
 
-    The prior supplies gravity, link lengths, torque limits, sensors and friction law; ``pi`` everything
+    The prior supplies gravity, link lengths, torque limits, gear ratios, sensors and friction law; ``pi`` everything
     else (``link_com = h / m``, ``link_inertia = Izz - h^2 / m``).  The description is
     validated (A1 included) when built.
 
@@ -92,7 +92,7 @@ def planar_robot_from_lumped(prior: RobotDescription, pi: np.ndarray, name: str 
         drive = DriveSpec(stiffness=float(val["stiffness"][i]), motor_inertia=float(val["motor_inertia"][i]),
                           motor_viscous=float(val["motor_viscous"][i]), motor_coulomb=float(val["motor_coulomb"][i]),
                           link_viscous=float(val["link_viscous"][i]), link_coulomb=float(val["link_coulomb"][i]),
-                          torque_limit=joint.drive.torque_limit)
+                          torque_limit=joint.drive.torque_limit, gear_ratio=joint.drive.gear_ratio)
         lc = h / m if m > 0 else float("nan")
         joints.append(JointSpec(link_mass=float(m), link_length=joint.link_length, link_com=float(lc),
                                 link_inertia=float(izz - h * lc) if m > 0 else float("nan"), drive=drive))

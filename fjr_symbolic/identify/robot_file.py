@@ -43,7 +43,9 @@ from fjr_symbolic.version import __version__
 
 _JOINT_KEYS = ("link_mass", "link_length", "link_com", "link_inertia")
 _DRIVE_KEYS = ("stiffness", "motor_inertia", "motor_viscous", "motor_coulomb", "link_viscous", "link_coulomb",
-               "torque_limit")
+               "torque_limit", "gear_ratio")
+_ESTIMATED_DRIVE_KEYS = _DRIVE_KEYS[:6]
+"""The drive fields identification estimates; ``torque_limit`` and ``gear_ratio`` come from the prior."""
 
 
 class Mark(str, Enum):
@@ -73,9 +75,10 @@ def field_marks(result: Identification) -> dict[str, Mark]:
             marks[f"joint[{k}].link_length"] = Mark.PRIOR
             marks[f"joint[{k}].link_com"] = by(m, h)
             marks[f"joint[{k}].link_inertia"] = by(m, h, izz)
-        for key in _DRIVE_KEYS[:-1]:
+        for key in _ESTIMATED_DRIVE_KEYS:
             marks[f"joint[{k}].{key}"] = by(f"{key}_{k}")
         marks[f"joint[{k}].torque_limit"] = Mark.PRIOR
+        marks[f"joint[{k}].gear_ratio"] = Mark.PRIOR
     if isinstance(prior, UrdfRobotDescription):
         marks["urdf.geometry"] = Mark.PRIOR
         for k, body in enumerate(chain_bodies(prior), start=1):
@@ -86,6 +89,9 @@ def field_marks(result: Identification) -> dict[str, Mark]:
             marks[f"link.{body.link}.inertia"] = by(*inertial)
             for other in body.merged:
                 marks[f"link.{other}.inertial"] = Mark.NOT_SEPARATELY_IDENTIFIABLE
+    if isinstance(prior, RobotDescription):
+        marks["friction_model"] = Mark.PRIOR
+        marks["coulomb_width"] = Mark.PRIOR
     if prior.sensors is not None:
         marks["sensors"] = Mark.PRIOR
     return marks
@@ -111,8 +117,8 @@ def _drive_lines(drive: object, k: int, marks: dict[str, Mark]) -> list[str]:
     lines = []
     for key in _DRIVE_KEYS:
         value = float(getattr(drive, key))
-        if key == "torque_limit" and math.isinf(value):
-            continue
+        if (key == "torque_limit" and math.isinf(value)) or (key == "gear_ratio" and value == 1.0):
+            continue  # the defaults: unbounded, no gear
         mark = marks.get(f"joint[{k}].{key}")
         lines.append(f"{key} = {value!r}" + (f"  # {mark.value}" if mark else ""))
     return lines

@@ -206,7 +206,8 @@ def urdf_robot_from_lumped(prior: UrdfRobotDescription, pi: np.ndarray, name: st
     joints = []
     for i, joint in enumerate(prior.joints):
         values = {kind: float(pi[offset + c * n + i]) for c, kind in enumerate(_DRIVE)}
-        joints.append(UrdfJoint(joint.name, DriveSpec(**values, torque_limit=joint.drive.torque_limit)))
+        joints.append(UrdfJoint(joint.name, DriveSpec(**values, torque_limit=joint.drive.torque_limit,
+                                                         gear_ratio=joint.drive.gear_ratio)))
     urdf = Path(prior.urdf).with_name(Path(prior.urdf).stem + "-identified.urdf")
     return UrdfRobotDescription(name=name or prior.name, urdf=urdf, base_link=prior.base_link,
                                 tip_link=prior.tip_link, joints=tuple(joints), gravity_vector=prior.gravity_vector,

@@ -1,9 +1,27 @@
-"""What every robot file has, planar or URDF-backed: the elastic drives, the friction law, the encoders.
+r"""What every robot file has, planar or URDF-backed: the elastic drives, the friction law, the encoders.
 
 The fields of a ``[[joint]]`` table that describe the drive (spring, motor, friction, torque
-limit), the friction-model fields and the ``[sensors]`` table mean the same for both kinds of
-robot file; :mod:`fjr_symbolic.robot.planar` adds the links of a planar chain,
+limit, gear ratio), the friction-model fields and the ``[sensors]`` table mean the same for both
+kinds of robot file; :mod:`fjr_symbolic.robot.planar` adds the links of a planar chain,
 :mod:`fjr_symbolic.robot.urdf` takes them from a URDF.  Nothing here imports CasADi.
+
+**Everything is on the link side** (after the gear), as the plant (1) is written: the motor
+position theta_i, the motor inertia J_i, the motor friction and the torque tau_m,i (and its
+limit) are those seen at the gear's output.  A drive with gear ratio N_i (``gear_ratio``, motor
+revolutions per link revolution) and a motor whose rotor inertia is J_rotor, viscous friction
+b_rotor, Coulomb friction F_rotor and torque tau_rotor has
+
+.. math::
+
+    \theta_i = \theta_{motor,i} / N_i,\qquad J_i = N_i^2 J_{rotor,i},\qquad
+    b_{m,i} = N_i^2 b_{rotor,i},\qquad F_{m,i} = N_i F_{rotor,i},\qquad
+    \tau_{m,i} = N_i \tau_{rotor,i}
+
+(an ideal gear: no backlash, efficiency 1).  The only field on the motor side is the motor
+encoder's resolution, ``[sensors] motor_counts_per_rev``: counts per *motor* revolution, the
+encoder sitting on the motor shaft before the gear, so one count is ``2 pi / (counts N_i)`` rad
+of theta_i (:meth:`SensorSpec.resolution`).  Without ``gear_ratio`` (N_i = 1) the counts are per
+link-side revolution, which is how a file with gears folded into the counts reads.
 """
 
 from __future__ import annotations
@@ -37,6 +55,9 @@ class DriveSpec:
     """Link-side Coulomb friction level [Nm]."""
     torque_limit: float = math.inf
     """Bound on ``|tau_m|`` for this joint [Nm]; ``inf`` means unbounded."""
+    gear_ratio: float = 1.0
+    """N_i, motor revolutions per link revolution [-] (>= 1 is usual; any value > 0): the motor encoder
+    counts per motor revolution, every other drive field is on the link side (module docstring)."""
 
 
 class FrictionModel(str, Enum):
@@ -88,16 +109,24 @@ class SensorSpec:
     """Encoder resolutions; absent in the file means exact measurement."""
 
     motor_counts_per_rev: tuple[int, ...]
-    """Motor encoder counts per link-side revolution, one per joint [counts/rev]."""
+    """Motor encoder counts per motor revolution (before the gear), one per joint [counts/rev];
+    per link-side revolution when the joint has no ``gear_ratio`` (N = 1)."""
     link_counts_per_rev: tuple[int, ...]
     """Link encoder counts per revolution, one per joint [counts/rev]."""
     velocity_filter: float = 0.0
     """Time constant of the firmware's first-order low-pass on the differenced velocities [s]
     (field ``velocity_filter``, optional, default 0 = raw differences)."""
 
-    def resolution(self) -> tuple[np.ndarray, np.ndarray]:
-        """Quantisation steps (motor, link) [rad/count]."""
-        return (2 * np.pi / np.asarray(self.motor_counts_per_rev, dtype=float),
+    def resolution(self, gear_ratio: np.ndarray | tuple[float, ...] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        r"""Quantisation steps (motor, link) of the link-side angles theta and q [rad/count].
+
+        .. math:: \Delta\theta_i = 2\pi / (c_{m,i} N_i), \qquad \Delta q_i = 2\pi / c_{l,i}
+
+        with ``c`` the counts per revolution and ``N`` the gear ratios (default 1: counts per link-side
+        revolution).
+        """
+        gear = np.ones(len(self.motor_counts_per_rev)) if gear_ratio is None else np.asarray(gear_ratio, dtype=float)
+        return (2 * np.pi / (np.asarray(self.motor_counts_per_rev, dtype=float) * gear),
                 2 * np.pi / np.asarray(self.link_counts_per_rev, dtype=float))
 
 
@@ -107,7 +136,7 @@ DRIVE_FIELDS = tuple(f.name for f in fields(DriveSpec))
 """The drive fields of a ``[[joint]]`` table, in :class:`DriveSpec` order."""
 DRIVE_REQUIRED = ("stiffness", "motor_inertia")
 """Drive fields a ``[[joint]]`` table must give."""
-_POSITIVE = ("link_mass", "link_length", "link_inertia", "stiffness", "motor_inertia")
+_POSITIVE = ("link_mass", "link_length", "link_inertia", "stiffness", "motor_inertia", "gear_ratio")
 _NONNEGATIVE = ("link_com", "motor_viscous", "motor_coulomb", "link_viscous", "link_coulomb")
 
 

@@ -82,10 +82,12 @@ plant_parameters = parameter_vector
 
 
 def resolution_vector(robot: Robot) -> np.ndarray:
-    """The ``resolution`` input: motor then link encoder steps [rad/count] (1 when no sensors)."""
+    """The ``resolution`` input: motor then link encoder steps of theta and q [rad/count] (1 when no sensors);
+    the motor step is ``2 pi / (counts per motor revolution x gear_ratio)``
+    (:meth:`~fjr_symbolic.robot.SensorSpec.resolution`)."""
     if robot.sensors is None:
         return np.ones(2 * robot.n)
-    motor, link = robot.sensors.resolution()
+    motor, link = robot.sensors.resolution(robot.vector("gear_ratio"))
     return np.concatenate([motor, link])
 
 
