@@ -16,7 +16,9 @@ Only the chosen subcommand's module is imported (:func:`build_parser`): ``fjr --
 ``fjr model`` start in about the time of importing casadi and numpy (``benchmarks/bench_cli.py``).
 Bad input raises :class:`~fjr_symbolic.errors.FJRInputError` -- from an option's check while
 parsing or from the library -- printed as one line ``fjr CMD: error: ...``, exit status 2, no
-traceback; Ctrl-C exits 130.
+traceback; Ctrl-C exits 130.  The library's progress lines (:mod:`fjr_symbolic.progress`: compiling
+a simulator, the excitation's iterations, the identification's steps, the obligations, ...) are
+printed on stderr as ``fjr CMD: ...`` while the command runs.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from collections.abc import Sequence
 
 from fjr_symbolic.cli.commands import COMMANDS, Command, command
 from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.progress import listen
 from fjr_symbolic.version import __version__
 
 SUBCOMMANDS: tuple[str, ...] = tuple(c.name for c in COMMANDS)
@@ -70,7 +73,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     name = chosen_command(argv)
     try:
         args = build_parser(name).parse_args(argv)
-        status = args.func(args)
+        with listen(sys.stderr, f"fjr {name}"):
+            status = args.func(args)
     except FJRInputError as exc:
         print(f"fjr {name}: error: {exc}", file=sys.stderr)
         return 2

@@ -53,11 +53,12 @@ import numpy as np
 
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.identify.base import BaseParameters, base_parameters
-from fjr_symbolic.identify.consistency import Bound, constrained_fit, nearest_in_null_space
+from fjr_symbolic.identify.consistency import Bound, bound_error, constrained_fit, nearest_in_null_space
 from fjr_symbolic.identify.log import Derivatives, ExperimentLog, estimate_derivatives
 from fjr_symbolic.identify.parameters import AnyRegressor, build_regressor, lumped_parameters, robot_from_lumped
 from fjr_symbolic.identify.urdf_regressor import joint_axes
 from fjr_symbolic.model import build_model
+from fjr_symbolic.progress import say
 from fjr_symbolic.robot import Robot, UrdfRobotDescription
 
 
@@ -319,12 +320,14 @@ def identify(prior: Robot, logs: Sequence[ExperimentLog], options: IdentifyOptio
     reg = regressor or build_regressor(prior)
     base = base_parameters(reg)
     for bnd in options.bounds:
-        if bnd.name not in reg.names:
-            raise FJRInputError("<api>", "bounds", f"unknown parameter {bnd.name!r} (one of {', '.join(reg.names)})")
+        reason = bound_error(bnd, reg)
+        if reason is not None:
+            raise FJRInputError("<api>", "bounds", reason)
     for log in logs:
         if len(log) < base.r:
             raise FJRInputError(log.source, "t",
                                 f"{len(log)} samples are fewer than the {base.r} parameters to identify")
+    say(f"identify: filtering {len(logs)} log(s) and evaluating the regressor")
     derivs = [estimate_derivatives(log, options.cutoff, options.snr_db) for log in logs]
     data = stack(reg, derivs)
     N, rows, _ = data.Y.shape
@@ -335,6 +338,7 @@ def identify(prior: Robot, logs: Sequence[ExperimentLog], options: IdentifyOptio
     motion = np.sqrt(np.mean(np.concatenate([d.dq[:, d.keep] for d in derivs], axis=1) ** 2, axis=1))
     cond = check_excitation(Yb.reshape(-1, base.r), base, options.max_condition, sources, motion)
     # ordinary LS -> per-equation noise -> weighted LS
+    say(f"identify: weighted least squares, {base.r} base parameters from {N} samples per equation")
     A0, b0 = Yb.reshape(-1, base.r), data.b.reshape(-1)
     beta0, *_ = np.linalg.lstsq(A0, b0, rcond=None)
     resid = (A0 @ beta0 - b0).reshape(N, rows)
@@ -356,6 +360,7 @@ def identify(prior: Robot, logs: Sequence[ExperimentLog], options: IdentifyOptio
     pi_prior = lumped_parameters(prior)
     R_se = R / math.sqrt(s2) if s2 > 0 else R  # cost in units of the standard errors
     statuses: list[str] = []
+    say("identify: fit with physical consistency as constraints (cvxpy)")
     pi_fit = constrained_fit(R_se, beta_wls, base.E, prior, reg, options.bounds, sources, statuses)
     pi = nearest_in_null_space(pi_fit, base.null_space(), pi_prior, prior, reg, options.bounds, statuses)
     robot = robot_from_lumped(prior, pi, options.name or f"{prior.name}-identified", source="<identified>")

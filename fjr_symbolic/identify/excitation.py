@@ -39,6 +39,7 @@ from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.identify.base import BaseParameters
 from fjr_symbolic.identify.estimate import condition_number
 from fjr_symbolic.identify.parameters import AnyRegressor, lumped_parameters
+from fjr_symbolic.progress import Ticker
 from fjr_symbolic.robot import Robot, UrdfRobotDescription, chain_joint_limits
 
 
@@ -263,9 +264,16 @@ def design_excitation(prior: Robot, reg: AnyRegressor, base: BaseParameters, *,
         x0 = 0.7 * x0
     start = evaluate(x0)[0]
     if max_iter > 0:
+        tick = Ticker("excitation design (SLSQP)", max_iter)
+        iterations = [0]
+
+        def report(xk: np.ndarray) -> None:
+            iterations[0] += 1
+            tick(iterations[0], f"condition number {math.exp(evaluate(xk)[0]):.4g}")
+
         res = scipy.optimize.minimize(lambda x: evaluate(x)[0], x0, method="SLSQP",
                                       constraints=[{"type": "ineq", "fun": lambda x: evaluate(x)[1]}],
-                                      options={"maxiter": max_iter, "ftol": 1e-4})
+                                      options={"maxiter": max_iter, "ftol": 1e-4}, callback=report)
         # SLSQP may stop outside the limits: shrink its point (the motion is linear in x) until inside
         x = res.x
         for _ in range(40):

@@ -36,6 +36,7 @@ from pathlib import Path
 import casadi as ca
 
 from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.progress import stage
 
 CFLAGS = ("-O3", "-shared", "-fPIC")
 """Compiler flags of the horizon library (others change the speed by <= 5 %)."""
@@ -164,13 +165,14 @@ def obtain(name: str, description: Mapping[str, object], build: Callable[[], ca.
             return fn, LoadInfo(Backend.COMPILED, True, time.perf_counter() - start, target)
         except RuntimeError:
             target.unlink(missing_ok=True)  # a corrupt entry: rebuild it
-    fn = build()
-    try:
-        compile_function(fn, target, compiler)
-    except (RuntimeError, OSError) as exc:
-        if backend is Backend.COMPILED:
-            raise
-        return fn, LoadInfo(Backend.INTERPRETED, False, time.perf_counter() - start, None, str(exc))
+    with stage(f"compiling {name} (once: cached in {target.parent})"):
+        fn = build()
+        try:
+            compile_function(fn, target, compiler)
+        except (RuntimeError, OSError) as exc:
+            if backend is Backend.COMPILED:
+                raise
+            return fn, LoadInfo(Backend.INTERPRETED, False, time.perf_counter() - start, None, str(exc))
     loaded = ca.external(name, str(target))
     return loaded, LoadInfo(Backend.COMPILED, False, time.perf_counter() - start, target)
 
