@@ -12,7 +12,7 @@ from fjr_symbolic.cli.commands import help_of
 from fjr_symbolic.cli.options import CLI
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write
-from fjr_symbolic.identify import Bound, IdentifyOptions, build_regressor, identify, read_log, validate
+from fjr_symbolic.identify import Bound, IdentifyOptions, bound_error, build_regressor, identify, read_log, validate
 from fjr_symbolic.identify.report import report_data, report_text, write_torque_plot
 from fjr_symbolic.identify.robot_file import check_files, identified_files, output_paths
 from fjr_symbolic.robot import UrdfRobotDescription, load_robot
@@ -40,8 +40,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    check=lambda v: None if math.isfinite(v) and v > 1 else f"must be > 1, got {v!r}",
                    help="largest accepted condition number of the normalised base regressor (default 50)")
     p.add_argument("--bound", metavar="NAME=LO:HI", action="append", default=[],
-                   help="extra bound on a lumped parameter, e.g. link_mass_2=0.5:1.5 (either side may be empty; "
-                        "the names are in the report)")
+                   help="extra bound on a parameter named <field>_<joint> (repeatable; either side may be empty): "
+                        "a robot-file field of a joint, e.g. link_com_2=0.1:0.15 [m], link_mass_3=0.5:1.5 [kg], "
+                        "link_inertia_2=0.001: (from below only), stiffness_1=20:30, or a lumped parameter of the "
+                        "report (link_first_moment_2 = link_mass_2 link_com_2, link_joint_inertia_2 = link_inertia_2 "
+                        "+ link_mass_2 link_com_2^2; URDF: link_mx_2, ...)")
     p.add_argument("--name", help="name of the identified robot (default: PRIOR's name + '-identified')")
     p.set_defaults(func=run)
 
@@ -77,8 +80,9 @@ def run(args: argparse.Namespace) -> int:
     checks = [read_log(path, prior.n) for path in args.validate]
     reg = build_regressor(prior)
     for b in bounds:
-        if b.name not in reg.names:
-            raise FJRInputError(CLI, "--bound", f"unknown parameter {b.name!r} (one of {', '.join(reg.names)})")
+        reason = bound_error(b, reg)
+        if reason is not None:
+            raise FJRInputError(CLI, "--bound", reason)
     opts = IdentifyOptions(cutoff=args.cutoff, max_condition=args.max_condition, bounds=bounds, name=args.name)
     result = identify(prior, logs, opts, reg)
     validation = validate(result, checks, opts, reg) if checks else ()

@@ -30,7 +30,7 @@ helpers (and Pinocchio, inside the URDF regressor); making logs by simulation
 """
 
 from fjr_symbolic.identify.base import BaseParameters, base_parameters
-from fjr_symbolic.identify.consistency import Bound
+from fjr_symbolic.identify.consistency import Bound, bound_error, bound_names
 from fjr_symbolic.identify.estimate import Identification, IdentifyOptions, condition_number, identify, validate
 from fjr_symbolic.identify.excitation import (
                                               ExcitationBounds,
@@ -54,8 +54,8 @@ from fjr_symbolic.identify.regressor import Regressor, linearity_residual, param
 from fjr_symbolic.identify.urdf_regressor import UrdfRegressor, urdf_parameter_names
 
 __all__ = ["AnyRegressor", "BaseParameters", "Bound", "Derivatives", "ExcitationBounds", "ExcitationDesign",
-           "ExcitationLimits", "ExperimentLog", "FourierExcitation", "Identification", "IdentifyOptions", "Regressor",
-           "UrdfRegressor", "base_parameters", "build_regressor", "condition_number", "design_excitation",
-           "estimate_derivatives", "excitation_bounds", "identify", "linearity_residual", "lumped_parameters",
-           "parameter_names", "parameter_unit", "read_log", "reference", "regressor_residual", "robot_from_lumped",
-           "urdf_parameter_names", "validate"]
+           "ExcitationLimits", "ExperimentLog", "FourierExcitation", "Identification", "IdentifyOptions",
+           "Regressor", "UrdfRegressor", "base_parameters", "bound_error", "bound_names", "build_regressor",
+           "condition_number", "design_excitation", "estimate_derivatives", "excitation_bounds", "identify",
+           "linearity_residual", "lumped_parameters", "parameter_names", "parameter_unit", "read_log", "reference",
+           "regressor_residual", "robot_from_lumped", "urdf_parameter_names", "validate"]

@@ -13,7 +13,7 @@ the planar reduction of the pseudo-inertia LMI of Wensing, Kim and Slotine (2017
 pseudo-inertia of a body in the plane, with the out-of-plane second moments free, is PSD iff
 this 2 x 2 block is).  The other constraints are linear: ``m >= delta_m``, the centre of mass
 on the link segment ``0 <= h <= m l``, ``K >= delta_K``, ``J >= delta_J``, frictions ``>= 0``,
-and optional user bounds ``lo <= pi_j <= hi``.  Assumption A1 (7) is convex too: ``zeta_2``
+and optional user bounds (:class:`Bound`).  Assumption A1 (7) is convex too: ``zeta_2``
 is the largest of the spectral norms of ``sum_k s_k c_k u_k u_k^T`` over the ``2^n`` sign
 vertices (:mod:`fjr_symbolic.robot`), each affine in (m, h), so ``min_i K_i > zeta_2`` is
 ``-(t - delta_A1) I <= A_s <= (t - delta_A1) I`` for every vertex with ``t <= K_i``.
@@ -69,10 +69,18 @@ A1_FIT_MAX_JOINTS = 7
 
 @dataclass(frozen=True)
 class Bound:
-    """A user bound ``lower <= pi[name] <= upper`` on one lumped parameter."""
+    """A user bound ``lower <= value <= upper`` on one parameter, named ``<field>_<joint>`` like the
+    regressor's lumped parameters (:func:`bound_names`).
+
+    A lumped parameter (``link_mass_2``, ``stiffness_1``, ``link_first_moment_2``, a URDF
+    ``link_mx_2``, ...) is bounded as it is.  A planar robot file's own link fields are bounded
+    through the lumped ones, both convex: ``link_com_k`` (``lo m <= h <= hi m``, m > 0) and, from
+    below only, ``link_inertia_k`` (``[[Izz - lo, h], [h, m]] >= 0``, the consistency LMI shifted by
+    lo; an upper bound on ``Izz - h^2 / m`` is not a convex set).
+    """
 
     name: str
-    """Lumped parameter name, e.g. ``link_mass_2``."""
+    """Parameter name, e.g. ``link_mass_2`` or ``link_com_2`` (joint 2's robot-file ``link_com``)."""
     lower: float = -np.inf
     """Lower bound [unit of the parameter]."""
     upper: float = np.inf
@@ -80,6 +88,50 @@ class Bound:
 
     def __str__(self) -> str:
         return f"{self.name} in [{self.lower:g}, {self.upper:g}]"
+
+
+FIELD_BOUNDS = ("link_com", "link_inertia")
+"""Planar robot-file link fields a :class:`Bound` may name besides the lumped parameters."""
+MEASURED_FIELDS = ("link_length", "torque_limit", "gear_ratio")
+"""Robot-file fields identification takes from the prior (never bounded: they are not estimated)."""
+
+
+def bound_names(reg: AnyRegressor) -> tuple[str, ...]:
+    """The names a :class:`Bound` may use for ``reg``'s arm: the lumped parameters, and for a planar
+    chain its ``link_com_k`` and ``link_inertia_k``."""
+    if isinstance(reg, UrdfRegressor):
+        return reg.names
+    extra = tuple(f"{f}_{k}" for f in FIELD_BOUNDS for k in range(1, reg.n + 1))
+    return (*reg.names, *extra)
+
+
+def bound_error(bound: Bound, reg: AnyRegressor) -> str | None:
+    """Why ``bound`` cannot be used for ``reg``'s arm (``None`` if it can)."""
+    if bound.name in bound_names(reg):
+        if bound.name.startswith("link_inertia_") and np.isfinite(bound.upper):
+            return (f"{bound.name}: only a lower bound is convex (the inertia about the centre of mass is "
+                    f"Izz - h^2 / m); bound link_joint_inertia_{bound.name.rsplit('_', 1)[1]} = link_inertia + "
+                    "link_mass link_com^2 from above instead")
+        return None
+    field = bound.name.rsplit("_", 1)[0]
+    if field in MEASURED_FIELDS:
+        return f"{bound.name}: {field} comes from the prior (it is measured, not identified)"
+    return f"unknown parameter {bound.name!r} (one of {', '.join(bound_names(reg))})"
+
+
+def _bound_constraints(pi: cp.Expression, reg: AnyRegressor, b: Bound) -> list:
+    """The constraints of one user bound on the lumped vector ``pi``."""
+    names = reg.names
+    field, _, joint = b.name.rpartition("_")
+    if field in FIELD_BOUNDS:
+        m, h, izz = (pi[names.index(f"{kind}_{joint}")] for kind in ("link_mass", "link_first_moment",
+                                                                      "link_joint_inertia"))
+        if field == "link_com":
+            return ([h >= b.lower * m] if np.isfinite(b.lower) else []) + \
+                   ([h <= b.upper * m] if np.isfinite(b.upper) else [])
+        return [cp.bmat([[izz - b.lower, h], [h, m]]) >> 0] if np.isfinite(b.lower) else []
+    j = names.index(b.name)
+    return ([pi[j] >= b.lower] if np.isfinite(b.lower) else []) + ([pi[j] <= b.upper] if np.isfinite(b.upper) else [])
 
 
 def _planar_constraints(pi: cp.Expression, prior: RobotDescription, scale: np.ndarray, margin: float,
@@ -175,13 +227,7 @@ def _constraints(pi: cp.Expression, prior: Robot, reg: AnyRegressor, margin: flo
         assert isinstance(prior, RobotDescription)  # a planar regressor is built from a planar prior
         groups = _planar_constraints(pi, prior, reg.scale, margin, names)
     for b in bounds:
-        j = names.index(b.name)
-        cons = []
-        if np.isfinite(b.lower):
-            cons.append(pi[j] >= b.lower)
-        if np.isfinite(b.upper):
-            cons.append(pi[j] <= b.upper)
-        groups.append((f"user bound {b}", cons))
+        groups.append((f"user bound {b}", _bound_constraints(pi, reg, b)))
     return groups
 
 

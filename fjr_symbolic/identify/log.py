@@ -1,6 +1,7 @@
 """Experiment logs: reading and checking the CSV, and estimating derivatives from encoder positions.
 
-Layout (the one of ``fjr simulate --csv``): a header line, then one row per control tick::
+Layout (the one of ``fjr simulate --csv``; the file may be gzip-compressed): a header line, then one
+row per control tick::
 
     t, q_1..q_n, theta_1..theta_n, [dq_1..dq_n, dtheta_1..dtheta_n,] tau_1..tau_n
 
@@ -41,6 +42,7 @@ log with joint oscillations up to about 10 Hz) the regressor of the motion filte
 from __future__ import annotations
 
 import dataclasses
+import gzip
 import hashlib
 import math
 import re
@@ -52,6 +54,8 @@ import scipy.signal
 
 from fjr_symbolic.errors import FJRInputError
 
+GZIP_MAGIC = b"\x1f\x8b"
+"""The first two bytes of a gzip file: such a log is decompressed as it is read (``log.csv.gz``)."""
 _COLUMN = re.compile(r"^(q|theta|dq|dtheta|tau)_([1-9][0-9]*)$")
 _REQUIRED = ("q", "theta", "tau")
 _OPTIONAL = ("dq", "dtheta")
@@ -95,6 +99,9 @@ class ExperimentLog:
 def read_log(path: str | Path, n: int | None = None) -> ExperimentLog:
     """Read and check a log file (module docstring); ``n`` the prior's joint count.
 
+    The file may be gzip-compressed (recognised by its first bytes, whatever its name); its
+    SHA-256 is that of the bytes on disk.
+
     Raises
     ------
     FJRInputError
@@ -105,11 +112,12 @@ def read_log(path: str | Path, n: int | None = None) -> ExperimentLog:
     src = str(path)
     try:
         raw = Path(path).read_bytes()
-        header, _, body = raw.decode("utf-8").partition("\n")
+        text = gzip.decompress(raw) if raw[:2] == GZIP_MAGIC else raw
+        header, _, body = text.decode("utf-8").partition("\n")
     except OSError as exc:
-        raise FJRInputError(src, "<file>", f"cannot be read: {exc.strerror}") from None
-    except UnicodeDecodeError:
-        raise FJRInputError(src, "<file>", "is not UTF-8 text") from None
+        raise FJRInputError(src, "<file>", f"cannot be read: {exc.strerror or exc}") from None
+    except (UnicodeDecodeError, EOFError):
+        raise FJRInputError(src, "<file>", "is not UTF-8 text (or a complete gzip file of it)") from None
     names = [c.strip() for c in header.strip().split(",")]
     if not names or names == [""]:
         raise FJRInputError(src, "<header>", "the file is empty (expected a header t, q_i, theta_i, tau_i)")

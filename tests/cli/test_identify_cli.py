@@ -91,8 +91,16 @@ def test_bad_bound_and_reference(work, tmp_path, capsys):
                      str(tmp_path / "a.toml"), "--bound", "link_mass_2=3:1"]) == 2
     assert "--bound" in capsys.readouterr().err
     assert cli.main(["identify", "--robot", str(PRIOR), "--log", str(work / "fit.csv"), "--out",
-                     str(tmp_path / "a.toml"), "--bound", "link_com_2=0:1"]) == 2
-    assert "--bound: unknown parameter 'link_com_2'" in capsys.readouterr().err
+                     str(tmp_path / "a.toml"), "--bound", "link_centre_2=0:1"]) == 2
+    err = capsys.readouterr().err
+    assert "--bound: unknown parameter 'link_centre_2'" in err and "link_com_2" in err  # the names offered
+    assert cli.main(["identify", "--robot", str(PRIOR), "--log", str(work / "fit.csv"), "--out",
+                     str(tmp_path / "a.toml"), "--bound", "torque_limit_1=0:1"]) == 2
+    assert "torque_limit_1: torque_limit comes from the prior" in capsys.readouterr().err
+    assert cli.main(["identify", "--robot", str(PRIOR), "--log", str(work / "fit.csv"), "--out",
+                     str(tmp_path / "a.toml"), "--bound", "link_inertia_2=0:1"]) == 2
+    assert "only a lower bound is convex" in capsys.readouterr().err
+    assert not (tmp_path / "a.toml").exists()
     ref = tmp_path / "ref.csv"
     ref.write_text("t,theta_ref_1\n0,0\n0.001,0\n0.002,0\n")
     assert cli.main(["simulate", "--robot", str(TRUE), "--reference", str(ref), "--csv", str(tmp_path / "l.csv")]) == 2
