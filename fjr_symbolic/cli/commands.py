@@ -36,6 +36,7 @@ COMMANDS: tuple[Command, ...] = (
             "fjr_symbolic.cli.simulate_cmd"),
     Command("compare", "run the four laws and print the paper's Tables 1-3 beside the simulation",
             "fjr_symbolic.cli.compare_cmd"),
+    Command("study", "tuning studies: 'fjr study init' writes a study for a robot", "fjr_symbolic.cli.study_cmd"),
     Command("tune", "tune the gains of a law against the simulated indexes (study file)", "fjr_symbolic.cli.tune_cmd"),
     Command("robustness", "Monte-Carlo of gains over many perturbed robots x the study's scenarios",
             "fjr_symbolic.cli.robustness_cmd"),

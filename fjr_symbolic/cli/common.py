@@ -4,19 +4,33 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 from fjr_symbolic.cli.options import CLI
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import GainSet, load_gains, paper_gains
+from fjr_symbolic.gains import GainSet, load_gains
 from fjr_symbolic.robot import Robot, RobotDescription, load_robot
+from fjr_symbolic.robot_gains import derived_gains, is_paper_arm
 
 
 def load_inputs(args: argparse.Namespace) -> tuple[Robot, GainSet]:
-    """The robot and gains named by ``--robot`` / ``--gains`` (paper gains by default)."""
+    """The robot and gains named by ``--robot`` / ``--gains``; without ``--gains`` the gains derived from
+    the robot (:func:`~fjr_symbolic.robot_gains.derived_gains`: the paper's for the paper's arm), and a line
+    on stderr saying which gains those are."""
     robot = load_robot(args.robot)
     path = getattr(args, "gains", None)
-    gains = load_gains(path) if path else paper_gains(robot.n)
-    return robot, gains
+    if path:
+        return robot, load_gains(path)
+    print(default_gains_line(robot), file=sys.stderr)
+    return robot, derived_gains(robot)
+
+
+def default_gains_line(robot: Robot) -> str:
+    """Which gains a command uses without ``--gains``."""
+    if is_paper_arm(robot):
+        return "gains: the paper's (no --gains given)"
+    return (f"gains: no --gains given; the paper's gains scaled to {robot.name} by each joint's stiffness, inertia "
+            "and torque limit (a starting point, not tuned: fjr tune writes tuned gains)")
 
 
 def parse_vector(text: str | None, n: int, option: str, default: tuple[float, ...]) -> tuple[float, ...]:

@@ -114,6 +114,20 @@ def robot(p: Parser, prior: bool = False) -> None:
         p.add_argument("--robot", metavar="FILE", help=ROBOT_HELP)
 
 
+def against(p: Parser) -> None:
+    """``--against B``: a second robot file to compare the robot with (``fjr model``)."""
+    p.add_argument("--against", metavar="B",
+                   help="compare the robot with robot file B (the reference): max relative error of M(q) and "
+                        "g(q) over --samples configurations (seeded by --seed), and K, J, each friction, the "
+                        "torque limit and the gear ratio per joint")
+
+
+def samples(p: Parser, what: str, default: int) -> None:
+    """``--samples N`` >= 1: how many ``what`` are sampled."""
+    p.add_argument("--samples", type=int, default=default, metavar="N", action=Checked, check=at_least(1),
+                   help=f"number of {what} (default {default})")
+
+
 def gains(p: Parser) -> None:
     """``--gains FILE`` (default: the paper's gains)."""
     p.add_argument("--gains", metavar="FILE", help="gains file (TOML); default: the paper's gains")
@@ -133,11 +147,14 @@ def law(p: Parser, choices: Sequence[LawName] = tuple(LawName),
                    help=f"{what} (default{': ' + STUDY_DEFAULT if default is None else ' ' + default.value})")
 
 
-def qd(p: Parser) -> None:
-    """``--qd Q1,Q2,...``: the set point; its default depends on the number of joints."""
-    p.add_argument("--qd", metavar="Q1,Q2,...",
-                   help="set point q_d [rad], one value per joint; default: the paper's (0.6, 0.5) rad for 2 "
-                        "joints, continued by -0.1 rad per joint (0.6, 0.5, 0.4 for 3 joints, ...)")
+def qd(p: Parser, from_study: bool = False) -> None:
+    """``--qd Q1,Q2,...``: the set point; its default depends on the number of joints (``from_study``: it is
+    the study's, whose generated set point also depends on the torque limits)."""
+    default = ("the study's (a generated study: the paper's (0.6, 0.5) rad for 2 joints, continued by -0.1 rad per "
+               "joint, shrunk until the torque limits hold it against gravity)" if from_study else
+               "the paper's (0.6, 0.5) rad for 2 joints, continued by -0.1 rad per joint (0.6, 0.5, 0.4 for 3 "
+               "joints, ...)")
+    p.add_argument("--qd", metavar="Q1,Q2,...", help=f"set point q_d [rad], one value per joint; default: {default}")
 
 
 def dt(p: Parser, what: str = "control period") -> None:

@@ -6,6 +6,10 @@ robot files of ``--robots``.  Prints, per index, scenario and joint, the quantil
 worst case over the robots, the fraction meeting the study's limits
 (:mod:`fjr_symbolic.tune.robustness`) and the failing robots; ``--json`` and ``--plot``
 write the same to files; ``--compare GAINS2`` runs a second gains file on the same robots.
+Robots are numbered from 1 (robot ``i`` of the printout is ``held-out i``).  Without ``--study``
+a robot other than the built-in one uses the study generated for it, in ``G.study.toml`` beside
+the gains file ``G`` (the file ``fjr tune --out G`` wrote: the study that tuned the gains) or
+beside the robot file without ``--gains`` (:func:`fjr_symbolic.tune.study_for_robot`).
 Runs in this process, a local pool (``--workers``) or on Dask (``--scheduler``).
 """
 
@@ -29,12 +33,13 @@ from fjr_symbolic.tune import (
     evaluate_robustness,
     failing_lines,
     limits_lines,
-    load_study,
     open_engine,
     parse_limit,
     parse_scheduler,
     plot_robustness,
     study_for_law,
+    study_for_robot,
+    study_path,
     summary_table,
     write_robustness_json,
 )
@@ -71,7 +76,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the Monte-Carlo; returns the exit status (0 also when robots fail: it is a report)."""
     robot, gainset = load_inputs(args)
-    study = load_study(args.study)
+    study, which = study_for_robot(robot, args.study, study_path(args.gains or robot.source), args.law or "pbc_lse")
+    print(which, file=sys.stderr)
     if args.seed is not None:
         study = study.with_overrides(seed=args.seed)
     if args.law:

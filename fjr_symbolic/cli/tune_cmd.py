@@ -4,7 +4,10 @@ Writes the gains file (``--out``, the gains-file format: the other laws' tables 
 from the start gains), a Markdown report next to it (``<out>.md``: paper vs tuned on the
 tuning and held-out sets, certified decay rates, modes) and the step-response plots
 (``<out>.png``, and ``<out>.<law>.png`` for ``--compare``).  The checkpoint is
-``<out>.<law>.ckpt.npz``; ``--resume`` continues it.
+``<out>.<law>.ckpt.npz``; ``--resume`` continues it.  Without ``--study``, a robot other than
+the built-in one is tuned on the study generated for it (:func:`fjr_symbolic.tune.study_for_robot`),
+written to ``<out>.study.toml`` (or that file, if it exists: never overwritten); stderr says which.
+The start gains without ``--gains`` are derived from the robot (:mod:`fjr_symbolic.robot_gains`).
 
 ``--workers K`` evaluates on a local process pool, ``--scheduler local:N`` on a Dask
 LocalCluster started for the run (127.0.0.1 only), ``--scheduler tcp://HOST:PORT`` on a
@@ -28,13 +31,15 @@ from fjr_symbolic.cli.scenario import report_backend
 from fjr_symbolic.gains import LawName, save_gains
 from fjr_symbolic.tune import (
     TuneProblem,
+    budget_line,
     describe,
-    load_study,
     open_engine,
     outcome_report,
     parse_scheduler,
     plot_steps,
     study_for_law,
+    study_for_robot,
+    study_path,
     tune,
 )
 
@@ -67,14 +72,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the study (and the comparison law); returns the exit status."""
     robot, gainset = load_inputs(args)
-    study = load_study(args.study)
-    scheduler = parse_scheduler(args.scheduler) if args.scheduler else None
-    popsize = study.optimiser.popsize
-    study = study.with_overrides(budget=args.budget, seed=args.seed)
-    if study.optimiser.popsize != popsize:
-        print(f"note: --budget {study.budget} is less than two generations of {popsize} x {study.dimension} "
-              f"candidates; popsize reduced to {study.optimiser.popsize}", file=sys.stderr)
     out = Path(args.out)
+    study, which = study_for_robot(robot, args.study, study_path(out))
+    print(which, file=sys.stderr)
+    scheduler = parse_scheduler(args.scheduler) if args.scheduler else None
+    study = study.with_overrides(budget=args.budget, seed=args.seed)
+    print(budget_line(study), file=sys.stderr)
     report_backend()
     laws = [study.law] + ([LawName(args.compare)] if args.compare and LawName(args.compare) is not study.law else [])
     outcomes = []

@@ -5,6 +5,8 @@
     study.py       the study's types: tuned gains and bounds, uncertainty, objective, optimiser
                    settings, the scenarios (fjr_symbolic.sim.Scenario)  ->  Study (frozen, validated)
     study_file.py  the study file (TOML) -> Study; the shipped study (package data)
+    study_init.py  a study for any arm (fjr study init): the shipped study carried to the robot,
+                   set points its torque limits hold; the study a command uses without --study
     space.py       the search box of a study and the gains its scalars stand for
     perturb.py     seeded perturbed robots: tuning set (nominal first) and held-out set,
                    and their plant parameter vectors (the simulator's ``plant`` input)
@@ -22,7 +24,7 @@
     report.py      certified selection, the before/after table, the plots
     run.py         tune(): the whole run; study_for_law() for a fair comparison of laws
 
-The branch imports robot, gains, model, energy, laws, functions, errors, sim and metrics;
+The branch imports robot, gains, robot_gains, model, energy, laws, functions, errors, sim and metrics;
 never verify or codegen.  Callers outside the branch import from this face.
 """
 
@@ -56,12 +58,22 @@ from fjr_symbolic.tune.run import TuneOutcome, outcome_report, search_space, stu
 from fjr_symbolic.tune.space import gains_from_vector, search_bounds, set_points, vector_from_gains
 from fjr_symbolic.tune.study import GainBounds, Objective, OptimiserSettings, Study, Uncertainty
 from fjr_symbolic.tune.study_file import default_study_path, load_study, parse_study
+from fjr_symbolic.tune.study_init import (
+                                          budget_line,
+                                          holdable_setpoint,
+                                          initial_study,
+                                          study_for_robot,
+                                          study_path,
+                                          study_toml,
+                                          write_study,
+)
 
 __all__ = ["Certificate", "Engine", "EngineKind", "Evaluation", "GainBounds", "Limits", "Robustness",
-           "SchedulerSpec", "chunk_count", "describe", "draw_population", "evaluate_robustness", "failing_lines",
-           "limits_lines", "open_engine", "parse_limit", "parse_scheduler", "plot_robustness", "summary_table",
-           "write_robustness_json", "Objective", "OptimResult", "OptimiserSettings", "RobotSets",
+           "SchedulerSpec", "budget_line", "chunk_count", "describe", "draw_population", "evaluate_robustness",
+           "failing_lines", "limits_lines", "open_engine", "parse_limit", "parse_scheduler", "plot_robustness",
+           "summary_table", "write_robustness_json", "Objective", "OptimResult", "OptimiserSettings", "RobotSets",
            "SearchSpace", "Study", "TuneOutcome", "TuneProblem", "Uncertainty", "certify", "default_study_path",
-           "gains_from_vector", "load_study", "optimise", "outcome_report", "param_matrix", "pareto_mask",
-           "parse_study", "perturb_robot", "plot_steps", "robot_sets", "search_bounds", "search_space",
-           "set_points", "study_for_law", "tradeoffs", "tune", "vector_from_gains"]
+           "gains_from_vector", "holdable_setpoint", "initial_study", "load_study", "optimise", "outcome_report",
+           "param_matrix", "pareto_mask", "parse_study", "perturb_robot", "plot_steps", "robot_sets",
+           "search_bounds", "search_space", "set_points", "study_for_law", "study_for_robot", "study_path",
+           "study_toml", "tradeoffs", "tune", "vector_from_gains", "write_study"]

@@ -24,6 +24,7 @@ from fjr_symbolic.sim import Mode, modes, spectral_decay_rate
 from fjr_symbolic.tune.certificate import Certificate, certify
 from fjr_symbolic.tune.objective import PER_JOINT, Evaluation, TuneProblem, sim_scenario
 from fjr_symbolic.tune.perturb import param_matrix
+from fjr_symbolic.tune.robustness import UNITS
 from fjr_symbolic.tune.space import set_points
 from fjr_symbolic.tune.study import Study
 
@@ -107,14 +108,13 @@ def _agg(values: np.ndarray, how: str) -> float:
 def _fmt(v: float, unit: str) -> str:
     if not math.isfinite(v):
         return "inf"
-    if unit == "mrad":
-        return f"{1e3 * v:.3f}"
     if unit == "%":
         return f"{v:.3f}"
     return f"{v:.4g}"
 
 
-_UNITS = {"amp": "mrad", "e_ss": "mrad", "t_s": "s", "overshoot": "%", "chatter": "Nm/s"}
+_UNITS = UNITS
+"""One unit per index, the same as ``fjr robustness`` prints and the study's limits use (rad, not mrad)."""
 
 
 def compare_table(study: Study, columns: dict[str, Evaluation], certs: dict[str, LinearReport]) -> str:

@@ -156,7 +156,8 @@ class Robustness:
     limits: Limits
     """What a robot must meet."""
     failures: tuple[tuple[int, str], ...] = field(repr=False)
-    """(robot index, every reason it fails), population order."""
+    """(robot index, 0-based, every reason it fails), population order; printed and written 1-based
+    (robot ``i + 1``, the ``held-out i + 1`` of ``fjr tune``)."""
 
     @property
     def passed(self) -> np.ndarray:
@@ -211,7 +212,8 @@ class Robustness:
                                            QUANTILES, np.quantile(self.evaluation.decay_rate[0],
                                                                   [1 - p for p in QUANTILES], method="inverted_cdf"))}},
                         "saturated_fraction_worst": float(np.max(self.values("saturated_fraction"))),
-                        "failing": [{"robot": i, "name": self.robots[i], "reasons": r} for i, r in self.failures]})
+                        "failing": [{"robot": i + 1, "name": self.robots[i], "reasons": r}
+                                    for i, r in self.failures]})
         assert isinstance(out, dict)
         return out
 
@@ -354,7 +356,7 @@ def limits_lines(results: Sequence[Robustness]) -> list[str]:
 
 def failing_lines(res: Robustness, limit: int = 10) -> list[str]:
     """The first ``limit`` failing robots with their reasons."""
-    lines = [f"  robot {i} ({res.robots[i]}): {why}" for i, why in res.failures[:limit]]
+    lines = [f"  robot {i + 1} ({res.robots[i]}): {why}" for i, why in res.failures[:limit]]
     if len(res.failures) > limit:
         lines.append(f"  ... and {len(res.failures) - limit} more (all of them in --json)")
     return lines

@@ -241,20 +241,37 @@ class Study:
     def with_overrides(self, budget: int | None = None, seed: int | None = None) -> Study:
         """The same study with another budget and/or seed (the CLI's ``--budget``, ``--seed``).
 
-        A budget below two DE generations of ``popsize x dimension`` candidates shrinks ``popsize``
-        to the largest that allows two (at least 1); below two generations of ``dimension``
-        candidates the study is refused.
+        The budget is fitted to the population as a study file's is (:func:`fit_population`), so
+        ``--budget N`` and ``budget = N`` in the file run the same search.
         """
         kw = {f.name: getattr(self, f.name) for f in fields(self)}
         if budget is not None:
             kw["budget"] = budget
-            fit = budget // (2 * self.dimension) if isinstance(budget, int) and not isinstance(budget, bool) else 0
-            fit = max(fit, -(-5 // self.dimension)) if fit >= 1 else fit  # scipy's DE needs >= 5 per generation
-            if 1 <= fit < self.optimiser.popsize:   # a small budget: a smaller population, still two generations
-                kw["optimiser"] = replace(self.optimiser, popsize=fit)
+            kw["optimiser"] = fit_population(self.optimiser, budget, self.dimension)
         if seed is not None:
             kw["seed"] = seed
         return Study(**kw)
+
+    def evaluations(self) -> int:
+        """Candidates the global search evaluates: whole generations of ``popsize x dimension``, at most
+        the budget (the polish, ``optimiser.polish_budget``, comes on top) [-]."""
+        pop = self.optimiser.popsize * self.dimension
+        return (self.budget // pop) * pop
+
+
+def fit_population(optimiser: OptimiserSettings, budget: int, dimension: int) -> OptimiserSettings:
+    """The optimiser settings for a budget: a budget below two DE generations of ``popsize x dimension``
+    candidates shrinks ``popsize`` to the largest that allows two (at least 1, and at least 5 candidates
+    per generation, scipy's minimum); below two generations of ``dimension`` candidates the study is
+    refused by its check.  The same rule for a study file's ``budget`` and for ``--budget``.
+    """
+    if isinstance(budget, bool) or not isinstance(budget, int) or dimension < 1:
+        return optimiser
+    fit = budget // (2 * dimension)
+    fit = max(fit, -(-5 // dimension)) if fit >= 1 else fit  # scipy's DE needs >= 5 per generation
+    if 1 <= fit < optimiser.popsize:   # a small budget: a smaller population, still two generations
+        return replace(optimiser, popsize=fit)
+    return optimiser
 
 
 def _canonical(value: object) -> object:

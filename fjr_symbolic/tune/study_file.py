@@ -6,7 +6,8 @@ checked, and an error names the file, the field and the reason
 
     name = "paper-2dof"          # free text
     law = "pbc_lse"              # pbc_lse | pbc | egc | pid
-    budget = 2000                # candidate gain sets evaluated by the global search
+    budget = 2000                # candidate gain sets the global search may evaluate (a small budget
+                                 # shrinks the population, as --budget does: fit_population)
     seed = 2019                  # seeds the perturbed robots and the optimiser
 
     [simulation]
@@ -73,6 +74,7 @@ from fjr_symbolic.tune.study import (
     Study,
     Uncertainty,
     check_simulation,
+    fit_population,
 )
 
 _TOP = ("name", "law", "budget", "seed", "simulation", "tune", "fixed", "scenario", "uncertainty", "objective",
@@ -183,6 +185,7 @@ def parse_study(data: dict[str, Any], source: str = API) -> Study:
     optimiser = OptimiserSettings(**opt_kw, source=source)
     n = max([len(b.lower) for b in tune if b.name in GAIN_CLASSES[law].VECTOR] + [len(sc.qd) for sc in scenarios])
     integer(top["budget"], source, "budget", 1)
+    optimiser = fit_population(optimiser, top["budget"], sum(len(b.lower) for b in tune))
     return Study(name=top["name"], law=law, n=n, tune=tuple(tune), fixed=fixed, scenarios=scenarios,
                  uncertainty=unc, objective=objective, optimiser=optimiser, budget=top["budget"],
                  seed=top["seed"], dt=dt, duration=duration, source=source)

@@ -30,7 +30,7 @@ def test_writes_gains_report_plot_and_checkpoint(run_dir: Path) -> None:
     assert gains.pbc_lse.Kd == paper.pbc_lse.Kd and gains.pbc_lse.KH == paper.pbc_lse.KH  # untuned: kept
     assert gains.pbc_lse.Kp != paper.pbc_lse.Kp
     report = (run_dir / "g.md").read_text()
-    for needle in ("held-out", "certified decay", "paper/tuning", "tuned/held-out", "amp [mrad]", "lives in",
+    for needle in ("held-out", "certified decay", "paper/tuning", "tuned/held-out", "amp [rad]", "lives in",
                    "scope of the certificate: local", "blind to K_H and rho"):
         assert needle in report
     assert (run_dir / "g.png").stat().st_size > 10_000
