@@ -68,7 +68,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {path}")
     info = generated.info
     print(f"{info.law} for {info.robot_name}: {info.n} joints, fjr_real = {info.c_type}, "
-          f"Newton cap {info.newton_cap}; build with `make -C {out}` or CMake (CMakeLists.txt)")
+          f"Newton cap {info.newton_cap}; build with `make -C {out}` or CMake (CMakeLists.txt; "
+          f"-DCMAKE_TOOLCHAIN_FILE=arm-none-eabi-gcc.cmake for a Cortex-M: see {out}/README.md)")
     if args.measure:
         with tempfile.TemporaryDirectory(prefix="fjr_measure_") as work:
             for board in Board:

@@ -20,7 +20,7 @@ from fjr_symbolic.codegen.emit import generate_kernels
 from fjr_symbolic.codegen.layout import ParamLayout, Source, param_layout
 from fjr_symbolic.codegen.options import CodegenOptions
 from fjr_symbolic.codegen.render import render
-from fjr_symbolic.codegen.templates import LAW_TITLES, HeaderInfo, banner_values, cmake_lists, header
+from fjr_symbolic.codegen.templates import LAW_TITLES, HeaderInfo, banner_values, cmake_lists, header, toolchain_file
 from fjr_symbolic.codegen.tolerance import check_newton_tol
 from fjr_symbolic.codegen.wrapper_c import wrapper
 from fjr_symbolic.errors import FJRInputError
@@ -30,8 +30,9 @@ from fjr_symbolic.model import FJRModel, build_model
 from fjr_symbolic.robot import Robot
 from fjr_symbolic.version import __version__
 
-FILES = ("fjr_controller.h", "fjr_controller.c", "Makefile", "README.md", "CMakeLists.txt")
-"""The files ``fjr codegen`` writes into its output directory."""
+FILES = ("fjr_controller.h", "fjr_controller.c", "Makefile", "README.md", "CMakeLists.txt", "arm-none-eabi-gcc.cmake")
+"""The files ``fjr codegen`` writes into its output directory (the last: an example CMake toolchain file for
+arm-none-eabi-gcc, so that the folder builds for a Cortex-M on its own)."""
 
 
 @dataclass(frozen=True)
@@ -140,6 +141,7 @@ def generate(robot: Robot, gains: GainSet, options: CodegenOptions | None = None
         "Makefile": _makefile(info),
         "README.md": _readme(info),
         "CMakeLists.txt": cmake_lists(info),
+        "arm-none-eabi-gcc.cmake": toolchain_file(),
     }
     return GeneratedController(files=files, info=info)
 
