@@ -1,27 +1,39 @@
-"""``fjr model``: the robot summary."""
+"""``fjr model``: the robot summary; with ``--against B`` the comparison of the robot with robot file B
+(:func:`fjr_symbolic.model.compare.compare_robots`), also as JSON with ``--json``."""
 
 from __future__ import annotations
 
 import argparse
+import json
+import sys
 
 import numpy as np
 
 from fjr_symbolic.cli import options
 from fjr_symbolic.cli.commands import help_of
 from fjr_symbolic.cli.common import setpoint
+from fjr_symbolic.cli.options import CLI
 from fjr_symbolic.energy import energy_functions
+from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.fileio import atomic_write
 from fjr_symbolic.functions import named_function
-from fjr_symbolic.model import build_model
-from fjr_symbolic.robot import RobotDescription, load_robot
+from fjr_symbolic.model import DEFAULT_SAMPLES, DEFAULT_SEED, build_model, compare_robots
+from fjr_symbolic.robot import Robot, RobotDescription, load_robot
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``model`` subcommand."""
     p = sub.add_parser("model", help=help_of("model"),
                        description="Print n, M(q) and g(q) at q = 0 and at q_d, the A1 margin and the "
-                                   "equilibrium motor position theta_d (51) for q_d.")
+                                   "equilibrium motor position theta_d (51) for q_d. With --against B: how far the "
+                                   "robot is from robot file B (max relative error of M(q), g(q) over sampled q; "
+                                   "K, J, each friction, torque limit and gear ratio per joint).")
     options.robot(p)
     options.qd(p)
+    options.against(p)
+    options.samples(p, "configurations q sampled by --against", DEFAULT_SAMPLES)
+    options.seed(p, "the configurations sampled by --against", default=DEFAULT_SEED)
+    options.json_file(p, "the comparison of --against", stdout=True)
     p.set_defaults(func=run)
 
 
@@ -32,6 +44,10 @@ def _fmt(a: np.ndarray) -> str:
 def run(args: argparse.Namespace) -> int:
     """Print the summary; returns the exit status."""
     robot = load_robot(args.robot)
+    if args.against is not None:
+        return run_against(args, robot)
+    if args.json:
+        raise FJRInputError(CLI, "--json", "needs --against (the summary is text only)")
     qd = np.array(setpoint(args, robot.n))
     model = build_model(robot)
     fn = named_function("summary", {"q": model.q}, {"M": model.M, "g": model.g})
@@ -65,4 +81,21 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"sensors      motor {list(robot.sensors.motor_counts_per_rev)}, "
               f"link {list(robot.sensors.link_counts_per_rev)} counts/rev")
+    return 0
+
+
+def run_against(args: argparse.Namespace, robot: Robot) -> int:
+    """Print (and with ``--json`` write) the comparison of the robot with ``--against``."""
+    reference = load_robot(args.against)
+    result = compare_robots(robot, reference, args.samples, args.seed)
+    text = "\n".join(result.lines())
+    payload = json.dumps(result.to_dict(), indent=2)
+    if args.json == "-":
+        print(text, file=sys.stderr)
+        print(payload)
+        return 0
+    print(text)
+    if args.json:
+        atomic_write(args.json, payload + "\n", "--json")
+        print(f"wrote {args.json}")
     return 0

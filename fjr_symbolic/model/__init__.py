@@ -10,9 +10,18 @@ Layout (imports flow down; this face re-exports)::
        +--> expressions.py  build_model_from_expressions: the user's own U_g(q) and M(q)
        |
     build.py        build_model: dispatches on the description; the parameter vector of a robot
+    compare.py      compare_robots: robot A against robot B (fjr model --against): M(q), g(q) over
+                    sampled q, the drive fields per joint
 """
 
 from fjr_symbolic.model.build import build_model, parameter_fields, parameter_names, parameter_vector
+from fjr_symbolic.model.compare import (
+                                        DEFAULT_SAMPLES,
+                                        DEFAULT_SEED,
+                                        RobotComparison,
+                                        compare_robots,
+                                        sample_configurations,
+)
 from fjr_symbolic.model.expressions import build_model_from_expressions
 from fjr_symbolic.model.planar import PLANAR_PARAM_FIELDS, build_planar_model, planar_gravity_coefficients
 from fjr_symbolic.model.plant import (
@@ -26,7 +35,8 @@ from fjr_symbolic.model.plant import (
 )
 from fjr_symbolic.model.urdf import DRIVE_PARAM_FIELDS, build_urdf_model, coriolis_vector, trig_bound
 
-__all__ = ["DRIVE_PARAM_FIELDS", "FJRModel", "JgBoundMethod", "PLANAR_PARAM_FIELDS", "build_model",
+__all__ = ["DEFAULT_SAMPLES", "DEFAULT_SEED", "DRIVE_PARAM_FIELDS", "FJRModel", "RobotComparison", "compare_robots",
+           "sample_configurations", "JgBoundMethod", "PLANAR_PARAM_FIELDS", "build_model",
            "build_model_from_expressions", "build_planar_model", "build_urdf_model", "coriolis_matrix",
            "coriolis_vector", "friction_torque", "parameter_fields", "parameter_names", "parameter_vector",
            "planar_gravity_coefficients", "rk4_hold", "robot_parameters", "state_symbols", "trig_bound"]
