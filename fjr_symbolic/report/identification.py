@@ -11,7 +11,7 @@ from fjr_symbolic.identify import build_regressor, identify, read_log, validate
 from fjr_symbolic.identify.report import report_data, write_torque_plot
 from fjr_symbolic.identify.robot_file import identified_files
 from fjr_symbolic.report.document import Block, Image, Paragraph, Section, table
-from fjr_symbolic.robot import Robot, UrdfRobotDescription
+from fjr_symbolic.robot import Robot, UrdfRobotDescription, load_robot
 
 
 def identification_section(prior: Robot, logs: Sequence[str | Path], checks: Sequence[str | Path] = (),
@@ -19,7 +19,7 @@ def identification_section(prior: Robot, logs: Sequence[str | Path], checks: Seq
     """Identify the robot of ``prior`` from ``logs`` (``fjr identify``); returns the section and the robot.
 
     With ``out_dir`` the identified robot file (and URDF) are written there as ``identified_robot.toml``
-    (``identified_robot.urdf``).
+    (``identified_robot.urdf``), and the robot returned is that file read back.
     """
     fit = [read_log(p, prior.n) for p in logs]
     val = [read_log(p, prior.n) for p in checks]
@@ -27,7 +27,7 @@ def identification_section(prior: Robot, logs: Sequence[str | Path], checks: Seq
     result = identify(prior, fit, regressor=reg)
     traces = validate(result, val, regressor=reg) if val else ()
     data = report_data(result, traces)
-    written = ""
+    written, robot = "", result.robot
     if out_dir is not None:
         Path(out_dir).mkdir(parents=True, exist_ok=True)
         files = identified_files(result, Path(out_dir) / "identified_robot.toml", traces, prior.source,
@@ -35,6 +35,7 @@ def identification_section(prior: Robot, logs: Sequence[str | Path], checks: Seq
         for path, text in files:
             atomic_write(path, text)
         written = " Written: " + ", ".join(f"`{path.name}`" for path, _ in reversed(files)) + "."
+        robot = load_robot(files[-1][0])  # the later stages use the file as written (what `fjr verify` reads)
     measured = ("the URDF's geometry, gravity, torque limits and sensors" if isinstance(prior, UrdfRobotDescription)
                 else "its gravity, link lengths, torque limits and sensors")
     rows = [[bp["combination"], f"{bp['value']:.6g}", f"{bp['standard_error']:.2g}", bp["unit"]]
@@ -60,4 +61,4 @@ def identification_section(prior: Robot, logs: Sequence[str | Path], checks: Seq
         write_torque_plot(list(result.fit_traces) + list(traces), png,
                           ["fit"] * len(result.fit_traces) + ["validation"] * len(traces))
         blocks.append(Image("identify_torques", png.read_bytes(), "Measured vs predicted motor torques"))
-    return Section("Identification from logs (fjr identify)", tuple(blocks)), result.robot
+    return Section("Identification from logs (fjr identify)", tuple(blocks)), robot

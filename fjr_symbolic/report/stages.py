@@ -106,8 +106,9 @@ def _urdf_robot_section(robot: UrdfRobotDescription, model: FJRModel, qd: tuple[
     return Section("The robot and its assumptions", tuple(blocks))
 
 
-def verify_section(robot: Robot, gains: GainSet) -> Section:
-    """The proof obligations of section 5 (``fjr verify``)."""
+def verify_section(robot: Robot, gains: GainSet, which: str = "the") -> tuple[Section, bool]:
+    """The proof obligations of section 5 (``fjr verify``) for ``which`` PBC-LSE gains; the section and
+    whether every required obligation passed."""
     report = verify(robot, gains)
     rows = [[o.name, o.equation, o.method.value, f"{o.max_residual:.3g}",
              "pass" if o.passed else ("FAIL" if o.required else "not met"), f"{o.seconds:.2f}"]
@@ -119,9 +120,10 @@ def verify_section(robot: Robot, gains: GainSet) -> Section:
     return Section("Verification of the stability proof (fjr verify)", (
         Paragraph(f"Every identity and inequality the proof of PBC-LSE rests on ((4)-(51)), and the discrete-time "
                   f"controller the firmware runs (equation 'discrete': proxy update, Newton cap, sampled-data loop "
-                  f"at the exact zero-order hold, single precision), for this robot and the PBC-LSE gains; numeric "
-                  f"checks use {report.samples} seeded points. {verdict}"),
-        table(["obligation", "equation", "method", "max residual", "result", "seconds"], rows)))
+                  f"at the exact zero-order hold, single precision), for `{robot.name}` and {which} PBC-LSE gains "
+                  f"(`fjr verify --robot ROBOT --gains GAINS` repeats it); numeric checks use {report.samples} "
+                  f"seeded points. {verdict}"),
+        table(["obligation", "equation", "method", "max residual", "result", "seconds"], rows))), report.passed
 
 
 def _comparison_tables(metrics: dict[Case, dict]) -> list[Block]:

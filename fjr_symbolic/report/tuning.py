@@ -24,13 +24,13 @@ def _joint1(o: TuneOutcome, key: str, index: str) -> tuple[float, float]:
 
 
 def tuning_section(robot: Robot, gains: GainSet, study: Study, out_dir: Path,
-                   workers: int = 2) -> tuple[Section, GainSet]:
-    """Tune PBC-LSE and PBC with ``study``; returns the section and the gains with both tuned.
+                   workers: int = 2, laws: tuple[LawName, ...] = LAWS) -> tuple[Section, GainSet]:
+    """Tune ``laws`` (PBC-LSE and PBC) with ``study``; returns the section and the gains with them tuned.
 
     The tuned gains file is written to ``out_dir/tuned_gains.toml``.
     """
     outcomes = [tune(robot, study_for_law(study, law), gains.for_law(law, robot.n), workers=workers)
-                for law in LAWS]
+                for law in laws]
     tuned = gains.with_gains(*(o.tuned for o in outcomes))
     out_dir.mkdir(parents=True, exist_ok=True)
     save_gains(tuned, out_dir / "tuned_gains.toml")
@@ -40,26 +40,30 @@ def tuning_section(robot: Robot, gains: GainSet, study: Study, out_dir: Path,
         amp, over = _joint1(o, f"tuned/{held}", "amp"), _joint1(o, f"tuned/{held}", "overshoot")
         cert = o.linear["tuned/tuning"].certificate
         rows.append([o.study.law.value, f"{100 * o.improvement('tuning'):.1f} %",
-                     f"{100 * o.improvement(held):.1f} %", f"{1e3 * amp[0]:.3f} / {1e3 * amp[1]:.3f}",
+                     f"{100 * o.improvement(held):.1f} %", f"{amp[0]:.4g} / {amp[1]:.4g}",
                      f"{over[0]:.2f} / {over[1]:.2f}",
                      f"{cert.decay_rate:.3g}" if cert.certified else "not certified", f"{o.seconds:.0f}"])
+    start = ("the paper's gains" if gains.source.endswith("paper.toml") else
+             gains.source.strip("<>") if gains.source.startswith("<") else f"the gains of `{gains.source}`")
+    fair = (" PBC is tuned with the same budget, scenarios and robots so that the two laws are compared fairly."
+            if len(laws) > 1 else "")
     blocks: list[Block] = [
         Paragraph(f"Study `{study.name}` (`{study.source}`): differential evolution over the gains, budget "
-                  f"{study.budget} candidates, seed {study.seed}, started from the paper's gains, on a seeded set "
-                  "of perturbed robots; a held-out set of perturbed robots is never seen by the search. PBC is "
-                  "tuned with the same budget, scenarios and robots so that the two laws are compared fairly. "
+                  f"{study.budget} candidates, seed {study.seed}, started from {start}, on a seeded set "
+                  f"of perturbed robots; a held-out set of perturbed robots is never seen by the search.{fair} "
                   f"The tuned gains are in `{out_dir / 'tuned_gains.toml'}` (the gains-file format)."),
         table(["law", "objective gain, tuning set", "objective gain, held-out set",
-               "joint 1 Amp [mrad], nominal robot / worst held-out", "joint 1 mu [%], nominal robot / worst held-out",
+               "joint 1 Amp [rad], nominal robot / worst held-out", "joint 1 mu [%], nominal robot / worst held-out",
                "certified decay [1/s]", "seconds"], rows,
-              caption="Tuned vs the paper's gains (objective gain = 1 - J(tuned) / J(paper); both cases pooled)"),
+              caption="Tuned vs start gains (objective gain = 1 - J(tuned) / J(start); both cases pooled)"),
     ]
     with tempfile.TemporaryDirectory() as tmp:
         for o in outcomes:
             blocks += markdown_blocks(outcome_report(o))
             png = Path(tmp) / f"steps_{o.study.law.value}.png"
-            plot_steps(TuneProblem(robot, o.study, o.start, o.sets.tuning), {"paper": o.x_start, "tuned": o.x_tuned},
+            plot_steps(TuneProblem(robot, o.study, o.start, o.sets.tuning), {"start": o.x_start, "tuned": o.x_tuned},
                        png)
             blocks.append(Image(f"tune_{o.study.law.value}", png.read_bytes(),
-                                f"{o.study.law.value}: step responses before (paper) and after tuning, nominal robot"))
+                                f"{o.study.law.value}: step responses before (start gains) and after tuning, "
+                                "nominal robot"))
     return Section("Gain tuning (fjr tune)", tuple(blocks)), tuned
