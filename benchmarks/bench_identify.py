@@ -17,7 +17,15 @@ and prints the wall times and the accuracy (M, g relative, worst over 300 random
 through the regressor so that the baseline's estimate, which need not be a valid robot, is
 measured the same way; K, J, viscous friction relative, worst joint) side by side.
 
-    .venv/bin/python benchmarks/bench_identify.py [--repeat N]
+Then the accuracy on the three held-out robots of ``tests/data/identify/`` (the experiment of
+``tests/identify/test_identify_accuracy.py``: a fitting and a separate validation log each), beside
+the issue's tolerances.  The logs come from the workbench's own plant model (the same model class as
+the identification: tanh Coulomb friction of the same width, rigid links, linear springs), so these
+figures bound nothing for a real arm whose friction, links or springs differ.
+
+    .venv/bin/python benchmarks/bench_identify.py [--repeat N] [--case planar|URDF|all] [--no-held-out]
+
+The numbers go to ``benchmarks/results/identify.json``, ``identify.md`` and ``identify_accuracy.md`` (:mod:`record`).
 """
 
 from __future__ import annotations
@@ -31,11 +39,12 @@ from pathlib import Path
 
 import numpy as np
 import scipy.signal
+from record import record, table
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
 
-from identify_helpers import DATA, DATA_URDF, excitation_log  # noqa: E402 (tests/ on the path above)
+from identify_helpers import DATA, DATA_URDF, excitation_log, model_errors  # noqa: E402 (tests/ on the path above)
 
 from fjr_symbolic.identify import (  # noqa: E402
     base_parameters,
@@ -43,12 +52,17 @@ from fjr_symbolic.identify import (  # noqa: E402
     identify,
     lumped_parameters,
     read_log,
+    validate,
 )
 from fjr_symbolic.robot import load_robot  # noqa: E402
 
 CASES = (("planar", DATA / "heldout_3dof_a.toml", DATA / "heldout_3dof_a_prior.toml", 20.0),
          ("URDF", DATA_URDF / "heldout_vertical.toml", DATA_URDF / "heldout_vertical_prior.toml", 30.0))
 """(label, true robot, prior, limit [s])."""
+HELD_OUT = ("heldout_2dof", "heldout_3dof_a", "heldout_3dof_b")
+TOLERANCES = {"M": 0.02, "g": 0.01, "stiffness": 0.01, "motor_inertia": 0.04, "motor_viscous": 0.20,
+              "link_viscous": 0.20, "validation_nrmse": 0.05}
+"""The issue's tolerances, as ``tests/identify/test_identify_accuracy.py`` asserts them [-]."""
 
 
 def baseline(prior, path):
@@ -142,16 +156,65 @@ def run_case(label, true_path, prior_path, limit, repeat):
           f"{'b_m [%]':>8s} {'b_l [%]':>8s}")
     for name, wall, e in rows:
         print(f"{name:34s} {wall:9.2f} {wall / limit:7.3f} " + " ".join(f"{100 * x:8.3f}" for x in e))
+    return rows
+
+
+def held_out_accuracy(name: str, folder: Path) -> dict[str, float]:
+    """The accuracy test's experiment on one held-out robot: worst relative errors and validation NRMSE [-]."""
+    true, prior = load_robot(DATA / f"{name}.toml"), load_robot(DATA / f"{name}_prior.toml")
+    reg = build_regressor(prior)
+    fit = excitation_log(prior, true, folder / f"{name}_fit.csv", seed=0, regressor=reg)
+    check = excitation_log(prior, true, folder / f"{name}_validate.csv", seed=1, regressor=reg)
+    result = identify(prior, [fit], regressor=reg)
+    validation = validate(result, [check], regressor=reg)
+    err_m, err_g = model_errors(result.robot, true)
+    pt = lumped_parameters(true)
+    out = {"M": err_m, "g": err_g}
+    for kind in ("stiffness", "motor_inertia", "motor_viscous", "link_viscous"):
+        idx = [result.base.names.index(f"{kind}_{i + 1}") for i in range(true.n)]
+        out[kind] = float(np.max(np.abs(result.pi[idx] - pt[idx]) / pt[idx]))
+    out["validation_nrmse"] = max(float(tr.nrmse.max()) for tr in validation)
+    return out
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=1, help="runs of each method (the best is reported)")
     parser.add_argument("--case", choices=[c[0] for c in CASES] + ["all"], default="all", help="which arm")
+    parser.add_argument("--no-held-out", action="store_true", help="skip the accuracy on the three held-out robots")
     args = parser.parse_args()
+    keys = ("M", "g", "stiffness", "motor_inertia", "motor_viscous", "link_viscous")
+    timing, md_rows = [], []
     for label, true_path, prior_path, limit in CASES:
         if args.case in ("all", label):
-            run_case(label, true_path, prior_path, limit, args.repeat)
+            for method, wall, e in run_case(label, true_path, prior_path, limit, args.repeat):
+                timing.append({"case": label, "robot": Path(true_path).stem, "method": method, "wall_s": wall,
+                               "limit_s": limit, **dict(zip(keys, e))})
+                md_rows.append([f"{label} ({Path(true_path).stem})", method, f"{wall:.2f}", f"{limit:.0f}",
+                                *(f"{100 * x:.3g}" for x in e)])
+    out: dict[str, object] = {"repeat": args.repeat, "timing": timing}
+    md = table(["arm (30 s, 3-joint, 1 kHz log)", "method", "wall [s]", "limit [s]", "M [%]", "g [%]", "K [%]",
+                "J [%]", "motor viscous [%]", "link viscous [%]"], md_rows)
+    md += "\n\nErrors: worst relative, M and g over 300 random q; wall time best of the runs."
+    parts = {"": md}
+    if not args.no_held_out:
+        with tempfile.TemporaryDirectory() as tmp:
+            acc = {name: held_out_accuracy(name, Path(tmp)) for name in HELD_OUT}
+        for name, e in acc.items():
+            print(f"{name:16s} " + ", ".join(f"{k} {100 * v:.3g} %" for k, v in e.items()))
+        out["held_out"] = acc
+        cols = ("M", "g", "stiffness", "motor_inertia", "motor_viscous", "link_viscous", "validation_nrmse")
+        heads = ("M(q)", "g(q)", "K", "J", "motor viscous", "link viscous", "torque NRMSE, validation log")
+        rows_md = [[name, *(f"{100 * e[k]:.3g}" for k in cols)] for name, e in acc.items()]
+        rows_md.append(["tolerance (the test's)", *(f"{100 * TOLERANCES[k]:.3g}" for k in cols)])
+        parts["accuracy"] = (table(["held-out robot (worst relative error [%])", *heads], rows_md) +
+                             "\n\nEach: an excitation designed on the robot's rough prior, rehearsed on the true "
+                             "robot by the motor-side PD, 30 s at 1 kHz, 65,536 link / 1.6e6 motor counts per "
+                             "revolution, 0.5 % torque noise, no velocity columns; validation on a second log. "
+                             "The logs come from the workbench's own plant model, the model class the "
+                             "identification assumes (tanh Coulomb friction of the same width, rigid links, linear "
+                             "springs).")
+    print(f"results written to {record('identify', out, parts)}")
 
 
 if __name__ == "__main__":

@@ -29,13 +29,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from types import MappingProxyType
 
 import numpy as np
 
 from fjr_symbolic.functions import named_function
-from fjr_symbolic.gains import GAIN_CLASSES, GainSet, LawGains, LawName, load_gains
+from fjr_symbolic.gains import GAIN_CLASSES, GainSet, LawGains, LawName, default_gains
 from fjr_symbolic.model import build_model
 from fjr_symbolic.robot import Robot, RobotDescription, load_robot
 
@@ -49,6 +49,9 @@ SCALING: Mapping[LawName, Mapping[str, Exponents]] = MappingProxyType({
                                    "Gamma": (0.0, 0.0, 1.0), "Km": (0.5, 0.5, 0.0)}),
     LawName.EGC: MappingProxyType({"Kp": (1.0, 0.0, 0.0), "Kd": (0.5, 0.5, 0.0)}),
     LawName.PID: MappingProxyType({"Kp": (1.0, 0.0, 0.0), "Ki": (1.5, -0.5, 0.0), "Kd": (0.5, 0.5, 0.0)}),
+    LawName.PD_CGC: MappingProxyType({"Kp": (1.0, 0.0, 0.0), "Kd": (0.5, 0.5, 0.0)}),
+    LawName.PD_OGC: MappingProxyType({"Kp": (1.0, 0.0, 0.0), "Kd": (0.5, 0.5, 0.0)}),
+    LawName.PD_QBAR: MappingProxyType({"Kp": (1.0, 0.0, 0.0), "Kd": (0.5, 0.5, 0.0)}),
 })
 """Law -> per-joint gain -> the powers of (k, m, t) of its unit (module docstring)."""
 
@@ -125,7 +128,7 @@ def significant(x: float, digits: int = DIGITS) -> float:
 
 def scale_gains(gains: LawGains, scales: JointScales) -> LawGains:
     """The paper's gains of one law (2 joints) carried to the joints of ``scales``."""
-    law = gains.LAW
+    law = LawName(gains.LAW)
     rules = SCALING[law]
     r = np.asarray(scales.reference) - 1
     kw: dict[str, object] = {f.name: getattr(gains, f.name) for f in fields(gains) if f.name != "source"}
@@ -135,21 +138,28 @@ def scale_gains(gains: LawGains, scales: JointScales) -> LawGains:
     for name in INVERSE_TORQUE_SCALARS:
         if name in kw:
             kw[name] = significant(float(getattr(gains, name)) * scales.torque_sum)
-    return GAIN_CLASSES[law](**kw, source=DERIVED_SOURCE)  # type: ignore[arg-type]
+    return GAIN_CLASSES[law](**kw, source=DERIVED_SOURCE)  # type: ignore[call-arg]
 
 
 
 def derived_gains(robot: Robot) -> GainSet:
-    """Default gains of the four laws for ``robot``: the paper's, scaled by :func:`joint_scales`.
+    """Default gains for ``robot``: the paper's four laws and the practitioners' PD laws (whose starting
+    gains are the paper's EGC gains) scaled by :func:`joint_scales`; ``torque_fb`` and ``lqr`` keep
+    :func:`~fjr_symbolic.gains.default_gains` (LQR's weights are per state, torque_fb's gains are not
+    scaled here).
 
     Returns
     -------
     GainSet
-        For the paper's own arm, exactly the paper's gains.
+        For the paper's own arm, exactly :func:`~fjr_symbolic.gains.default_gains` (the paper's gains).
     """
-    paper = load_gains(None)
+    if is_paper_arm(robot):
+        return default_gains(2)
+    base = default_gains(2)
     scales = joint_scales(robot)
-    return GainSet(source=DERIVED_SOURCE).with_gains(*(scale_gains(paper.for_law(law), scales) for law in SCALING))
+    rest = default_gains(robot.n)
+    return replace(rest, source=DERIVED_SOURCE).with_gains(
+        *(scale_gains(base.for_law(law), scales) for law in SCALING))
 
 
 def is_paper_arm(robot: Robot) -> bool:

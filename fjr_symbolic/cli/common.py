@@ -7,22 +7,22 @@ import math
 import sys
 
 from fjr_symbolic.cli.options import CLI
+from fjr_symbolic.defaults import default_setpoint
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GainSet, load_gains
+from fjr_symbolic.laws import LawRegistry, LawSpec, law_registry
+from fjr_symbolic.model import build_model
 from fjr_symbolic.robot import Robot, RobotDescription, load_robot
 from fjr_symbolic.robot_gains import derived_gains, is_paper_arm
 
 
 def load_inputs(args: argparse.Namespace) -> tuple[Robot, GainSet]:
     """The robot and gains named by ``--robot`` / ``--gains``; without ``--gains`` the gains derived from
-    the robot (:func:`~fjr_symbolic.robot_gains.derived_gains`: the paper's for the paper's arm), and a line
-    on stderr saying which gains those are."""
-    robot = load_robot(args.robot)
-    path = getattr(args, "gains", None)
-    if path:
-        return robot, load_gains(path)
-    print(default_gains_line(robot), file=sys.stderr)
-    return robot, derived_gains(robot)
+    the robot (:func:`~fjr_symbolic.robot_gains.derived_gains`: the paper's and the practitioners' starting
+    gains for the paper's arm), and a line on stderr saying which gains those are; a gains file may hold the
+    tables of the ``--law-file`` laws."""
+    robot, gains, _ = load_all(args)
+    return robot, gains
 
 
 def default_gains_line(robot: Robot) -> str:
@@ -31,6 +31,30 @@ def default_gains_line(robot: Robot) -> str:
         return "gains: the paper's (no --gains given)"
     return (f"gains: no --gains given; the paper's gains scaled to {robot.name} by each joint's stiffness, inertia "
             "and torque limit (a starting point, not tuned: fjr tune writes tuned gains)")
+
+
+def load_all(args: argparse.Namespace) -> tuple[Robot, GainSet, LawRegistry]:
+    """The robot, the gains and the law registry (the built-in laws and the ``--law-file`` ones)."""
+    robot = load_robot(args.robot)
+    files = getattr(args, "law_file", None) or []
+    registry = law_registry(files, build_model(robot) if files else None)
+    path = getattr(args, "gains", None)
+    if path:
+        return robot, load_gains(path, user=registry.gain_classes()), registry
+    print(default_gains_line(robot), file=sys.stderr)
+    return robot, derived_gains(robot), registry
+
+
+def chosen_law(args: argparse.Namespace, registry: LawRegistry, default: str | None = None) -> LawSpec:
+    """The law of ``--law``: a registry name; without it the only ``--law-file``'s law, else ``default``
+    (the command's, :func:`fjr_symbolic.cli.options.law`)."""
+    name = getattr(args, "law", None)
+    if name is None and len(registry.user) == 1:
+        return registry.user[0]
+    name = name or default or getattr(args, "law_default", None)
+    if name is None:
+        raise FJRInputError(CLI, "--law", "names no law")
+    return registry.get(name)
 
 
 def parse_vector(text: str | None, n: int, option: str, default: tuple[float, ...]) -> tuple[float, ...]:
@@ -44,11 +68,6 @@ def parse_vector(text: str | None, n: int, option: str, default: tuple[float, ..
     if len(values) != n or not all(math.isfinite(v) for v in values):
         raise FJRInputError(CLI, option, f"must be {n} comma-separated finite numbers, got {text!r}")
     return values
-
-
-def default_setpoint(n: int) -> tuple[float, ...]:
-    """The paper's set point q_d = (0.6, 0.5) rad, continued by steps of -0.1 rad for n > 2."""
-    return tuple(round(0.6 - 0.1 * i, 10) for i in range(n))
 
 
 def setpoint(args: argparse.Namespace, n: int) -> tuple[float, ...]:

@@ -140,21 +140,42 @@ def study(p: Parser) -> None:
                         "default: the shipped study (tuning/paper_2dof.toml)")
 
 
-def law(p: Parser, choices: Sequence[LawName] = tuple(LawName),
-        default: LawName | None = LawName.PBC_LSE, what: str = "control law") -> None:
-    """``--law NAME`` among ``choices``; ``default`` ``None`` means the study's law."""
-    p.add_argument("--law", choices=[c.value for c in choices], default=None if default is None else default.value,
-                   help=f"{what} (default{': ' + STUDY_DEFAULT if default is None else ' ' + default.value})")
+LAW_NAMES = ", ".join(law.value for law in LawName)
+"""The built-in laws, for the help texts."""
 
 
-def qd(p: Parser, from_study: bool = False) -> None:
-    """``--qd Q1,Q2,...``: the set point; its default depends on the number of joints (``from_study``: it is
-    the study's, whose generated set point also depends on the torque limits)."""
-    default = ("the study's (a generated study: the paper's (0.6, 0.5) rad for 2 joints, continued by -0.1 rad per "
-               "joint, shrunk until the torque limits hold it against gravity)" if from_study else
-               "the paper's (0.6, 0.5) rad for 2 joints, continued by -0.1 rad per joint (0.6, 0.5, 0.4 for 3 "
-               "joints, ...)")
-    p.add_argument("--qd", metavar="Q1,Q2,...", help=f"set point q_d [rad], one value per joint; default: {default}")
+def law(p: Parser, default: LawName | None = LawName.PBC_LSE, what: str = "control law") -> None:
+    """``--law NAME``: a built-in law or a ``--law-file``'s law; ``default`` ``None`` means the study's law
+    (or, with exactly one ``--law-file``, that file's law)."""
+    told = "the study's" if default is None else default.value
+    p.add_argument("--law", metavar="NAME", default=None,
+                   help=f"{what}: a built-in law ({LAW_NAMES}) or the name (file stem) of a --law-file "
+                        f"(default: {told}; with one --law-file and no --law, that file's law)")
+    p.set_defaults(law_default=None if default is None else default.value)
+
+
+def law_file(p: Parser) -> None:
+    """``--law-file FILE.py`` (repeatable): a law of the user's own (:mod:`fjr_symbolic.laws.user`)."""
+    p.add_argument("--law-file", metavar="FILE.py", action="append", default=[],
+                   help="a control law of your own: a Python file defining GAINS and law(model, s) (the "
+                        "contract: docs/guide/law-file.md); its gains are the gains file's table named after "
+                        "the file's stem (repeatable)")
+
+
+def laws(p: Parser, what: str) -> None:
+    """``--laws L1,L2,...|all|paper``: several laws (the built-in ones and the ``--law-file`` ones)."""
+    p.add_argument("--laws", metavar="L1,L2,...", default=None,
+                   help=f"{what}: comma-separated law names, 'all' (every built-in law and every --law-file) or "
+                        "'paper' (the paper's four: egc, pid, pbc, pbc_lse; the default)")
+
+
+def qd(p: Parser) -> None:
+    """``--qd Q1,Q2,...``: the set point; its default depends on the number of joints (and, where the
+    command runs a generated study, on the torque limits)."""
+    p.add_argument("--qd", metavar="Q1,Q2,...",
+                   help="set point q_d [rad], one value per joint; default: the paper's (0.6, 0.5) rad for 2 joints, "
+                        "continued by -0.1 rad per joint (0.6, 0.5, 0.4 for 3 joints, ...); fjr report: the study's "
+                        "(a generated study shrinks that pattern until the torque limits hold it against gravity)")
 
 
 def dt(p: Parser, what: str = "control period") -> None:
@@ -175,11 +196,27 @@ def ideal(p: Parser) -> None:
     p.add_argument("--ideal", action="store_true", help="exact state measurement (no encoder model)")
 
 
+def precision(p: Parser) -> None:
+    """``--precision double|single``: the floating-point type of the controller build."""
+    p.add_argument("--precision", choices=("double", "single"), default="double",
+                   help="floating-point type of the controller build (fjr_real): double (default) or single (float "
+                        "math only, e.g. Cortex-M4F); a single build must meet the precision criterion "
+                        "(fjr verify's single_precision)")
+
+
 def clamp_tolerance(p: Parser) -> None:
     """``--clamp-tolerance``: raise an unreachable newton_tol instead of refusing it."""
     p.add_argument("--clamp-tolerance", action="store_true",
                    help="raise a newton_tol below what the precision can reach to the reachable value (with a "
                         "warning) instead of refusing it")
+
+
+def allow_unverified(p: Parser) -> None:
+    """``--allow-unverified``: write even when ``fjr verify``'s verdict fails (marked UNVERIFIED)."""
+    p.add_argument("--allow-unverified", action="store_true",
+                   help="write even when fjr verify rejects the gains for this robot, dt, precision and sensors: "
+                        "the failed obligations go into an UNVERIFIED banner at the top of fjr_controller.h and of "
+                        "the generated README (default: refuse with exit status 2, nothing written)")
 
 
 def logs(p: Parser, required: bool = False) -> None:

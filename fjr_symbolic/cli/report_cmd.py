@@ -39,8 +39,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     options.study(p)
     options.out_dir(p, "index.html, report.md, their figures and the files the stages write", default="report")
     options.budget(p)
-    options.qd(p, from_study=True)
+    options.qd(p)
     options.logs(p)
+    options.allow_unverified(p)
     p.set_defaults(func=run)
 
 
@@ -56,7 +57,8 @@ def run(args: argparse.Namespace) -> int:
     report_backend()
     page, md, problems = build_report(ReportInputs(robot=robot, out_dir=Path(args.out), gains=gains, study=args.study,
                                                    qd=qd, budget=args.budget, logs=tuple(args.log),
-                                                   validation_logs=tuple(args.validate)))
+                                                   validation_logs=tuple(args.validate),
+                                                   allow_unverified=args.allow_unverified))
     print(f"report written: {page.resolve()}\n               {md.resolve()}")
     for problem in problems:
         print(f"fjr report: {problem}", file=sys.stderr)

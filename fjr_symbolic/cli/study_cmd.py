@@ -37,11 +37,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run_init(args: argparse.Namespace) -> int:
     """Write the study, read it back (it must parse to the same study) and say what it holds."""
     robot = load_robot(args.robot)
-    study = initial_study(robot, args.law, source=args.out)
+    study = initial_study(robot, args.law or args.law_default, source=args.out)
     path = write_study(study, robot, args.out, robot.source)
     back = load_study(path)
     sc = back.scenarios[0]
-    print(f"study written to {path}: {back.law.value} on {robot.name} ({robot.n} joints), "
+    print(f"study written to {path}: {back.law.name} on {robot.name} ({robot.n} joints), "
           f"{back.dimension} tuned gains, set point {list(sc.qd)} rad, {len(back.scenarios)} scenarios of "
           f"{back.duration:g} s, {back.uncertainty.tuning_robots} tuning and {back.uncertainty.held_out_robots} "
           "held-out robots")

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fjr_symbolic.codegen import CodegenOptions, Precision, generate, write_files
+from fjr_symbolic.codegen import CodegenOptions, Precision, VerdictStamp, generate, write_files
 from fjr_symbolic.gains import GainSet, LawName
 from fjr_symbolic.report.document import Block, Paragraph, Section, table
 from fjr_symbolic.robot import Robot
@@ -41,7 +41,7 @@ def study_section(robot: Robot, study: Study, which: str) -> Section:
              "log" if b.log else "linear"] for b in study.tune]
     pulse = next((s for s in sc if s.case is Case.DISTURBANCE), None)
     blocks: list[Block] = [
-        Paragraph(f"{which}. Study `{study.name}`: {study.law.value}, {len(sc)} scenarios of {study.duration:g} s at "
+        Paragraph(f"{which}. Study `{study.name}`: {study.law.name}, {len(sc)} scenarios of {study.duration:g} s at "
                   f"dt = {study.dt:g} s, set point q_d = {list(sc[0].qd)} rad"
                   + (f", a {pulse.disturbance_torque:g} Nm pulse on joint {pulse.disturbance_joint} from "
                      f"{pulse.disturbance_start:g} s for {pulse.disturbance_duration:g} s" if pulse is not None else "")
@@ -61,7 +61,7 @@ def robustness_section(robot: Robot, study: Study, gains: GainSet, count: int = 
     lines = limits_lines([res])
     failing = [f"robot {i + 1} ({res.robots[i]}): {why}" for i, why in res.failures[:10]]
     blocks: list[Block] = [
-        Paragraph(f"fjr robustness: the tuned {study.law.value} gains on {len(robots)} robots drawn from the "
+        Paragraph(f"fjr robustness: the tuned {study.law.name} gains on {len(robots)} robots drawn from the "
                   f"study's uncertainty (seed {study.seed}; robot i is the held-out robot i of fjr tune) x "
                   f"{len(study.scenarios)} scenarios. " + " ".join(lines)),
         Paragraph(summary_table([res])),
@@ -71,13 +71,13 @@ def robustness_section(robot: Robot, study: Study, gains: GainSet, count: int = 
     return Section("Robustness of the tuned gains (fjr robustness)", tuple(blocks))
 
 
-def firmware_files(robot: Robot, gains: GainSet, qd: tuple[float, ...],
-                   out_dir: Path) -> tuple[Section, Path, bool | None]:
-    """The generated C for the tuned gains in ``out_dir/fw`` (single precision, for a Cortex-M4F), compiled
-    with the strict flags when a compiler is there; the section, the folder and whether it compiled
-    (``None``: no compiler)."""
+def firmware_files(robot: Robot, gains: GainSet, qd: tuple[float, ...], out_dir: Path,
+                   stamp: VerdictStamp | None = None) -> tuple[Section, Path, bool | None]:
+    """The generated C for the tuned gains in ``out_dir/fw`` (single precision, for a Cortex-M4F, its header
+    carrying the verdict record ``stamp``), compiled with the strict flags when a compiler is there; the
+    section, the folder and whether it compiled (``None``: no compiler)."""
     fw = out_dir / "fw"
-    paths = write_files(generate(robot, gains, CodegenOptions(qd=qd, precision=Precision.SINGLE)), fw)
+    paths = write_files(generate(robot, gains, CodegenOptions(qd=qd, precision=Precision.SINGLE), stamp=stamp), fw)
     cc = find_tool("gcc")
     compiled: bool | None = None
     if cc:

@@ -5,7 +5,10 @@ checked, and an error names the file, the field and the reason
 (:class:`~fjr_symbolic.errors.FJRInputError`).  Layout::
 
     name = "paper-2dof"          # free text
-    law = "pbc_lse"              # pbc_lse | pbc | egc | pid
+    law = "pbc_lse"              # the law tuned: a built-in law (pbc_lse, pbc, egc, pid, pd_cgc, pd_ogc,
+                                 #   pd_qbar, torque_fb, lqr) or a user law loaded with --law-file
+    laws = "all"                 # optional: every law the bounds are for ("all", or a list of names);
+                                 #   `fjr tune --laws` tunes each with the same scenarios, robots, budget
     budget = 2000                # candidate gain sets the global search may evaluate (a small budget
                                  # shrinks the population, as --budget does: fit_population)
     seed = 2019                  # seeds the perturbed robots and the optimiser
@@ -26,9 +29,11 @@ checked, and an error names the file, the field and the reason
     name = "nominal"
     kind = "nominal"             # nominal | disturbance (the Scenario's case)
     qd = [0.6, 0.5]              # set point [rad]
-    # disturbance only: start [s], length [s], and either joint (1-based) + torque [Nm]
-    # (a joint torque) or force = [F_x, F_y] [N] with optional point (fraction of the last
-    # link from its joint, default 1 = its end): a push on the last link, J^T F
+    # disturbance only: start [s], length [s], and one of
+    #   joint (1-based) + torque [Nm]: a torque across that joint (between links k-1 and k);
+    #   link (1-based) + couple [Nm]: an external couple on that link (T on joints 1..k);
+    #   force = [F_x, F_y] [N] with optional point (fraction of the last link from its
+    #   joint, default 1 = its end): a push on the last link, J^T F
 
     [uncertainty]                # relative spreads s: factor 1 + s u, u ~ U[-1, 1]
     link_mass = 0.1
@@ -56,6 +61,7 @@ the repository's ``tuning/`` is the user-facing one and a test keeps the two ide
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import fields
 from importlib import resources
 from pathlib import Path
@@ -64,7 +70,8 @@ from typing import Any
 from fjr_symbolic.checks import API, boolean, enum_value, integer, is_number, numbers, read_toml, relabel, take
 from fjr_symbolic.defaults import CONTROL_PERIOD
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import GAIN_CLASSES, LawName
+from fjr_symbolic.gains import Size
+from fjr_symbolic.laws import LawRegistry, LawSpec, law_registry
 from fjr_symbolic.sim import Case, Disturbance, Scenario
 from fjr_symbolic.tune.study import (
     INDEXES,
@@ -77,15 +84,18 @@ from fjr_symbolic.tune.study import (
     fit_population,
 )
 
-_TOP = ("name", "law", "budget", "seed", "simulation", "tune", "fixed", "scenario", "uncertainty", "objective",
-        "optimiser")
+_TOP = ("name", "law", "laws", "budget", "seed", "simulation", "tune", "fixed", "scenario", "uncertainty",
+        "objective", "optimiser")
 _PULSE = {"joint": "disturbance_joint", "torque": "disturbance_torque", "start": "disturbance_start",
           "length": "disturbance_duration"}
 """Study-file key of a joint-torque disturbance scenario -> :class:`~fjr_symbolic.sim.Scenario` field."""
 _PUSH = {"force": "disturbance_force", "point": "disturbance_point", "start": "disturbance_start",
          "length": "disturbance_duration"}
 """Study-file key of a push (force) disturbance scenario -> :class:`~fjr_symbolic.sim.Scenario` field."""
-_KEYS = tuple(dict.fromkeys([*_PULSE, *_PUSH]))
+_COUPLE = {"link": "disturbance_joint", "couple": "disturbance_torque", "start": "disturbance_start",
+           "length": "disturbance_duration"}
+"""Study-file key of an external couple on a link -> :class:`~fjr_symbolic.sim.Scenario` field."""
+_KEYS = tuple(dict.fromkeys([*_PULSE, *_PUSH, *_COUPLE]))
 
 
 def _number_keys(tab: dict[str, Any], keys: tuple[str, ...], source: str, prefix: str) -> None:
@@ -111,28 +121,56 @@ def _scenario(tab: Any, i: int, dt: float, duration: float, source: str) -> Scen
                  for key, field in _PUSH.items() if key in tab}
         pulse["disturbance"] = Disturbance.FORCE
     elif case is Case.DISTURBANCE:
-        take(tab, tuple(tab), tuple(_PULSE), source, pre)
-        joint = tab["joint"]
-        if isinstance(joint, bool) or not isinstance(joint, int):
-            raise FJRInputError(source, pre + "joint", f"must be an integer joint number, got {joint!r}")
-        _number_keys(tab, ("torque", "start", "length"), source, pre)
+        couple = "couple" in tab or "link" in tab
+        keys, where, kind = (_COUPLE, "link", Disturbance.COUPLE) if couple else (_PULSE, "joint", Disturbance.JOINT)
+        take(tab, tuple(tab), tuple(keys), source, pre)
+        for key in ("joint", "torque") if couple else ("link", "couple"):
+            if key in tab:
+                raise FJRInputError(source, pre + key, "a scenario takes joint + torque (a torque across a joint) "
+                                                       "or link + couple (a couple on a link), not both")
+        k = tab[where]
+        if isinstance(k, bool) or not isinstance(k, int):
+            raise FJRInputError(source, pre + where, f"must be an integer {where} number, got {k!r}")
+        _number_keys(tab, ("couple" if couple else "torque", "start", "length"), source, pre)
         qd_len = len(tab["qd"]) if isinstance(tab["qd"], list) else 1
-        if not 1 <= joint <= qd_len:
-            raise FJRInputError(source, pre + "joint", f"must be a joint number in 1..{qd_len}, got {joint}")
-        pulse = {field: (tab[key] if key == "joint" else float(tab[key])) for key, field in _PULSE.items()}
-        pulse["disturbance"] = Disturbance.JOINT
+        if not 1 <= k <= qd_len:
+            raise FJRInputError(source, pre + where, f"must be a {where} number in 1..{qd_len}, got {k}")
+        pulse = {field: (tab[key] if key == where else float(tab[key])) for key, field in keys.items()}
+        pulse["disturbance"] = kind
     if not isinstance(tab["name"], str):
         raise FJRInputError(source, pre + "name", f"must be a non-empty, unique string, got {tab['name']!r}")
     try:
         return Scenario(qd=numbers(tab["qd"], source, pre + "qd"), name=tab["name"], case=case, dt=dt,
                         duration=duration, source=source, **pulse)
     except FJRInputError as exc:
-        key = {v: k for k, v in _PULSE.items()}.get(exc.field, exc.field)
+        names = _COUPLE if pulse.get("disturbance") is Disturbance.COUPLE else _PULSE
+        key = {v: k for k, v in names.items()}.get(exc.field, exc.field)
         raise relabel(FJRInputError(source, key, exc.reason), source, pre) from None
 
 
-def parse_study(data: dict[str, Any], source: str = API) -> Study:
+def _laws(top: dict[str, Any], registry: LawRegistry, source: str) -> tuple[LawSpec, tuple[LawSpec, ...]]:
+    """The study's law and its ``laws`` (``"all"``, ``"paper"`` or a list of names) from the registry."""
+    if not isinstance(top["law"], str):
+        raise FJRInputError(source, "law", f"must be a law's name, got {top['law']!r}")
+    try:
+        law = registry.get(top["law"], "law")
+        value = top.get("laws", [law.name])
+        if isinstance(value, list) and all(isinstance(x, str) for x in value):
+            laws = registry.select(",".join(value), "laws")
+        elif value in ("all", "paper"):
+            laws = registry.select(value, "laws")
+        else:
+            raise FJRInputError(source, "laws", f"must be \"all\", \"paper\" or a list of law names, got {value!r}")
+    except FJRInputError as exc:
+        raise FJRInputError(source, exc.field, exc.reason) from None
+    return law, laws if law in laws else (law, *laws)
+
+
+def parse_study(data: dict[str, Any], source: str = API, registry: LawRegistry | None = None) -> Study:
     """Build a :class:`~fjr_symbolic.tune.study.Study` from a parsed TOML document.
+
+    ``registry`` names the laws the study may use (default: the built-in laws; a user law needs
+    its law file, :func:`fjr_symbolic.laws.law_registry`).
 
     Raises
     ------
@@ -140,7 +178,7 @@ def parse_study(data: dict[str, Any], source: str = API) -> Study:
         For unknown keys, missing keys, wrong types or out-of-range values, naming the field.
     """
     top = take(data, _TOP, ("name", "law", "budget", "seed", "tune", "scenario"), source, "")
-    law = enum_value(LawName, top["law"], source, "law")
+    law, laws = _laws(top, registry if registry is not None else law_registry(), source)
     sim = take(top.get("simulation", {}), ("dt", "duration"), (), source, "simulation.")
     _number_keys(sim, ("dt", "duration"), source, "simulation.")
     dt, duration = float(sim.get("dt", CONTROL_PERIOD)), float(sim.get("duration", 2.0))
@@ -183,16 +221,22 @@ def parse_study(data: dict[str, Any], source: str = API) -> Study:
         m = opt_kw["mutation"]
         opt_kw["mutation"] = tuple(m) if isinstance(m, list) else (m, m)
     optimiser = OptimiserSettings(**opt_kw, source=source)
-    n = max([len(b.lower) for b in tune if b.name in GAIN_CLASSES[law].VECTOR] + [len(sc.qd) for sc in scenarios])
+    sizes = {k: v for spec in laws for k, v in spec.gain_sizes.items()}
+    per_joint = {Size.JOINT: 1, Size.STATE: 4}
+    n = max([len(b.lower) // per_joint[sizes[b.name]] for b in tune if sizes.get(b.name) in per_joint]
+            + [len(sc.qd) for sc in scenarios])
     integer(top["budget"], source, "budget", 1)
-    optimiser = fit_population(optimiser, top["budget"], sum(len(b.lower) for b in tune))
-    return Study(name=top["name"], law=law, n=n, tune=tuple(tune), fixed=fixed, scenarios=scenarios,
-                 uncertainty=unc, objective=objective, optimiser=optimiser, budget=top["budget"],
-                 seed=top["seed"], dt=dt, duration=duration, source=source)
+    study = Study(name=top["name"], law=law, n=n, tune=tuple(tune), fixed=fixed, scenarios=scenarios,
+                  uncertainty=unc, objective=objective, optimiser=optimiser, budget=top["budget"],
+                  seed=top["seed"], dt=dt, duration=duration, laws=laws, source=source)
+    fitted = fit_population(optimiser, top["budget"], study.dimension)
+    return study if fitted == optimiser else dataclasses.replace(study, optimiser=fitted)
 
 
-def load_study(path: str | Path | None = None) -> Study:
+def load_study(path: str | Path | None = None, registry: LawRegistry | None = None) -> Study:
     """Load and validate a study file; ``None`` loads the shipped study of the built-in robot.
+
+    ``registry``: the laws it may name (default the built-in ones; see :func:`parse_study`).
 
     Raises
     ------
@@ -200,7 +244,7 @@ def load_study(path: str | Path | None = None) -> Study:
         For an unreadable or non-UTF-8 file, invalid TOML or any invalid field.
     """
     path = Path(path) if path is not None else default_study_path()
-    return parse_study(read_toml(path), str(path))
+    return parse_study(read_toml(path), str(path), registry)
 
 
 def default_study_path() -> Path:

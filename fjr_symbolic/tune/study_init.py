@@ -37,9 +37,11 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.gains import GAIN_CLASSES, LawName
+from fjr_symbolic.laws import LawRegistry, law_spec
 from fjr_symbolic.model import build_model
 from fjr_symbolic.robot import Robot, UrdfRobotDescription, chain_joint_limits
 from fjr_symbolic.robot_gains import SCALING, JointScales, derived_gains, is_paper_arm, joint_scales, significant
@@ -121,6 +123,10 @@ def _bounds(law: LawName, robot: Robot, scales: JointScales, source: str) -> tup
 
 def initial_study(robot: Robot, law: LawName | str = LawName.PBC_LSE, source: str = "<fjr study init>") -> Study:
     """A study of ``law`` for ``robot``, derived from the shipped study (module docstring)."""
+    if str(getattr(law, "value", law)) not in {k.value for k in SCALING}:
+        known = ", ".join(k.value for k in SCALING)
+        raise FJRInputError("<command line>", "--law", f"a study can be generated for {known}; got "
+                            f"{getattr(law, 'value', law)!r} (write its [tune.*] bounds by hand)")
     law = LawName(law)
     shipped = load_study(None)
     scales = joint_scales(robot)
@@ -141,7 +147,7 @@ def initial_study(robot: Robot, law: LawName | str = LawName.PBC_LSE, source: st
     fixed = tuple((k, v) for k, v in shipped.fixed if k in {f.name for f in dataclasses.fields(cls)})
     optimiser = fit_population(dataclasses.replace(shipped.optimiser, source=source), shipped.budget,
                                sum(len(b.lower) for b in tune))
-    return Study(name=f"{robot.name} ({law.value}, generated)", law=law, n=robot.n, tune=tune, fixed=fixed,
+    return Study(name=f"{robot.name} ({law.value}, generated)", law=law_spec(law), n=robot.n, tune=tune, fixed=fixed,
                  scenarios=scenarios, uncertainty=unc, objective=dataclasses.replace(shipped.objective, source=source),
                  optimiser=optimiser, budget=shipped.budget, seed=shipped.seed, dt=shipped.dt, duration=duration,
                  source=source)
@@ -165,27 +171,27 @@ def study_toml(study: Study, robot: Robot, robot_file: str | None = None) -> str
     scales = joint_scales(robot)
     limit = robot.vector("torque_limit")
     g = np.array(static_torque(robot)(q=np.array(study.scenarios[0].qd))["g"], dtype=float).ravel()
-    lines = [f"# Tuning study of {study.law.value} for {robot.name!r}"
+    lines = [f"# Tuning study of {study.law.name} for {robot.name!r}"
              + (f" ({robot_file})" if robot_file else "") + ", written by `fjr study init`.",
              "# Derived from the shipped study of the paper's arm (tuning/paper_2dof.toml): each joint matched",
              "# with a joint of the paper's arm and scaled by the ratios robot / paper (fjr_symbolic.robot_gains):"]
     lines += [f"#   joint {i + 1} <- paper joint {scales.reference[i]}: stiffness k = {scales.stiffness[i]:.4g}, "
               f"inertia m = {scales.inertia[i]:.4g}, torque t = {scales.torque[i]:.4g}" for i in range(robot.n)]
     lines += ["# Edit freely: every field is checked when the study is read.", "",
-              f"name = {_quote(study.name)}", f"law = {_quote(study.law.value)}",
+              f"name = {_quote(study.name)}", f"law = {_quote(study.law.name)}",
               f"budget = {study.budget}            # candidate gain sets the global search may evaluate "
               "(--budget overrides; a small budget shrinks the population)",
               f"seed = {study.seed}", "", "[simulation]",
               f"dt = {_num(study.dt)}             # control period [s]",
               f"duration = {_num(study.duration)}        # each run [s]: the shipped 3 s x the slowest joint's "
               "sqrt(m / k), in [2, 6] s", ""]
-    rules = SCALING[study.law]
+    rules = SCALING[LawName(study.law.name)]
     lines.append("# Search bounds (per joint; scalars scale with sum T_paper / sum T_robot); log: searched in log10.")
     for b in study.tune:
         if b.name in rules:
             a = rules[b.name]
             note = f"x k^{a[0]:g} m^{a[1]:g} t^{a[2]:g} of the paper joint's bounds" \
-                if study.law in (LawName.PBC_LSE, LawName.PBC) else f"derived gain / {DECADE:g} .. x {DECADE:g}"
+                if study.law.name in (LawName.PBC_LSE, LawName.PBC) else f"derived gain / {DECADE:g} .. x {DECADE:g}"
         else:
             note = "x sum T_paper / sum T_robot"
         lines += [f"[tune.{b.name}]   # {note}", f"lower = {_list(b.lower)}", f"upper = {_list(b.upper)}",
@@ -247,7 +253,7 @@ def budget_line(study: Study) -> str:
 
 
 def study_for_robot(robot: Robot, path: str | Path | None, generated: str | Path, law: LawName | str = LawName.PBC_LSE,
-                    reuse: bool = True) -> tuple[Study, str]:
+                    reuse: bool = True, registry: LawRegistry | None = None) -> tuple[Study, str]:
     """The study a command uses, and one line saying which.
 
     ``path`` (``--study``) if given; else the shipped study for the built-in robot; else the study
@@ -256,7 +262,7 @@ def study_for_robot(robot: Robot, path: str | Path | None, generated: str | Path
     which is never overwritten.
     """
     if path is not None:
-        study = load_study(path)
+        study = load_study(path, registry)
         return study, f"study: {path}"
     if is_paper_arm(robot):
         return load_study(None), "study: the shipped study of the built-in robot (tuning/paper_2dof.toml)"
