@@ -6,8 +6,8 @@
 #     target_link_libraries(my_firmware PRIVATE fjr_controller)
 # Alone, on the host (also builds and runs nothing but compiles the example fjr_example):
 #     cmake -S . -B build && cmake --build build
-# For a Cortex-M4F (toolchain file of the workbench: codegen/cmake/arm-none-eabi-gcc.cmake):
-#     cmake -S . -B build-m4 -DCMAKE_TOOLCHAIN_FILE=.../arm-none-eabi-gcc.cmake && cmake --build build-m4
+# For a Cortex-M4F (the toolchain file in this directory; -DFJR_ARM_FLAGS=... for another core):
+#     cmake -S . -B build-m4 -DCMAKE_TOOLCHAIN_FILE=arm-none-eabi-gcc.cmake && cmake --build build-m4
 cmake_minimum_required(VERSION 3.13)
 project(fjr_controller LANGUAGES C)
 

@@ -182,7 +182,8 @@ def build_report(inputs: ReportInputs,
                 "UNVERIFIED). " + refused),))
         stamp = VerdictStamp(*st.record.stamp_fields())
         single = VerdictStamp(*_verdict(st, st.tuned, Precision.SINGLE).stamp_fields())
-        section = codegen_section(st.robot, st.tuned, st.qd, stamp, single)
+        # the own arm: the cost on the target, not the host's time and callgrind count (they take most of the stage)
+        section = codegen_section(st.robot, st.tuned, st.qd, stamp, single, host_cost=paper)
         if paper:
             return section
         files, _, st.compiled = firmware_files(st.robot, st.tuned, st.qd, inputs.out_dir, single)

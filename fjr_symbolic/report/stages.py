@@ -229,7 +229,7 @@ def ablation_blocks(robot: Robot, gains: GainSet, qd: tuple[float, ...]) -> list
 
 
 def codegen_section(robot: Robot, gains: GainSet, qd: tuple[float, ...], stamp: VerdictStamp | None = None,
-                    single_stamp: VerdictStamp | None = None) -> Section:
+                    single_stamp: VerdictStamp | None = None, host_cost: bool = True) -> Section:
     """The generated C: files, sizes, Cortex-M4F code size, ns and instructions per fjr_step (the headers carry
     the verdict records ``stamp`` (double) and ``single_stamp`` (the float build))."""
     blocks: list[Block] = []
@@ -245,7 +245,7 @@ def codegen_section(robot: Robot, gains: GainSet, qd: tuple[float, ...], stamp: 
         start = header.find("void fjr_default_params")
         blocks.append(Code(header[start:start + 1200] if start >= 0 else header[:1200]))
         rows = []
-        if find_tool("gcc"):
+        if host_cost and find_tool("gcc"):  # host_cost False: the time and callgrind count are left out
             cost = measure_controller(double, robot, work, reps=11)
             instr = cost["instructions"]
             rows += [["fjr_step median time (gcc -O2, this machine)", f"{cost['median_ns']:.1f} ns"],

@@ -61,7 +61,6 @@ the repository's ``tuning/`` is the user-facing one and a test keeps the two ide
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import fields
 from importlib import resources
 from pathlib import Path
@@ -226,11 +225,11 @@ def parse_study(data: dict[str, Any], source: str = API, registry: LawRegistry |
     n = max([len(b.lower) // per_joint[sizes[b.name]] for b in tune if sizes.get(b.name) in per_joint]
             + [len(sc.qd) for sc in scenarios])
     integer(top["budget"], source, "budget", 1)
-    study = Study(name=top["name"], law=law, n=n, tune=tuple(tune), fixed=fixed, scenarios=scenarios,
-                  uncertainty=unc, objective=objective, optimiser=optimiser, budget=top["budget"],
-                  seed=top["seed"], dt=dt, duration=duration, laws=laws, source=source)
-    fitted = fit_population(optimiser, top["budget"], study.dimension)
-    return study if fitted == optimiser else dataclasses.replace(study, optimiser=fitted)
+    dimension = max(sum(len(b.lower) for b in tune if b.name in spec.gain_sizes) for spec in laws)
+    optimiser = fit_population(optimiser, top["budget"], dimension)  # as --budget does (Study.with_overrides)
+    return Study(name=top["name"], law=law, n=n, tune=tuple(tune), fixed=fixed, scenarios=scenarios,
+                 uncertainty=unc, objective=objective, optimiser=optimiser, budget=top["budget"],
+                 seed=top["seed"], dt=dt, duration=duration, laws=laws, source=source)
 
 
 def load_study(path: str | Path | None = None, registry: LawRegistry | None = None) -> Study:
