@@ -12,6 +12,7 @@ from fjr_symbolic.conditions import Precision, sensors_of
 from fjr_symbolic.fileio import atomic_write
 from fjr_symbolic.gains import LawName
 from fjr_symbolic.laws import ProxyScheme
+from fjr_symbolic.progress import stage
 from fjr_symbolic.verify import DEFAULT_SAMPLES, DTHETA_MAX, VerifyOptions, verdict, verify
 
 LAW_LABEL = {LawName.PBC_LSE.value: "PBC-LSE (29)", LawName.PBC.value: "PBC (28)"}
@@ -64,7 +65,8 @@ def run(args: argparse.Namespace) -> int:
     opts = VerifyOptions(samples=args.samples, seed=args.seed, law_name=law, scheme=ProxyScheme(args.scheme),
                          dt=args.dt, newton_max_iter=args.newton_max_iter, dtheta_max=args.dtheta_max,
                          qd=qd, precision=Precision(args.precision), sensors=sensors)
-    report = verify(robot, gains, opts)
+    with stage(f"checking the obligations of {law.name} on {robot.name} ({args.samples} samples per numeric check)"):
+        report = verify(robot, gains, opts)
     # the record every command that needs it reads (fjr codegen, simulate --pil, report): the same answer
     record = verdict(robot, gains, law=law, dt=args.dt, precision=args.precision, sensors=sensors,
                      scheme=args.scheme, qd=qd, samples=args.samples, seed=args.seed,

@@ -120,7 +120,9 @@ def test_tuned_gains_pass_fjr_verify_on_the_identified_robot(own_report: Path, c
     qd = ",".join(repr(x) for x in load_study(own_report / "study.toml").scenarios[0].qd)
     assert main(["verify", "--robot", str(own_report / "identified_robot.toml"), "--gains",
                  str(own_report / "tuned_gains.toml"), "--qd", qd]) == 0
-    capsys.readouterr()
+    captured = capsys.readouterr()
+    assert "verdict: VERIFIED" in captured.out
+    assert "fjr verify: checking the obligations of pbc_lse on arm3-prior-identified" in captured.err  # progress
 
 
 @pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake not installed")
