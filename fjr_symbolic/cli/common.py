@@ -19,8 +19,8 @@ from fjr_symbolic.robot_gains import derived_gains, is_paper_arm
 def load_inputs(args: argparse.Namespace) -> tuple[Robot, GainSet]:
     """The robot and gains named by ``--robot`` / ``--gains``; without ``--gains`` the gains derived from
     the robot (:func:`~fjr_symbolic.robot_gains.derived_gains`: the paper's and the practitioners' starting
-    gains for the paper's arm), and a line on stderr saying which gains those are; a gains file may hold the
-    tables of the ``--law-file`` laws."""
+    gains for the paper's arm), and for another arm a line on stderr saying which gains those are; a gains
+    file may hold the tables of the ``--law-file`` laws."""
     robot, gains, _ = load_all(args)
     return robot, gains
 
@@ -41,7 +41,8 @@ def load_all(args: argparse.Namespace) -> tuple[Robot, GainSet, LawRegistry]:
     path = getattr(args, "gains", None)
     if path:
         return robot, load_gains(path, user=registry.gain_classes()), registry
-    print(default_gains_line(robot), file=sys.stderr)
+    if not is_paper_arm(robot):  # the paper's gains on the paper's arm are the documented default: no line
+        print(default_gains_line(robot), file=sys.stderr)
     return robot, derived_gains(robot), registry
 
 

@@ -18,7 +18,9 @@ from fjr_symbolic.tune import budget_line, initial_study, load_study, write_stud
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``study`` subcommand and its ``init`` subcommand."""
     p = sub.add_parser("study", help=help_of("study"),
-                       description="Tuning studies. 'fjr study init' writes a study for a robot.")
+                       description="Tuning studies. 'fjr study init --robot FILE --out STUDY.toml' writes a "
+                                   "commented study for the robot (any number of joints); 'fjr study init --help' "
+                                   "lists its options.")
     studies = p.add_subparsers(dest="study_command", metavar="STUDY_COMMAND")
     studies.required = True
     init = studies.add_parser("init", help="write a commented tuning study for a robot",

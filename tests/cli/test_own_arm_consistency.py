@@ -94,7 +94,7 @@ def test_the_gains_used_without_gains_are_named_on_stderr(capsys, robot3) -> Non
     assert "gains: no --gains given; the paper's gains scaled to planar-3dof" in err
     assert gains.pbc_lse == derived_gains(robot3).pbc_lse
     load_inputs(argparse.Namespace(robot=None, gains=None, law_file=[]))
-    assert "gains: the paper's (no --gains given)" in capsys.readouterr().err
+    assert capsys.readouterr().err == ""  # the paper's arm: the documented default, no line
 
 
 def test_failing_robots_are_numbered_from_one() -> None:

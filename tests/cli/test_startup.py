@@ -36,8 +36,8 @@ def _probe(code: str) -> dict:
 
 
 def test_the_table_names_every_subcommand_once_in_help_order() -> None:
-    assert SUBCOMMANDS == ("model", "verify", "simulate", "compare", "tune", "robustness", "codegen", "excitation",
-                           "identify", "report")
+    assert SUBCOMMANDS == ("model", "verify", "simulate", "compare", "study", "tune", "robustness", "codegen",
+                           "excitation", "identify", "report")
     assert [c.module for c in COMMANDS] == [f"fjr_symbolic.cli.{name}_cmd" for name in SUBCOMMANDS]
 
 

@@ -80,11 +80,18 @@ def test_identified_file_keeps_the_sensors_and_the_measured_fields(own_report: P
 
 
 def _estimable(names: tuple[str, ...], Y: np.ndarray) -> set[str]:
-    """Parameters j with e_j in the row space of Y (an SVD, not the base-parameter QR): separately identifiable."""
-    Ys = Y / np.linalg.norm(Y, axis=0).clip(min=1e-300)
+    """Parameters j with e_j in the row space of Y (an SVD, not the base-parameter QR): separately identifiable.
+
+    A column at round-off level (a parameter that does not move the torques, e.g. the base link's mass of a
+    planar chain, whose dynamics see only its first and second moments) is no direction of the row space.
+    """
+    norms = np.linalg.norm(Y, axis=0)
+    live = norms > 1e-9 * norms.max()
+    Ys = Y[:, live] / norms[live]
     _, sv, vt = np.linalg.svd(Ys, full_matrices=False)
     basis = vt[sv > 1e-8 * sv[0]]
-    return {name for j, name in enumerate(names) if np.linalg.norm(basis[:, j]) > 1 - 1e-6}
+    inside = np.linalg.norm(basis, axis=0) > 1 - 1e-6
+    return {str(name) for name, ok in zip(np.array(names)[live], inside) if ok}
 
 
 def test_each_fields_mark_agrees_with_a_rank_test(own_report: Path) -> None:
