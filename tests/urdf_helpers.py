@@ -12,7 +12,7 @@ from fjr_symbolic.robot import RobotDescription
 PANDA_URDF = "cmeel.prefix/share/example-robot-data/robots/panda_description/urdf/panda.urdf"
 SO100_URDF = "cmeel.prefix/share/example-robot-data/robots/so_arm_description/urdf/so100.urdf"
 DRIVE_KEYS = ("stiffness", "motor_inertia", "motor_viscous", "motor_coulomb", "link_viscous", "link_coulomb",
-              "torque_limit")
+              "torque_limit", "gear_ratio")
 
 
 def package_urdf(relative: str) -> Path:

@@ -55,7 +55,7 @@ from fjr_symbolic.report.tuning import LAWS, tuning_section
 from fjr_symbolic.report.workflow import firmware_files, pil_section, robustness_section, study_section
 from fjr_symbolic.robot import Robot
 from fjr_symbolic.robot_gains import derived_gains, is_paper_arm
-from fjr_symbolic.tune import Study, study_for_robot
+from fjr_symbolic.tune import Study, initial_study, load_study, study_for_robot
 from fjr_symbolic.verify import Verdict, VerifyOptions, verdict, verdict_and_report, verify
 
 CODEGEN_TITLE = "The generated C controller (fjr codegen)"
@@ -134,17 +134,25 @@ def build_report(inputs: ReportInputs,
         section, st.robot = identification_section(inputs.robot, inputs.logs, inputs.validation_logs, inputs.out_dir)
         return section
 
+    def gate(study: Study) -> None:
+        """The given gains' verdict before they are used (nothing written yet without logs)."""
+        if inputs.gains is None or allow:
+            return
+        qd = inputs.qd if inputs.qd is not None else study.scenarios[0].qd
+        given = verdict(st.robot, inputs.gains, law=LawName.PBC_LSE, dt=study.dt, precision=Precision.DOUBLE,
+                        sensors=sensors_of(st.robot), qd=qd)
+        if not given.passed:
+            raise FJRInputError(inputs.gains.source, "pbc_lse", given.refusal())
+
     def study_stage() -> Section:
+        if inputs.logs:  # the identified robot's study: the gate could not run before identification
+            gate(load_study(inputs.study) if inputs.study else initial_study(st.robot))
         inputs.out_dir.mkdir(parents=True, exist_ok=True)
         study, which = study_for_robot(st.robot, inputs.study, inputs.out_dir / "study.toml", reuse=False)
         st.study = study.with_overrides(budget=inputs.budget)
         st.qd = inputs.qd if inputs.qd is not None else st.study.scenarios[0].qd
         st.gains = inputs.gains if inputs.gains is not None else derived_gains(st.robot)
         say(which)
-        if inputs.gains is not None:  # the gate: the given gains' verdict before they are used
-            given = _verdict(st, inputs.gains, Precision.DOUBLE)
-            if not given.passed and not allow:
-                raise FJRInputError(inputs.gains.source, "pbc_lse", given.refusal())
         return study_section(st.robot, st.study, which)
 
     def tune_stage() -> Section:
@@ -196,6 +204,8 @@ def build_report(inputs: ReportInputs,
                 Paragraph("Not run: `fjr verify` rejects the tuned gains (see the verification section)."),))
         return pil_section(st.robot, st.tuned, st.qd)
 
+    if not inputs.logs:  # the gate before any stage writes anything
+        gate(load_study(inputs.study) if inputs.study else load_study(None) if paper else initial_study(st.robot))
     stages: list[tuple[str, Callable[[], Section]]] = [("identify", identify_stage)] if inputs.logs else []
     # the study comes first (its set point is the robot section's q_d); the robot section is shown before it
     stages += [("study", study_stage), ("robot", lambda: robot_section(st.robot, st.qd))]
