@@ -10,6 +10,7 @@ the field and the reason.  Nothing here knows about robots or laws.
 
 from __future__ import annotations
 
+import gzip
 import math
 import tomllib
 from collections.abc import Iterable, Mapping
@@ -56,11 +57,16 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         raise FJRInputError(str(path), "<file>", f"is not valid TOML: {exc}") from None
 
 
+GZIP_MAGIC = b"\x1f\x8b"
+"""The first two bytes of a gzip file."""
+
+
 def read_csv(path: str | Path, expected: str) -> tuple[list[str], list[list[float]]]:
     """Read a CSV file of numbers: a header line of column names, then one row of numbers per line.
 
-    Blank lines are skipped; values may be surrounded by blanks. ``expected`` describes the
-    header for the messages (e.g. ``"t, theta_ref_1..theta_ref_n"``).
+    Blank lines are skipped; values may be surrounded by blanks; a gzip-compressed file (recognised
+    by its first bytes, whatever its name: ``log.csv.gz``) is decompressed as it is read.
+    ``expected`` describes the header for the messages (e.g. ``"t, theta_ref_1..theta_ref_n"``).
 
     Returns
     -------
@@ -76,11 +82,14 @@ def read_csv(path: str | Path, expected: str) -> tuple[list[str], list[list[floa
     """
     src = str(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        raw = Path(path).read_bytes()
+        text = (gzip.decompress(raw) if raw[:2] == GZIP_MAGIC else raw).decode("utf-8")
     except OSError as exc:
         raise FJRInputError(src, "<file>", f"cannot be read: {exc.strerror or exc}") from None
     except UnicodeDecodeError:
         raise FJRInputError(src, "<file>", "is not UTF-8 text") from None
+    except EOFError:
+        raise FJRInputError(src, "<file>", "is a truncated gzip file") from None
     lines = text.splitlines()
     names = [c.strip() for c in lines[0].split(",")] if lines else []
     if not names or names == [""]:

@@ -1,6 +1,7 @@
 """Experiment logs: reading and checking the CSV, and estimating derivatives from encoder positions.
 
-Layout (the one of ``fjr simulate --csv``): a header line, then one row per control tick::
+Layout (the one of ``fjr simulate --csv``; the file may be gzip-compressed): a header line, then one
+row per control tick::
 
     t, q_1..q_n, theta_1..theta_n, [dq_1..dq_n, dtheta_1..dtheta_n,] tau_1..tau_n
 
@@ -95,6 +96,9 @@ class ExperimentLog:
 
 def read_log(path: str | Path, n: int | None = None) -> ExperimentLog:
     """Read and check a log file (module docstring); ``n`` the prior's joint count.
+
+    The file may be gzip-compressed (recognised by its first bytes, whatever its name); its
+    SHA-256 is that of the bytes on disk.
 
     Raises
     ------

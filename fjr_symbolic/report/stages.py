@@ -113,8 +113,10 @@ def _urdf_robot_section(robot: UrdfRobotDescription, model: FJRModel, qd: tuple[
     return Section("The robot and its assumptions", tuple(blocks))
 
 
-def verify_section(report: VerificationReport, record: Verdict) -> Section:
-    """The proof obligations of section 5 (``fjr verify``) and the verdict record the report's C carries."""
+def verify_section(report: VerificationReport, record: Verdict, robot_name: str = "this robot",
+                   which: str = "the") -> Section:
+    """The proof obligations of section 5 (``fjr verify``) for ``which`` PBC-LSE gains on ``robot_name``,
+    and the verdict record the report's C carries."""
     rows = [[o.name, o.equation, o.label, f"{o.max_residual:.3g}" if o.applies else "-",
              ("pass" if o.passed else ("FAIL" if o.required else "not met")) if o.applies else "n/a",
              f"{o.seconds:.2f}"]
@@ -128,8 +130,9 @@ def verify_section(report: VerificationReport, record: Verdict) -> Section:
     return Section("Verification of the stability proof (fjr verify)", (
         Paragraph(f"Every identity and inequality the proof of PBC-LSE rests on ((4)-(51)), the actuator bound on "
                   f"{{V <= V(0)}}, and the discrete-time controller the firmware runs (equation 'discrete': proxy "
-                  f"update, Newton cap, sampled-data loop at the exact zero-order hold, single precision), for this "
-                  f"robot and the PBC-LSE gains; sampled checks use {report.samples} seeded points. {verdict}"),
+                  f"update, Newton cap, sampled-data loop at the exact zero-order hold, single precision), for "
+                  f"`{robot_name}` and {which} PBC-LSE gains (`fjr verify --robot ROBOT --gains GAINS` repeats it); "
+                  f"sampled checks use {report.samples} seeded points. {verdict}"),
         table(["obligation", "equation", "method", "max residual", "result", "seconds"], rows),
         Paragraph("The verdict record (fjr codegen, simulate --pil and this report consult it before they write):"),
         Code("\n".join(record.record_lines()))))
@@ -226,7 +229,7 @@ def ablation_blocks(robot: Robot, gains: GainSet, qd: tuple[float, ...]) -> list
 
 
 def codegen_section(robot: Robot, gains: GainSet, qd: tuple[float, ...], stamp: VerdictStamp | None = None,
-                    single_stamp: VerdictStamp | None = None) -> Section:
+                    single_stamp: VerdictStamp | None = None, host_cost: bool = True) -> Section:
     """The generated C: files, sizes, Cortex-M4F code size, ns and instructions per fjr_step (the headers carry
     the verdict records ``stamp`` (double) and ``single_stamp`` (the float build))."""
     blocks: list[Block] = []
@@ -242,7 +245,7 @@ def codegen_section(robot: Robot, gains: GainSet, qd: tuple[float, ...], stamp: 
         start = header.find("void fjr_default_params")
         blocks.append(Code(header[start:start + 1200] if start >= 0 else header[:1200]))
         rows = []
-        if find_tool("gcc"):
+        if host_cost and find_tool("gcc"):  # host_cost False: the time and callgrind count are left out
             cost = measure_controller(double, robot, work, reps=11)
             instr = cost["instructions"]
             rows += [["fjr_step median time (gcc -O2, this machine)", f"{cost['median_ns']:.1f} ns"],

@@ -9,7 +9,8 @@ checked, and an error names the file, the field and the reason
                                  #   pd_qbar, torque_fb, lqr) or a user law loaded with --law-file
     laws = "all"                 # optional: every law the bounds are for ("all", or a list of names);
                                  #   `fjr tune --laws` tunes each with the same scenarios, robots, budget
-    budget = 2000                # candidate gain sets evaluated by the global search
+    budget = 2000                # candidate gain sets the global search may evaluate (a small budget
+                                 # shrinks the population, as --budget does: fit_population)
     seed = 2019                  # seeds the perturbed robots and the optimiser
 
     [simulation]
@@ -79,6 +80,7 @@ from fjr_symbolic.tune.study import (
     Study,
     Uncertainty,
     check_simulation,
+    fit_population,
 )
 
 _TOP = ("name", "law", "laws", "budget", "seed", "simulation", "tune", "fixed", "scenario", "uncertainty",
@@ -223,6 +225,8 @@ def parse_study(data: dict[str, Any], source: str = API, registry: LawRegistry |
     n = max([len(b.lower) // per_joint[sizes[b.name]] for b in tune if sizes.get(b.name) in per_joint]
             + [len(sc.qd) for sc in scenarios])
     integer(top["budget"], source, "budget", 1)
+    dimension = max(sum(len(b.lower) for b in tune if b.name in spec.gain_sizes) for spec in laws)
+    optimiser = fit_population(optimiser, top["budget"], dimension)  # as --budget does (Study.with_overrides)
     return Study(name=top["name"], law=law, n=n, tune=tuple(tune), fixed=fixed, scenarios=scenarios,
                  uncertainty=unc, objective=objective, optimiser=optimiser, budget=top["budget"],
                  seed=top["seed"], dt=dt, duration=duration, laws=laws, source=source)
