@@ -15,6 +15,7 @@ from dataclasses import dataclass, fields
 from fjr_symbolic.checks import API
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import GAIN_CLASSES, LawGains, LawName, law_gain_names
+from fjr_symbolic.laws import law_name
 from fjr_symbolic.tune import Study
 
 FREE_DECADES = 1.0
@@ -90,7 +91,7 @@ def slider_specs(law: LawName | str, gains: LawGains, study: Study | None = None
     """
     law = LawName(law)
     bounds = {}
-    if study is not None and study.law is law and study.n == gains.n:
+    if study is not None and law_name(study.law) == law_name(law) and study.n == gains.n:
         bounds = {b.name: b for b in study.tune}
     specs = []
     for key, gain, joint in slider_keys(law, gains.n):
