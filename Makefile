@@ -4,12 +4,12 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test lint bench codegen docs setup clean
+.PHONY: demo test lint bench codegen docs setup mutate clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test,nb,docs]'
+	$(PY) -m pip install --quiet -e '.[test,nb,docs,mutate]'
 	touch $(STAMP)
 
 setup: $(STAMP)
@@ -40,6 +40,12 @@ bench: $(STAMP)
 docs: $(STAMP)
 	$(PY) -m sphinx -b html -W --keep-going -q -d docs/_build/doctrees docs docs/_build/html
 	@echo "open docs/_build/html/index.html"
+
+# Mutation testing (mutmut, [tool.mutmut] in pyproject.toml; not in CI: slow): writes benchmarks/results/mutate.md.
+# MODULES=... restricts it to modules, folders or module.py::function of the package (default: every core module).
+MODULES ?=
+mutate: $(STAMP)
+	nice -n 10 $(PY) benchmarks/mutate.py $(if $(MODULES),--modules $(MODULES))
 
 codegen: $(STAMP)
 	$(VENV)/bin/fjr codegen --out codegen/nankai_2dof

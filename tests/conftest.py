@@ -4,6 +4,7 @@ skips by marker (a test marked ``needs_cc``, ``needs_clang``, ``needs_arm``, ``n
 
 from __future__ import annotations
 
+import os
 import shutil
 from collections.abc import Iterator
 from pathlib import Path
@@ -87,3 +88,26 @@ def gains2() -> GainSet:
 def rng() -> np.random.Generator:
     """A seeded random generator (fresh per test)."""
     return np.random.default_rng(20191007)
+
+
+SIMULATOR_SOURCES = ("fjr_symbolic.sim.", "fjr_symbolic.laws.", "fjr_symbolic.model.", "fjr_symbolic.robot.",
+                     "fjr_symbolic.energy.", "fjr_symbolic.functions.", "fjr_symbolic.gains.")
+"""Modules whose text is in :func:`fjr_symbolic.sim.compiled.source_fingerprint` (the compiled simulator's key)."""
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _mutant_compile_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
+    """Under ``make mutate``, a fresh simulator cache for a mutant in a module the compiled simulator is built from.
+
+    mutmut plants all mutants of a file in one text (a trampoline picks the one named by
+    ``$MUTANT_UNDER_TEST``), so the cache key, a hash of the source text, is the same for every
+    mutant of the file: a shared cache would hand one mutant the simulator another built.
+    Outside mutmut, and for mutants elsewhere, nothing changes.
+    """
+    mutant = os.environ.get("MUTANT_UNDER_TEST", "")
+    if "__mutmut_" not in mutant or not mutant.startswith(SIMULATOR_SOURCES):
+        yield
+        return
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("FJR_CACHE_DIR", str(tmp_path_factory.mktemp("fjr_cache_mutant")))
+        yield

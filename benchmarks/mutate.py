@@ -1,0 +1,186 @@
+"""``make mutate``: mutation testing of the core modules with mutmut, and the results file it writes.
+
+mutmut (configured in ``pyproject.toml``, ``[tool.mutmut]``) copies the package into
+``mutants/``, plants every mutant of the core modules (identify, verify, sim, tune, codegen,
+metrics) behind a trampoline, traces one run of the selected fast tests to learn which tests
+call which function, and then runs, per mutant, only the tests that call the mutated function.
+A mutant is *killed* when one of them fails, *survived* when all pass, *timeout* when they run
+past mutmut's limit, *no tests* when no selected test calls the function.
+
+``--modules`` (``make mutate MODULES=...``) restricts the run to some modules or folders of the
+package; the default is every core module.  The results file
+(``benchmarks/results/mutate.md``, included in the docs) states the date, the commit, the
+modules, the counts per module, the score ``killed / (killed + survived)`` (timeouts counted
+apart) and every survivor with its diff.  The mutmut cache in ``mutants/`` is kept between
+runs (delete it to start over); the file reports every module asked for, from that cache.
+
+Run: ``nice -n 10 .venv/bin/python benchmarks/mutate.py [--modules fjr_symbolic/tune/robustness.py ...]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import platform
+import re
+import subprocess
+import sys
+import time
+import tomllib
+from collections import Counter
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+OUT = REPO / "benchmarks" / "results" / "mutate.md"
+MUTMUT = Path(sys.executable).with_name("mutmut")
+STATUSES = ("killed", "survived", "timeout", "no tests", "suspicious", "segfault", "skipped", "not checked")
+
+
+RUN_MUTMUT = """
+import sys
+from mutmut.configuration import config
+from mutmut.__main__ import cli
+tests = {tests!r}
+if tests is not None:
+    config().pytest_add_cli_args_test_selection = tests
+cli(["run", "--max-children", "1", *{globs!r}], standalone_mode=False)
+"""
+"""``mutmut run`` in a fresh interpreter, the test selection replaced when ``--tests`` is given (mutmut forks its
+workers from that process, so they see the same selection)."""
+
+
+def core_modules() -> list[str]:
+    """The ``only_mutate`` globs of ``[tool.mutmut]`` as paths (``fjr_symbolic/tune/*`` -> ``fjr_symbolic/tune``)."""
+    conf = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["mutmut"]
+    return [g.removesuffix("/*") for g in conf["only_mutate"]]
+
+
+def mutant_glob(target: str) -> str:
+    """mutmut's mutant-name pattern of a module, a folder or one function of a module.
+
+    ``fjr_symbolic/tune/robustness.py`` -> ``fjr_symbolic.tune.robustness.*``;
+    ``fjr_symbolic/tune`` -> ``fjr_symbolic.tune.*``; ``fjr_symbolic/verify/discrete.py::needed_cap`` ->
+    ``fjr_symbolic.verify.discrete.x_needed_cap__mutmut_*``; ``...::Robustness.limit_fractions`` ->
+    ``...xǁRobustnessǁlimit_fractions__mutmut_*``.
+    """
+    path, _, func = target.partition("::")
+    p = Path(path)
+    if p.is_absolute():
+        p = p.relative_to(REPO)
+    if p.suffix == ".py" and (REPO / p).is_file():
+        p = p.with_suffix("")
+    elif func or not (REPO / p).is_dir():
+        raise SystemExit(f"mutate: {target}: neither a .py file (optionally ::function) nor a folder of the package")
+    module = ".".join(p.parts)
+    if not func:
+        return module + ".*"
+    cls, _, meth = func.rpartition(".")
+    return f"{module}.x{'ǁ' + cls + 'ǁ' + meth if cls else '_' + meth}__mutmut_*"
+
+
+def module_of(mutant: str) -> str:
+    """``fjr_symbolic.tune.robustness.x__decay_ok__mutmut_3`` -> ``fjr_symbolic/tune/robustness.py``."""
+    head = re.split(r"\.x(?:_|ǁ)", mutant, maxsplit=1)[0]
+    return head.replace(".", "/") + ".py"
+
+
+def mutmut(*args: str, check: bool = True) -> str:
+    """Run mutmut at the repository root; its output."""
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    env.setdefault("FJR_CACHE_DIR", str(REPO / "mutants" / "fjr_cache"))
+    res = subprocess.run([str(MUTMUT), *args], cwd=REPO, env=env, text=True, capture_output=True)
+    if check and res.returncode != 0:
+        sys.stdout.write(res.stdout)
+        sys.stderr.write(res.stderr)
+        raise SystemExit(f"mutate: mutmut {args[0]} exited {res.returncode}")
+    return res.stdout
+
+
+def results(globs: list[str]) -> dict[str, str]:
+    """Status of every mutant whose name matches one of ``globs``."""
+    import fnmatch
+    out = {}
+    for line in mutmut("results", "--all", "true").splitlines():
+        name, sep, status = line.strip().rpartition(": ")
+        if sep and any(fnmatch.fnmatch(name, g) for g in globs):
+            out[name] = status
+    return out
+
+
+def commit() -> str:
+    rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, text=True, capture_output=True).stdout
+    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "fjr_symbolic", "tests"],
+                           cwd=REPO, text=True, capture_output=True).stdout
+    return rev.strip() + (" (with uncommitted changes)" if dirty.strip() else "")
+
+
+def report(modules: list[str], tests: list[str], status: dict[str, str], seconds: float, diffs: dict[str, str]) -> str:
+    by_module: dict[str, Counter[str]] = {}
+    for name, st in status.items():
+        by_module.setdefault(module_of(name), Counter())[st] += 1
+    total: Counter[str] = sum(by_module.values(), Counter())
+
+    def row(label: str, c: Counter[str]) -> str:
+        tested = c["killed"] + c["survived"]
+        score = f"{100 * c['killed'] / tested:.1f} %" if tested else "-"
+        return (f"| {label} | {sum(c.values())} | {c['killed']} | {c['survived']} | {c['timeout']} | "
+                f"{c['no tests']} | {sum(c[s] for s in STATUSES[4:])} | {score} |")
+
+    lines = ["# Mutation testing (make mutate)", "",
+             f"Written by `benchmarks/mutate.py` on {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC, "
+             f"commit {commit()}, mutmut {mutmut('--version').split()[-1]}, Python {platform.python_version()}, "
+             f"{os.cpu_count()} cores, one worker; this run took {seconds / 60:.1f} min.", "",
+             "Modules asked for: " + ", ".join(f"`{m}`" for m in modules) + ".", "",
+             "Tests selected (mutmut runs, per mutant, those of them that call the mutated function): `"
+             + " ".join(tests) + "`.", "",
+             "Score = killed / (killed + survived); a timeout (the tests ran past mutmut's limit) is counted apart, "
+             "as is a mutant no selected test calls (*no tests*).", "",
+             "| module | mutants | killed | survived | timeout | no tests | other | score |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    lines += [row(f"`{m}`", c) for m, c in sorted(by_module.items())]
+    lines += [row("**all**", total), ""]
+    survivors = sorted(n for n, st in status.items() if st == "survived")
+    lines += [f"## Survivors ({len(survivors)})", ""]
+    if not survivors:
+        lines.append("None.")
+    for name in survivors:
+        lines += [f"### `{name}`", "", "```diff", diffs.get(name, "").strip(), "```", ""]
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--modules", nargs="*", default=None,
+                    help="package modules, folders or module.py::function (default: the core modules of "
+                         "[tool.mutmut] only_mutate)")
+    ap.add_argument("--out", type=Path, default=OUT, help=f"results file (default {OUT.relative_to(REPO)})")
+    ap.add_argument("--tests", nargs="*", default=None,
+                    help="pytest arguments selecting the tests (default: [tool.mutmut] "
+                         "pytest_add_cli_args_test_selection)")
+    args = ap.parse_args()
+    modules = [m for arg in (args.modules or core_modules()) for m in arg.split()]
+    modules = [m.removeprefix(str(REPO) + "/") for m in modules]
+    globs = [mutant_glob(m) for m in modules]
+    t = time.perf_counter()
+    print(f"mutate: mutmut run over {', '.join(modules)} (one worker)", flush=True)
+    run = RUN_MUTMUT.format(globs=globs, tests=args.tests)
+    subprocess.run([sys.executable, "-c", run], cwd=REPO, check=False,
+                   env=dict(os.environ, PYTHONPATH=str(REPO),
+                            FJR_CACHE_DIR=os.environ.get("FJR_CACHE_DIR", str(REPO / "mutants" / "fjr_cache"))))
+    seconds = time.perf_counter() - t
+    status = results(globs)
+    if not status:
+        raise SystemExit("mutate: mutmut left no results for " + ", ".join(modules))
+    diffs = {n: mutmut("show", n, check=False) for n, st in status.items() if st == "survived"}
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    tests = args.tests
+    if tests is None:
+        tests = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["mutmut"][
+            "pytest_add_cli_args_test_selection"]
+    args.out.write_text(report(modules, tests, status, seconds, diffs))
+    print(f"mutate: wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
