@@ -26,7 +26,8 @@ from fjr_symbolic.tune import (
     parse_limit,
     robot_sets,
 )
-from fjr_symbolic.tune.robustness import QUANTILES
+from fjr_symbolic.tune.objective import PER_JOINT, Evaluation
+from fjr_symbolic.tune.robustness import QUANTILES, failures
 from fjr_symbolic.tune.run import HELD_OUT_CERTIFIED, outcome_summary, tune
 
 TINY = TUNING / "tiny_2dof.toml"
@@ -118,6 +119,53 @@ def test_the_study_saturation_limit_is_applied(robot2: RobotDescription, tiny: S
     strict = evaluate_robustness(robot2, tiny, start, robots, limits=Limits(0.0, tiny.objective.min_decay_rate))
     assert [i for i, _ in strict.failures] == np.flatnonzero(sat > 0).tolist()
     assert np.all(sat <= tiny.objective.saturation_fraction) == (res.limit_fractions()["saturation"] == 1.0)
+
+
+@pytest.mark.needs_cc
+def test_the_decay_rate_limit_is_applied(robot2: RobotDescription, tiny: Study, start: LawGains,
+                                         robots: tuple[RobotDescription, ...]) -> None:
+    """A decay-rate limit between the robots' slowest and fastest rates fails exactly the slower robots.
+
+    The tiny study's bound is 0 (stable is enough), where a verdict that ignored the bound
+    would still pass; a bound at the median rate tells the two apart.
+    """
+    rates = evaluate_robustness(robot2, tiny, start, robots).evaluation.decay_rate[0]
+    assert np.all(rates > 0)
+    bound = float(np.median(rates))
+    res = evaluate_robustness(robot2, tiny, start, robots, limits=Limits(1.0, bound))
+    slow = np.flatnonzero(rates < bound)
+    assert 0 < slow.size < len(robots)
+    assert [i for i, _ in res.failures] == slow.tolist()
+    assert all(f"< {bound:g} 1/s" in why for _, why in res.failures)
+    assert res.limit_fractions()["decay"] == pytest.approx(1 - slow.size / len(robots), abs=1e-12)
+    assert res.to_json()["fraction_meeting"]["all"] == pytest.approx(1 - slow.size / len(robots), abs=1e-12)
+
+
+def _evaluation(rates: list[float], sat: list[float]) -> Evaluation:
+    """An Evaluation of one candidate on len(rates) robots x 2 scenarios, 2 joints, made up (no simulation)."""
+    R = len(rates)
+    ind = {k: np.zeros((1, R, 2, 2)) for k in PER_JOINT}
+    ind["saturated_fraction"] = np.repeat(np.array(sat, dtype=float)[None, :, None], 2, axis=2)
+    z = np.zeros(1)
+    return Evaluation(ind, np.array([rates], dtype=float), np.zeros((1, R, 2)), z, z, z)
+
+
+@pytest.mark.parametrize(("bound", "failing"), [(0.0, [0, 1]), (0.5, [0, 1, 2]), (2.0, [0, 1, 2, 3])])
+def test_failures_apply_the_decay_bound_as_written(tiny: Study, bound: float, failing: list[int]) -> None:
+    """The verdict on made-up decay rates: bound 0 means rate > 0; a bound > 0 means rate >= bound."""
+    ev = _evaluation([-0.1, 0.0, 0.4, 1.0, 2.0], [0.0] * 5)
+    out = failures(tiny, ev, Limits(0.2, bound))
+    assert [i for i, _ in out] == failing
+    word = "not stable" if bound == 0 else f"< {bound:g} 1/s"
+    assert all(word in why for _, why in out)
+
+
+def test_failures_apply_the_saturation_bound_as_written(tiny: Study) -> None:
+    """Saturated fraction above the bound fails (in each scenario it happens), at the bound passes."""
+    ev = _evaluation([1.0] * 3, [0.1, 0.2, 0.3])
+    out = failures(tiny, ev, Limits(0.2, 0.0))
+    assert [i for i, _ in out] == [2]
+    assert out[0][1].count("saturated 30 %") == 2
 
 
 @pytest.mark.needs_cc
