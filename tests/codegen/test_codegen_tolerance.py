@@ -7,12 +7,14 @@ import re
 
 import numpy as np
 import pytest
+from repo_paths import DATA
 
 from fjr_symbolic.cli import main
 from fjr_symbolic.codegen import CodegenOptions, generate, write_files
 from fjr_symbolic.codegen.tolerance import check_newton_tol, reachable_newton_tol
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.gains import paper_gains, save_gains
+from fjr_symbolic.robot import load_robot
 from fjr_symbolic.target.host import ControllerLib, compile_shared
 
 
@@ -85,3 +87,31 @@ def test_the_floor_is_reachable_and_1e_12_is_not(request, tmp_path, rng, robot_n
     floor_rate, tight_rate = rates.values()
     assert floor_rate == 1.0
     assert tight_rate < 0.05
+
+
+@pytest.mark.parametrize(("name", "precision", "floor"), [
+    ("robot2", "single", 4.3e-6),    # 4 * 2^-23 * 2 pi * sqrt(2) = 4.237e-6, up to two digits
+    ("robot3", "single", 7.8e-6),    # 4 * 2^-23 * 3 pi * sqrt(3) = 7.784e-6
+    ("robot4", "single", 1.2e-5),    # 4 * 2^-23 * 4 pi * 2 = 1.198e-5
+    ("robot2", "double", 7.9e-15),   # 4 * 2^-52 * 2 pi * sqrt(2) = 7.892e-15
+])
+def test_the_floor_is_four_ulps_of_n_pi_times_sqrt_n(request, name, precision, floor):
+    """Hand values of ``4 eps n pi sqrt(n)`` rounded up to two significant digits (module docstring):
+    a floor ten times too lax or too strict, or one that lost its sqrt(n), differs."""
+    robot = load_robot(DATA / "planar_4dof.toml") if name == "robot4" else request.getfixturevalue(name)
+    assert reachable_newton_tol(robot, precision) == pytest.approx(floor, rel=1e-12, abs=0)
+
+
+def test_the_floor_itself_is_accepted_and_just_below_is_refused(robot2):
+    floor = 4.3e-6                    # hand value above
+    assert check_newton_tol(robot2, floor, "single") == floor
+    with pytest.raises(FJRInputError) as info:
+        check_newton_tol(robot2, 4.2e-6, "single")
+    assert (info.value.source, info.value.field) == ("<api>", "newton_tol")
+    assert "4.3e-06" in info.value.reason and "single" in info.value.reason
+
+
+def test_clamp_warns_at_the_callers_line_and_returns_the_floor(robot2):
+    with pytest.warns(UserWarning, match=r"newton_tol 1e-12 rad is below .* using 4.3e-06 rad") as record:
+        assert check_newton_tol(robot2, 1e-12, "single", policy="clamp") == pytest.approx(4.3e-6, rel=1e-12)
+    assert record[0].filename == __file__
