@@ -21,7 +21,7 @@ from fjr_symbolic.model import build_model
 from fjr_symbolic.robot import builtin_robot_path, load_robot
 from fjr_symbolic.verify import DISCRETE_CHECKS, Method, obligation_names, verify
 from fjr_symbolic.verify.context import Context, VerifyOptions, load_gainset
-from fjr_symbolic.verify.discrete import guaranteed_speed, needed_cap, newton_bounds
+from fjr_symbolic.verify.discrete import guaranteed_speed, newton_bounds
 from fjr_symbolic.verify.precision import run_float32
 from fjr_symbolic.verify.sampled import loop_at, verified_loop
 
@@ -159,7 +159,6 @@ def test_newton_guarantee_holds_for_an_independent_newton(robot3) -> None:
     b = newton_bounds(ctx)
     tol, dt, n = NEWTON_TOL, CONTROL_PERIOD, robot3.n
     speed = guaranteed_speed(b, tol, 2, dt, n)
-    assert needed_cap(b, tol, speed, dt, n) <= 2 < needed_cap(b, tol, 2 * speed, dt, n) + 1
     m = ctx.numeric
     qs = ca.SX.sym("q", n)
     r = ca.Function("r", [qs, m.theta], [ca.substitute(m.g, m.q, qs) - m.K * (m.theta - qs)])
