@@ -17,13 +17,14 @@ from fjr_symbolic.identify import (
     IdentifyOptions,
     base_parameters,
     build_regressor,
+    estimate_derivatives,
     identify,
     linearity_residual,
     lumped_parameters,
     read_log,
     robot_from_lumped,
 )
-from fjr_symbolic.identify.estimate import condition_number
+from fjr_symbolic.identify.estimate import condition_number, stack
 from fjr_symbolic.identify.regressor import random_states
 from fjr_symbolic.identify.report import report_data
 from fjr_symbolic.identify.robot_file import robot_toml
@@ -119,9 +120,29 @@ def test_identification_recovers_the_robot(result2, arm2):
     beta_true = result2.base.beta(lumped_parameters(arm2))
     rel = np.abs(result2.beta - beta_true) / np.abs(beta_true)
     assert rel.max() < 0.05, dict(zip(result2.base.descriptions(), np.round(100 * rel, 2)))
-    # the stated standard errors are of the size of the actual errors (within a factor 10 either way)
+    # the stated standard errors are of the size of the actual errors: the median |error| / SE is
+    # 0.86 on this log (0.67 for exact SEs and Gaussian errors); SEs inflated by the square of the
+    # bandwidth factor (11.3 here) give 0.26, SEs half the size 1.7
     z = np.abs(result2.beta_wls - beta_true) / result2.beta_se
-    assert np.median(z) < 3
+    assert 0.4 < np.median(z) < 2.0, np.median(z)
+
+
+def test_the_estimate_is_the_weighted_least_squares_of_the_docstring(result2, arm2, log2):
+    """beta_wls against the estimator transcribed from the module docstring: an ordinary LS fit, each of
+    the 2 n equations' residual RMS sigma_e, then LS with every row of equation e divided by sigma_e."""
+    reg = build_regressor(arm2)
+    data = stack(reg, [estimate_derivatives(log2, IdentifyOptions().cutoff, IdentifyOptions().snr_db)])
+    Yb = data.Y[:, :, list(result2.base.independent)]
+    N, rows, r = Yb.shape
+    beta_ols = np.linalg.lstsq(Yb.reshape(-1, r), data.b.reshape(-1), rcond=None)[0]
+    sigma = np.sqrt(np.mean((Yb @ beta_ols - data.b) ** 2, axis=0))
+    np.testing.assert_allclose(result2.sigma, sigma, rtol=1e-9, atol=0)
+    beta_wls = np.linalg.lstsq((Yb / sigma[:, None]).reshape(-1, r), (data.b / sigma).reshape(-1), rcond=None)[0]
+    np.testing.assert_allclose(result2.beta_wls, beta_wls, rtol=1e-7, atol=1e-12 * np.abs(beta_wls).max())
+    # the weighting matters on this log (measured: sigma_e spread 16.8, the unweighted estimate 2.8e-3
+    # away), so the comparison above tells the two apart
+    assert np.max(np.abs(beta_ols - beta_wls) / np.abs(beta_wls)) > 1e-3
+    assert sigma.max() / sigma.min() > 8
 
 
 def test_unidentifiable_parameters_come_from_the_prior(result2, arm2):
