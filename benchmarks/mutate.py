@@ -165,9 +165,13 @@ def main() -> None:
     t = time.perf_counter()
     print(f"mutate: mutmut run over {', '.join(modules)} (one worker)", flush=True)
     run = RUN_MUTMUT.format(globs=globs, tests=args.tests)
-    subprocess.run([sys.executable, "-c", run], cwd=REPO, check=False,
-                   env=dict(os.environ, PYTHONPATH=str(REPO),
-                            FJR_CACHE_DIR=os.environ.get("FJR_CACHE_DIR", str(REPO / "mutants" / "fjr_cache"))))
+    rc = subprocess.run([sys.executable, "-c", run], cwd=REPO, check=False,
+                        env=dict(os.environ, PYTHONPATH=str(REPO),
+                                 FJR_CACHE_DIR=os.environ.get("FJR_CACHE_DIR", str(REPO / "mutants" / "fjr_cache")))
+                        ).returncode
+    if rc != 0:
+        raise SystemExit(f"mutate: mutmut run exited {rc} (a selected test fails without mutants, or the "
+                         "traced run failed: run the selection with pytest in mutants/); no results written")
     seconds = time.perf_counter() - t
     status = results(globs)
     if not status:

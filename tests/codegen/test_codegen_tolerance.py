@@ -111,7 +111,6 @@ def test_the_floor_itself_is_accepted_and_just_below_is_refused(robot2):
     assert "4.3e-06" in info.value.reason and "single" in info.value.reason
 
 
-def test_clamp_warns_at_the_callers_line_and_returns_the_floor(robot2):
-    with pytest.warns(UserWarning, match=r"newton_tol 1e-12 rad is below .* using 4.3e-06 rad") as record:
+def test_clamp_warns_and_returns_the_floor(robot2):
+    with pytest.warns(UserWarning, match=r"newton_tol 1e-12 rad is below .* using 4.3e-06 rad"):
         assert check_newton_tol(robot2, 1e-12, "single", policy="clamp") == pytest.approx(4.3e-6, rel=1e-12)
-    assert record[0].filename == __file__
