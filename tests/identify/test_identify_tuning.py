@@ -1,5 +1,6 @@
-"""Closing the loop: gains tuned on the *identified* robot, run on the true robot, score within 10 %
-of gains tuned on the true robot (the study's objective, tuning/tiny_2dof.toml)."""
+"""Closing the loop: gains tuned on the *identified* robot, run on the true robot, score within 1 %
+of gains tuned on the true robot (the study's objective, tuning/tiny_2dof.toml), and gains tuned on
+the prior guess (no identification) do not."""
 
 from __future__ import annotations
 
@@ -30,5 +31,9 @@ def test_gains_tuned_on_the_identified_robot(tmp_path):
     start_score = float(on_true.evaluate(vector_from_gains(study, start)[None]).objective[0])
     print(f"objective on the true robot: start {start_score:.4g}, tuned on true {score['true']:.4g}, "
           f"tuned on identified {score['identified']:.4g}, tuned on the prior guess {score['prior']:.4g}")
+    gap = {k: (score[k] - score["true"]) / score["true"] for k in ("identified", "prior")}
+    print(f"relative gap to tuned on true: identified {gap['identified']:.3%}, prior {gap['prior']:.3%}")
     assert score["true"] < start_score  # the tuning did something
-    assert abs(score["identified"] - score["true"]) <= 0.10 * score["true"]
+    # measured: identified 0.00 %, prior +2.30 %; a 10 % bound passed the prior, i.e. no identification at all
+    assert abs(gap["identified"]) <= 0.01
+    assert gap["prior"] > 0.01
