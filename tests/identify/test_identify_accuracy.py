@@ -13,7 +13,10 @@ cause was then diagnosed and the fix chosen and measured on the shipped robots o
 the same parallel filtering was extended to every regressor column (``REGRESSOR_BANDWIDTH``), chosen on
 the spatial development arm; these files were again not changed.
 Tolerances are the issue's: M 2 %, g 1 % (relative, worst over 300 random q), K 1 %, J 4 %,
-viscous friction 20 %, torque NRMSE on a separate validation log below 5 %.
+viscous friction 20 %, torque NRMSE on a separate validation log below 5 %.  Each test also holds
+the measured figure the docs state (docs/guide/identification.md) to about twice its value
+(``MEASURED``): the issue's limits alone passed a motor viscous friction 10 % off where the docs
+say 0.71 %.
 """
 
 from __future__ import annotations
@@ -26,6 +29,10 @@ from fjr_symbolic.identify import build_regressor, identify, lumped_parameters, 
 from fjr_symbolic.robot import load_robot
 
 HELD_OUT = ("heldout_2dof", "heldout_3dof_a", "heldout_3dof_b")
+MEASURED = {"M": 4e-3, "g": 1e-3, "stiffness": 3e-4, "motor_inertia": 1e-2, "motor_viscous": 1.5e-2,
+            "link_viscous": 0.15, "nrmse": 5e-3}
+"""About twice the worst figure measured over the three robots (printed by ``pytest -s``): M 0.169 %,
+g 0.043 %, K 0.01 %, J 0.42 %, motor viscous 0.71 %, link viscous 6.63 %, validation NRMSE 0.20 %."""
 
 
 @pytest.fixture(scope="module", params=HELD_OUT)
@@ -52,8 +59,8 @@ def test_inertia_and_gravity(case):
     name, true, result, _ = case
     err_m, err_g = model_errors(result.robot, true)
     print(f"{name}: M {100 * err_m:.3f} %, g {100 * err_g:.3f} %")
-    assert err_m < 0.02
-    assert err_g < 0.01
+    assert err_m < 0.02 and err_m < MEASURED["M"]
+    assert err_g < 0.01 and err_g < MEASURED["g"]
 
 
 @pytest.mark.slow
@@ -64,6 +71,7 @@ def test_drive_parameters(case, kind, tol):
     err = _relative(result, true, kind)
     print(f"{name}: {kind} worst {100 * err.max():.2f} %")
     assert np.all(err < tol), f"{kind}: {np.round(100 * err, 2)} %"
+    assert np.all(err < MEASURED[kind]), f"{kind}: {np.round(100 * err, 2)} %, more than twice the docs' figure"
 
 
 @pytest.mark.slow
@@ -71,4 +79,4 @@ def test_validation_torque_fit(case):
     name, _, result, validation = case
     worst = max(float(tr.nrmse.max()) for tr in validation)
     print(f"{name}: validation NRMSE worst {100 * worst:.2f} %, fit {100 * max(v.max() for v in result.fit_nrmse.values()):.2f} %")
-    assert worst < 0.05
+    assert worst < 0.05 and worst < MEASURED["nrmse"]
