@@ -21,9 +21,11 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import fnmatch
 import os
 import platform
 import re
+import shutil
 import subprocess
 import sys
 import time
@@ -44,10 +46,25 @@ from mutmut.__main__ import cli
 tests = {tests!r}
 if tests is not None:
     config().pytest_add_cli_args_test_selection = tests
+config().only_mutate = {only!r}
 cli(["run", "--max-children", "1", *{globs!r}], standalone_mode=False)
 """
-"""``mutmut run`` in a fresh interpreter, the test selection replaced when ``--tests`` is given (mutmut forks its
-workers from that process, so they see the same selection)."""
+"""``mutmut run`` in a fresh interpreter, mutating only the files asked for and, when ``--tests`` is given,
+with that test selection (mutmut forks its workers from that process, so they see the same)."""
+
+
+def refresh_unselected(patterns: list[str]) -> None:
+    """Copy the package's other files into ``mutants/`` as they are now.
+
+    mutmut copies a file into ``mutants/`` once and refreshes only the files it mutates: a file
+    mutated by an earlier run over other modules would keep that run's source (and trampolines).
+    """
+    for src in (REPO / "fjr_symbolic").rglob("*"):
+        rel = src.relative_to(REPO).as_posix()
+        dst = REPO / "mutants" / rel
+        if (src.is_file() and "__pycache__" not in rel and dst.parent.is_dir()
+                and not any(fnmatch.fnmatch(rel, p) for p in patterns)):
+            shutil.copy2(src, dst)
 
 
 def core_modules() -> list[str]:
@@ -99,7 +116,6 @@ def mutmut(*args: str, check: bool = True) -> str:
 
 def results(globs: list[str]) -> dict[str, str]:
     """Status of every mutant whose name matches one of ``globs``."""
-    import fnmatch
     out = {}
     for line in mutmut("results", "--all", "true").splitlines():
         name, sep, status = line.strip().rpartition(": ")
@@ -115,7 +131,8 @@ def commit() -> str:
     return rev.strip() + (" (with uncommitted changes)" if dirty.strip() else "")
 
 
-def report(modules: list[str], tests: list[str], status: dict[str, str], seconds: float, diffs: dict[str, str]) -> str:
+def report(modules: list[str], tests: list[str], status: dict[str, str], seconds: float, diffs: dict[str, str],
+           rev: str) -> str:
     by_module: dict[str, Counter[str]] = {}
     for name, st in status.items():
         by_module.setdefault(module_of(name), Counter())[st] += 1
@@ -129,7 +146,7 @@ def report(modules: list[str], tests: list[str], status: dict[str, str], seconds
 
     lines = ["# Mutation testing (make mutate)", "",
              f"Written by `benchmarks/mutate.py` on {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC, "
-             f"commit {commit()}, mutmut {mutmut('--version').split()[-1]}, Python {platform.python_version()}, "
+             f"commit {rev}, mutmut {mutmut('--version').split()[-1]}, Python {platform.python_version()}, "
              f"{os.cpu_count()} cores, one worker; this run took {seconds / 60:.1f} min.", "",
              "Modules asked for: " + ", ".join(f"`{m}`" for m in modules) + ".", "",
              "Tests selected (mutmut runs, per mutant, those of them that call the mutated function): `"
@@ -162,9 +179,12 @@ def main() -> None:
     modules = [m for arg in (args.modules or core_modules()) for m in arg.split()]
     modules = [m.removeprefix(str(REPO) + "/") for m in modules]
     globs = [mutant_glob(m) for m in modules]
+    rev = commit()
     t = time.perf_counter()
     print(f"mutate: mutmut run over {', '.join(modules)} (one worker)", flush=True)
-    run = RUN_MUTMUT.format(globs=globs, tests=args.tests)
+    files = sorted({m.partition("::")[0] if m.endswith(".py") or "::" in m else m + "/*" for m in modules})
+    refresh_unselected(files)
+    run = RUN_MUTMUT.format(globs=globs, tests=args.tests, only=files)
     rc = subprocess.run([sys.executable, "-c", run], cwd=REPO, check=False,
                         env=dict(os.environ, PYTHONPATH=str(REPO),
                                  FJR_CACHE_DIR=os.environ.get("FJR_CACHE_DIR", str(REPO / "mutants" / "fjr_cache")))
@@ -182,7 +202,7 @@ def main() -> None:
     if tests is None:
         tests = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["mutmut"][
             "pytest_add_cli_args_test_selection"]
-    args.out.write_text(report(modules, tests, status, seconds, diffs))
+    args.out.write_text(report(modules, tests, status, seconds, diffs, rev))
     print(f"mutate: wrote {args.out}")
 
 
