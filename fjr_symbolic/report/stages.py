@@ -12,12 +12,13 @@ from pathlib import Path
 
 import numpy as np
 
-from fjr_symbolic.codegen import CodegenOptions, Precision, generate, write_files
+from fjr_symbolic.codegen import CodegenOptions, Precision, VerdictStamp, generate, write_files
 from fjr_symbolic.energy import energy_functions
 from fjr_symbolic.gains import GainSet
+from fjr_symbolic.laws import LAWS, law_name
 from fjr_symbolic.metrics import RunMetrics
 from fjr_symbolic.model import FJRModel, build_model
-from fjr_symbolic.report.document import Block, Code, Image, Paragraph, Section, table
+from fjr_symbolic.report.document import Block, Code, Image, Paragraph, Section, markdown_blocks, table
 from fjr_symbolic.robot import Robot, UrdfRobotDescription
 from fjr_symbolic.sim import (
     LAW_ORDER,
@@ -25,12 +26,18 @@ from fjr_symbolic.sim import (
     TABLES,
     Case,
     Scenario,
+    law_modes,
     mode_name,
+    modes_json,
+    plain_words,
     run_ablation,
     run_comparison,
+    side_by_side_markdown,
     write_plots,
 )
 from fjr_symbolic.target import (
+    CLOCK_HZ,
+    CPI,
     Board,
     build_firmware,
     find_tool,
@@ -39,7 +46,7 @@ from fjr_symbolic.target import (
     measure_cost,
     missing_tools,
 )
-from fjr_symbolic.verify import verify
+from fjr_symbolic.verify import Verdict, VerificationReport
 
 _INDEXES = (("amp", "Amp [rad]", "{:.4f}"), ("e_ss", "e_q [rad]", "{:.4f}"), ("t_s", "t_s [s]", "{:.3f}"),
             ("overshoot_pct", "mu [%]", "{:.3f}"))
@@ -106,22 +113,26 @@ def _urdf_robot_section(robot: UrdfRobotDescription, model: FJRModel, qd: tuple[
     return Section("The robot and its assumptions", tuple(blocks))
 
 
-def verify_section(robot: Robot, gains: GainSet) -> Section:
-    """The proof obligations of section 5 (``fjr verify``)."""
-    report = verify(robot, gains)
-    rows = [[o.name, o.equation, o.method.value, f"{o.max_residual:.3g}",
-             "pass" if o.passed else ("FAIL" if o.required else "not met"), f"{o.seconds:.2f}"]
+def verify_section(report: VerificationReport, record: Verdict) -> Section:
+    """The proof obligations of section 5 (``fjr verify``) and the verdict record the report's C carries."""
+    rows = [[o.name, o.equation, o.label, f"{o.max_residual:.3g}" if o.applies else "-",
+             ("pass" if o.passed else ("FAIL" if o.required else "not met")) if o.applies else "n/a",
+             f"{o.seconds:.2f}"]
             for o in report.obligations]
     verdict = ("All obligations pass." if report.passed else
                f"{len(report.failed)} obligation(s) FAILED:\n" + report.failure_message())
     if report.findings:
         verdict += "\nAssumptions not met (findings, not failures):\n" + report.findings_message()
+    if report.scope_note():
+        verdict += "\nScope: " + report.scope_note() + "."
     return Section("Verification of the stability proof (fjr verify)", (
-        Paragraph(f"Every identity and inequality the proof of PBC-LSE rests on ((4)-(51)), and the discrete-time "
-                  f"controller the firmware runs (equation 'discrete': proxy update, Newton cap, sampled-data loop "
-                  f"at the exact zero-order hold, single precision), for this robot and the PBC-LSE gains; numeric "
-                  f"checks use {report.samples} seeded points. {verdict}"),
-        table(["obligation", "equation", "method", "max residual", "result", "seconds"], rows)))
+        Paragraph(f"Every identity and inequality the proof of PBC-LSE rests on ((4)-(51)), the actuator bound on "
+                  f"{{V <= V(0)}}, and the discrete-time controller the firmware runs (equation 'discrete': proxy "
+                  f"update, Newton cap, sampled-data loop at the exact zero-order hold, single precision), for this "
+                  f"robot and the PBC-LSE gains; sampled checks use {report.samples} seeded points. {verdict}"),
+        table(["obligation", "equation", "method", "max residual", "result", "seconds"], rows),
+        Paragraph("The verdict record (fjr codegen, simulate --pil and this report consult it before they write):"),
+        Code("\n".join(record.record_lines()))))
 
 
 def _comparison_tables(metrics: dict[Case, dict]) -> list[Block]:
@@ -175,6 +186,14 @@ def compare_section(robot: Robot, gains: GainSet, qd: tuple[float, ...]) -> Sect
     return Section("The paper's comparison in simulation (fjr compare)", tuple(blocks))
 
 
+def cycle_label(board: Board) -> str:
+    """The report's label of the cycle estimate: the CPI range and the clock the estimate assumes (the
+    constants of :mod:`fjr_symbolic.target`, not literals)."""
+    lo, hi = CPI[board]
+    return (f"Cortex-M4F worst tick, cycle estimate (CPI {lo:g}-{hi:g}) / share of 1 kHz at "
+            f"{CLOCK_HZ[board] / 1e6:g} MHz")
+
+
 def target_rows(single: Path, work: Path) -> list[list[str]]:
     """Rows of the cost on the emulated Cortex-M4F (QEMU MPS2-AN386) of the single-precision build."""
     if missing_tools():
@@ -183,7 +202,7 @@ def target_rows(single: Path, work: Path) -> list[list[str]]:
     lo, hi = cost.tick_share()
     return [["Cortex-M4F (QEMU) instructions per fjr_step, at rest / Newton cap",
              f"{cost.instructions_rest:,} / {cost.instructions_worst:,}"],
-            ["Cortex-M4F worst tick, cycle estimate (CPI 1.1-1.6) / share of 1 kHz at 168 MHz",
+            [cycle_label(cost.board),
              f"{cost.cycles()[0]:,.0f}-{cost.cycles()[1]:,.0f} / {100 * lo:.1f}-{100 * hi:.1f} %"],
             ["Cortex-M4F stack, worst path / painted", f"{cost.stack_static} / {cost.stack_painted} bytes"],
             ["Cortex-M4F flash / static RAM (controller + libm, libc, libgcc)",
@@ -206,14 +225,17 @@ def ablation_blocks(robot: Robot, gains: GainSet, qd: tuple[float, ...]) -> list
         table(head, body, caption="Ablation")]
 
 
-def codegen_section(robot: Robot, gains: GainSet, qd: tuple[float, ...]) -> Section:
-    """The generated C: files, sizes, Cortex-M4F code size, ns and instructions per fjr_step."""
+def codegen_section(robot: Robot, gains: GainSet, qd: tuple[float, ...], stamp: VerdictStamp | None = None,
+                    single_stamp: VerdictStamp | None = None) -> Section:
+    """The generated C: files, sizes, Cortex-M4F code size, ns and instructions per fjr_step (the headers carry
+    the verdict records ``stamp`` (double) and ``single_stamp`` (the float build))."""
     blocks: list[Block] = []
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         double, single = work / "double", work / "single"
-        paths = write_files(generate(robot, gains, CodegenOptions(qd=qd)), double)
-        write_files(generate(robot, gains, CodegenOptions(qd=qd, precision=Precision.SINGLE)), single)
+        paths = write_files(generate(robot, gains, CodegenOptions(qd=qd), stamp=stamp), double)
+        write_files(generate(robot, gains, CodegenOptions(qd=qd, precision=Precision.SINGLE), stamp=single_stamp),
+                    single)
         blocks.append(table(["file", "bytes"], [[p.name, p.stat().st_size] for p in paths],
                             caption="fjr codegen output (double precision)"))
         header = (double / "fjr_controller.h").read_text()
@@ -237,3 +259,26 @@ def codegen_section(robot: Robot, gains: GainSet, qd: tuple[float, ...]) -> Sect
         "parameters (struct fjr_params) defaulting to the report's gains, no heap, no I/O, no static mutable "
         "state, Newton (11) bounded by a compile-time cap."))
     return Section("The generated C controller (fjr codegen)", tuple(blocks))
+
+
+def practitioners_section(robot: Robot, gains: GainSet, qd: tuple[float, ...]) -> Section:
+    """Beside what practitioners use: every law with gains in ``gains`` (the paper's four, the practitioners'
+    five), both cases, indexes and slowest modes side by side, and what the numbers say in plain words."""
+    laws = [spec for name, spec in LAWS.items() if name in gains.tables()]
+    cases = (Case.NOMINAL, Case.DISTURBANCE)
+    _, metrics = run_comparison(robot, gains, lambda case: Scenario(qd=qd, case=case), cases, laws=laws)
+    doc: dict[str, object] = {c.value: {law_name(k): m.to_dict() for k, m in metrics[c].items()} for c in cases}
+    doc["modes"] = {s.name: modes_json(law_modes(robot, s, gains.for_law(s.name, robot.n), qd)) for s in laws}
+    missing = [name for name in LAWS if name not in gains.tables()]
+    blocks: list[Block] = [Paragraph(
+        "The laws the paper's introduction names as what an arm owner runs today -- Tomei's PD with constant "
+        "gravity compensation (pd_cgc), De Luca, Siciliano and Zollo's PD with on-line gravity compensation "
+        "(pd_ogc), Ott et al.'s PD with gravity at the static link position (pd_qbar), Albu-Schaffer et al.'s "
+        "joint-torque feedback (torque_fb) -- and the discrete-time LQR on the linearised plant (lqr), beside "
+        "the paper's four, on the same robot, set point, cases and sensors, each at the report's gains"
+        + (f" (no gains for {', '.join(missing)}: left out)" if missing else "") + ". Each cell lists joint 1 / "
+        "joint 2 / ...; the modes are the linearised sampled loop's (local).")]
+    blocks += markdown_blocks(side_by_side_markdown(doc))
+    if "pbc_lse" in doc["nominal"]:  # type: ignore[operator]
+        blocks.append(Paragraph(" ".join(plain_words(doc))))
+    return Section("Beside what practitioners use (fjr compare --laws all)", tuple(blocks))

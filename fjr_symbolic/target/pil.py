@@ -17,7 +17,10 @@ exact state with ``--ideal``), rounds it to ``fjr_real`` and sends it; the targe
 ``fjr_step`` and returns the (saturated) torque, held over [t_k, t_k + dt) while the host
 integrates the plant with the simulator's RK4 substeps and disturbance.  The comparison
 is with :class:`~fjr_symbolic.sim.Simulator` on the same scenario (double precision, its
-own Newton cap), so the difference measures the target's arithmetic and code, not the model.
+own Newton cap), so the difference measures the target's arithmetic and code, not the model;
+it is judged by the one precision criterion (:mod:`fjr_symbolic.conditions`): a match is a
+largest ``|q_PIL - q_host|`` below N = 1 link-encoder count on every joint, the criterion that
+``fjr verify``'s ``single_precision`` applies to its float32 replay of the same step.
 """
 
 from __future__ import annotations
@@ -30,10 +33,12 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from fjr_symbolic.codegen import CodegenOptions, Precision, check_newton_tol, generate, write_files
+from fjr_symbolic.codegen import CodegenOptions, Precision, VerdictStamp, check_newton_tol, generate, write_files
+from fjr_symbolic.conditions import PrecisionCriterion, precision_criterion
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.functions import named_function
 from fjr_symbolic.gains import GainSet, LawName
+from fjr_symbolic.laws import LAWS, LawLike, law_spec
 from fjr_symbolic.robot import Robot
 from fjr_symbolic.sim import (
     Scenario,
@@ -42,6 +47,7 @@ from fjr_symbolic.sim import (
     encoder,
     plant_parameters,
     plant_step,
+    reads_exact_state,
     resolution_vector,
     simulation_plant,
     uses_ideal_sensors,
@@ -50,11 +56,13 @@ from fjr_symbolic.sim import (
 from fjr_symbolic.target.firmware import Board, Transport, build_firmware
 from fjr_symbolic.target.session import TargetSession
 
-PIL_LAWS = (LawName.PBC_LSE, LawName.PBC)
-"""Laws the C generator (and so the PIL target) supports."""
+PIL_LAWS = tuple(LawName(k) for k in LAWS)
+"""The built-in laws the PIL target runs: every one (the C generator supports every law, a user's too)."""
 
-MATCH_TOLERANCE = 1e-3
-"""Largest ``|q_PIL - q_host|`` on any joint and tick for a PIL run to count as matching [rad]."""
+
+def match_tolerance(robot: Robot) -> np.ndarray:
+    """Largest ``|q_PIL - q_host|`` per joint for a PIL run to match: N link counts of the precision criterion [rad]."""
+    return precision_criterion(robot).tolerance
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,6 +81,8 @@ class PILResult:
     """``fjr_step``'s return code at each tick, shape (T,) [-]."""
     newton_iterations: np.ndarray
     """Newton iterations of each ``fjr_step`` on the target, shape (T,) [-]."""
+    criterion: PrecisionCriterion
+    """The precision criterion the match is judged by (the robot's link encoders, N counts)."""
 
     @property
     def max_q_difference(self) -> np.ndarray:
@@ -80,22 +90,32 @@ class PILResult:
         diff = np.abs(self.target.q - self.host.q)
         return np.where(np.isfinite(diff).all(axis=1), diff.max(axis=1, initial=0.0), np.nan)
 
-    def matches(self, tolerance: float = MATCH_TOLERANCE) -> bool:
-        """Whether every joint stayed within ``tolerance`` [rad] of the host simulation."""
-        d = self.max_q_difference
-        return bool(np.all(np.isfinite(d)) and np.all(d <= tolerance))
+    @property
+    def tolerance(self) -> np.ndarray:
+        """The largest admissible difference per joint: N link counts [rad]."""
+        return self.criterion.tolerance
+
+    @property
+    def counts(self) -> np.ndarray:
+        """:attr:`max_q_difference` in link-encoder counts per joint [-]."""
+        return self.criterion.in_counts(self.max_q_difference)
+
+    def matches(self) -> bool:
+        """Whether every joint stayed within N link counts of the host simulation (the precision criterion)."""
+        return self.criterion.accepts(self.max_q_difference)
 
     def to_dict(self) -> dict[str, object]:
         """JSON-ready summary of the comparison."""
         codes, counts = np.unique(self.codes, return_counts=True)
         return {"board": self.board.value, "precision": self.precision.value,
                 "max_abs_q_difference": [float(x) for x in self.max_q_difference],
-                "tolerance": MATCH_TOLERANCE, "matches": self.matches(),
+                "link_counts": [float(x) for x in self.counts], "criterion": self.criterion.statement(),
+                "tolerance": [float(x) for x in self.tolerance], "matches": self.matches(),
                 "return_codes": {int(c): int(k) for c, k in zip(codes, counts)},
                 "mean_newton_iterations": float(self.newton_iterations.mean())}
 
 
-def _plant_step(robot: Robot, scenario: Scenario, law: LawName) -> ca.Function:
+def _plant_step(robot: Robot, scenario: Scenario, law: LawLike) -> ca.Function:
     """x(t_k + dt) from x(t_k), the held torque and t_k: the simulator's own plant step
     (:func:`fjr_symbolic.sim.plant_step`: RK4, joint torque or push disturbance)."""
     n = robot.n
@@ -118,24 +138,28 @@ def _sensor(robot: Robot, scenario: Scenario) -> ca.Function:
     return named_function("fjr_pil_sensor", {"x": x, "mem": mem}, {"meas": meas, "mem_next": mem_next})
 
 
-def check_tolerance(robot: Robot, gains: GainSet, law: LawName, precision: Precision | str,
+def check_tolerance(robot: Robot, gains: GainSet, law: LawLike, precision: Precision | str,
                     policy: str) -> float:
     """The ``newton_tol`` the target runs for ``law`` (:func:`~fjr_symbolic.codegen.check_newton_tol`:
-    refused, or clamped with a warning, when ``precision`` cannot reach it)."""
-    g = gains.for_proxy_law(law, robot.n)
-    return check_newton_tol(robot, g.newton_tol, precision, policy, g.source)
+    refused, or clamped with a warning, when ``precision`` cannot reach it); 0 for a law without (11)."""
+    spec = law_spec(law)
+    if not spec.uses_qbar:
+        return 0.0
+    g = gains.for_law(spec.name, robot.n)
+    return check_newton_tol(robot, g.newton_tol, precision, policy, g.source)  # type: ignore[attr-defined]
 
 
-def run_pil(robot: Robot, gains: GainSet, law: LawName | str, scenario: Scenario,
+def run_pil(robot: Robot, gains: GainSet, law: LawLike, scenario: Scenario,
             board: Board | str = Board.CORTEX_M4, precision: Precision | str = Precision.SINGLE,
             target_gains: GainSet | None = None, work: str | Path | None = None,
-            tolerance_policy: str = "refuse", transport: Transport | str = Transport.SEMIHOSTING) -> PILResult:
+            tolerance_policy: str = "refuse", transport: Transport | str = Transport.SEMIHOSTING,
+            stamp: VerdictStamp | None = None) -> PILResult:
     """Run ``scenario`` with the generated controller on the emulated ``board`` and on the host.
 
     Parameters
     ----------
     robot, gains, law, scenario
-        As for :class:`~fjr_symbolic.sim.Simulator`; ``law`` must be PBC-LSE (29) or PBC (28).
+        As for :class:`~fjr_symbolic.sim.Simulator`; ``law`` any law (a user law's spec too).
     board : Board
         ``cortex-m4`` (MPS2-AN386, FPU) or ``cortex-m3`` (MPS2-AN385, soft float).
     precision : Precision
@@ -149,45 +173,44 @@ def run_pil(robot: Robot, gains: GainSet, law: LawName | str, scenario: Scenario
         For a ``newton_tol`` below what ``precision`` reaches (as ``fjr codegen``).
     transport : Transport
         Semihosting console (default; one call per frame) or the board's UART (byte-wise).
+    stamp : VerdictStamp, optional
+        ``fjr verify``'s verdict, printed into the generated controller's header (``fjr simulate --pil``
+        consults it first).
 
     Raises
     ------
     FJRInputError
-        For a law without C generation, a Newton tolerance the precision cannot reach
+        For a Newton tolerance the precision cannot reach
         (:func:`~fjr_symbolic.codegen.tolerance.check_newton_tol`), or missing tools.
     """
-    law, board, precision = LawName(law), Board(board), Precision(precision)
-    if law not in PIL_LAWS:
-        raise FJRInputError(scenario.source, "--law", f"--pil runs the generated C, which exists for "
-                            f"{' and '.join(x.value for x in PIL_LAWS)}, not {law.value}")
+    spec, board, precision = law_spec(law), Board(board), Precision(precision)
     compiled = target_gains if target_gains is not None else gains
-    check_tolerance(robot, compiled, law, precision, tolerance_policy)
-    host = Simulator(robot, law, scenario).run(gains.for_law(law, robot.n))
+    check_tolerance(robot, compiled, spec, precision, tolerance_policy)
+    host = Simulator(robot, spec, scenario).run(gains.for_law(spec.name, robot.n))
     with tempfile.TemporaryDirectory(prefix="fjr_pil_") as tmp:
         base = Path(work) if work is not None else Path(tmp)
-        options = CodegenOptions(precision=precision, law="pbc_lse" if law is LawName.PBC_LSE else "pbc",
-                                 qd=tuple(scenario.qd), dt=scenario.dt, tolerance_policy=tolerance_policy,
-                                 source=scenario.source)
+        options = CodegenOptions(precision=precision, law=spec, qd=tuple(scenario.qd), dt=scenario.dt,
+                                 tolerance_policy=tolerance_policy, source=scenario.source)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # check_newton_tol above has warned once
-            generated = generate(robot, compiled, options)
+            generated = generate(robot, compiled, options, stamp=stamp)
         write_files(generated, base / "controller")
-        firmware = build_firmware(base / "controller", base / "firmware", board, transport)
+        firmware = build_firmware(base / "controller", base / "firmware", board, transport, law=spec)
         with TargetSession(firmware) as target:
-            run = _closed_loop(robot, law, scenario, target)
+            run = _closed_loop(robot, spec, scenario, target)
     traj, tau, codes, iters = run
     n, T = robot.n, scenario.ticks
     sat = np.abs(tau) >= robot.vector("torque_limit")[:, None]
-    result = SimResult(law, scenario, np.arange(T) * scenario.dt, traj[:n], traj[n:2 * n], traj[2 * n:3 * n],
+    result = SimResult(host.law, scenario, np.arange(T) * scenario.dt, traj[:n], traj[n:2 * n], traj[2 * n:3 * n],
                        traj[3 * n:], tau, sat, np.asarray(scenario.qd, dtype=float), scenario.q0_array())
-    return PILResult(board, precision, result, host, codes, iters)
+    return PILResult(board, precision, result, host, codes, iters, precision_criterion(robot))
 
 
-def _closed_loop(robot: Robot, law: LawName, scenario: Scenario, target: TargetSession
+def _closed_loop(robot: Robot, law: LawLike, scenario: Scenario, target: TargetSession
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     n, T = robot.n, scenario.ticks
     plant, sensor = _plant_step(robot, scenario, law), _sensor(robot, scenario)
-    ideal = uses_ideal_sensors(robot, scenario)
+    ideal = uses_ideal_sensors(robot, scenario) or reads_exact_state(law, scenario)  # EGC: as the host simulation
     q0 = scenario.q0_array()
     x = np.concatenate([q0, q0, np.zeros(2 * n)])
     res = resolution_vector(robot)

@@ -8,7 +8,8 @@
     objective.TuneProblem (tuning set) ──> optimise.optimise (DE, Executor, checkpoint)
                          │
                          v
-    report.select_certified (LMI over the tuning set) ──> tuned gains
+    report.select_certified (LMI over the tuning set, among the candidates that meet
+                             fjr verify's discrete obligations: tune.constraints) ──> tuned gains
                          │
                          v
     paper vs tuned on the tuning and the held-out set (objective, indexes, certificates, modes)
@@ -28,11 +29,13 @@ from pathlib import Path
 import numpy as np
 
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import GAIN_CLASSES, LawGains, LawName
+from fjr_symbolic.gains import LawGains
+from fjr_symbolic.laws import LawLike, law_spec
 from fjr_symbolic.robot import Robot, UrdfRobotDescription
 from fjr_symbolic.sim import modes_table
 from fjr_symbolic.tune.certificate import CERTIFICATE_SCOPE
 from fjr_symbolic.tune.cluster import Engine, SchedulerSpec, chunk_count, external_engine, open_engine
+from fjr_symbolic.tune.constraints import binding_report, is_feasible
 from fjr_symbolic.tune.objective import Evaluation, TuneProblem
 from fjr_symbolic.tune.optimise import ExecutorLost, OptimResult, SearchSpace, optimise, population_size
 from fjr_symbolic.tune.perturb import RobotSets, robot_sets
@@ -83,29 +86,31 @@ class TuneOutcome:
         return 1.0 - b / a if a > 0 else 0.0
 
 
-def study_for_law(study: Study, law: LawName | str) -> Study:
-    """The same study (scenarios, uncertainty, objective, budget, seed) for another law.
+def study_for_law(study: Study, law: LawLike) -> Study:
+    """The same study (scenarios, uncertainty, objective, budget, seed) for one law: its own tuned and
+    fixed gains only.
 
-    Tuned and fixed gains the other law does not have are dropped; for a fair comparison
-    the gains both laws share keep the same bounds.
+    Tuned and fixed gains the law does not have are dropped; for a fair comparison the gains
+    several laws share keep the same bounds.  A multi-law study (``laws = [...]``) gives each of
+    its laws this way.
 
     Raises
     ------
     FJRInputError
         If none of the study's tuned gains belongs to ``law``.
     """
-    law = LawName(law)
-    if law is study.law:
+    spec = law_spec(law)
+    if spec == study.law and study.laws == (study.law,):
         return study
-    cls = GAIN_CLASSES[law]
-    names = set(cls.VECTOR + cls.SCALAR)
+    names = set(spec.gain_sizes)
     tune = tuple(b for b in study.tune if b.name in names)
     if not tune:
-        raise FJRInputError(study.source, "tune", f"none of the tuned gains belongs to {law.value}")
-    allowed = {f.name for f in dataclasses.fields(cls)}
+        raise FJRInputError(study.source, "tune", f"none of the tuned gains belongs to {spec.name}")
+    allowed = {f.name for f in dataclasses.fields(spec.gains_class)} if spec.gains_class is not None else set()
     fixed = tuple((k, v) for k, v in study.fixed if k in allowed)
     kw = {f.name: getattr(study, f.name) for f in dataclasses.fields(study)}
-    kw.update(law=law, tune=tune, fixed=fixed, name=f"{study.name} ({law.value})")
+    kw.update(law=spec, laws=(spec,), tune=tune, fixed=fixed,
+              name=study.name if spec == study.law else f"{study.name} ({spec.name})")
     return Study(**kw)
 
 
@@ -150,8 +155,10 @@ def tune(robot: Robot, study: Study, start: LawGains, checkpoint: str | Path | N
     over the held-out robots, through the same engine (hundreds of robots are fine).
     """
     t0 = time.perf_counter()
-    if not isinstance(start, GAIN_CLASSES[study.law]):
-        raise FJRInputError("<api>", "start", f"start gains must be {GAIN_CLASSES[study.law].__name__}")
+    study = study_for_law(study, study.law)          # a multi-law study: its first law's own study
+    cls = study.law.gains_class
+    if cls is None or not isinstance(start, cls):
+        raise FJRInputError("<api>", "start", f"start gains must be the gains of {study.law.name}")
     start.check_joints(robot.n)
     sets = robot_sets(robot, study)
     with contextlib.ExitStack() as stack:
@@ -161,7 +168,12 @@ def tune(robot: Robot, study: Study, start: LawGains, checkpoint: str | Path | N
         res, problem = _search(robot, study, start, sets, engine, checkpoint, resume, progress, chunks)
         cores = os.cpu_count() or 2
         local = dataclasses.replace(problem, threads=min(2, cores))
-        x_t, _, rep_t, rank = select_certified(local, res.X, res.F, res.x, res.fun)
+        ok = is_feasible(res.F)
+        if not ok.any():  # nothing the search saw meets fjr verify's discrete obligations: say why, write nothing
+            raise FJRInputError(study.source, "tune", binding_report(local, res.X, local.constraint_violations(res.X)))
+        best, best_f = (res.x, res.fun) if is_feasible(np.array([res.fun]))[0] else \
+            (res.X[ok][np.argmin(res.F[ok])], float(np.min(res.F[ok])))
+        x_t, _, rep_t, rank = select_certified(local, res.X[ok], res.F[ok], best, best_f)
         tuned = gains_from_vector(study, start, x_t)
         x_start = vector_from_gains(study, start)
         evals, linear, robust = {}, {}, {}
@@ -191,7 +203,7 @@ def _search(robot: Robot, study: Study, start: LawGains, sets: RobotSets, engine
         res = optimise(problem, space, study.optimiser, study.budget, study.seed,
                        x0=vector_from_gains(study, start), executor=engine.executor, workers=k,
                        checkpoint=checkpoint, resume=resume, progress=progress,
-                       run_id=f"{study.fingerprint()}:{robot.name}:{hash_robot(robot)}")
+                       run_id=f"{study.fingerprint()}:{robot.name}:{hash_robot(robot)}:verify-constraints")
     except ExecutorLost as exc:
         raise ExecutorLost(engine.label, exc.field, exc.reason) from None
     return res, problem
@@ -209,9 +221,13 @@ def outcome_summary(o: TuneOutcome) -> list[str]:
     """Headline lines of a tuning run: objective before/after on both sets, the certificate."""
     s = o.study
     ev = o.evaluations
-    lines = [f"## {s.law.value}: study {s.name!r}, budget {s.budget}, seed {s.seed}",
+    broke = int(np.sum(~is_feasible(o.result.F)))
+    lines = [f"## {s.law.name}: study {s.name!r}, budget {s.budget}, seed {s.seed}",
              f"evaluations {o.result.evaluations} ({o.result.replayed} replayed from the checkpoint), "
              f"wall time {o.seconds:.1f} s",
+             f"{broke} of {len(o.result.F)} candidates broke fjr verify's discrete obligations (explicit proxy bound, "
+             "Newton certificate, sampled-data stability at dt: constraints of the search, not simulated); the tuned "
+             "gains meet them",
              f"objective on the tuning set   ({len(o.sets.tuning)} robots x {len(s.scenarios)} scenarios): "
              f"start {float(ev['start/tuning'].objective[0]):.4g} -> tuned {float(ev['tuned/tuning'].objective[0]):.4g}"
              f"  ({100 * o.improvement('tuning'):.1f} % better)"]
@@ -242,7 +258,8 @@ def outcome_summary(o: TuneOutcome) -> list[str]:
 def outcome_report(o: TuneOutcome) -> str:
     """The Markdown results of a tuning run: summary, tuned gains, before/after table, modes."""
     order = [k for k in ("start/tuning", "tuned/tuning", "start/held-out", "tuned/held-out") if k in o.evaluations]
-    label = {k: k.replace("start", "paper" if o.start.source.endswith("paper.toml") else "start") for k in order}
+    paper = str(getattr(o.start, "source", "")).endswith("paper.toml")
+    label = {k: k.replace("start", "paper" if paper else "start") for k in order}
     cols = {label[k]: o.evaluations[k] for k in order}
     certs = {label[k]: o.linear[k] for k in order}
     gains_line = "tuned gains: " + ", ".join(
