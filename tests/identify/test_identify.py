@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 
 import casadi as ca
@@ -24,7 +25,7 @@ from fjr_symbolic.identify import (
     read_log,
     robot_from_lumped,
 )
-from fjr_symbolic.identify.estimate import condition_number, stack
+from fjr_symbolic.identify.estimate import condition_number, nrmse, stack
 from fjr_symbolic.identify.regressor import random_states
 from fjr_symbolic.identify.report import report_data
 from fjr_symbolic.identify.robot_file import robot_toml
@@ -364,3 +365,25 @@ def test_planar_file_keeps_the_prior_and_records_the_identification(arm2, result
     assert marks["joint[1].link_mass"] == "not separately identifiable"
     assert marks["joint[2].link_length"] == "prior" and marks["joint[2].stiffness"] == "identified"
     assert marks["sensors"] == "prior" and marks["gravity"] == "prior"
+
+
+def test_nrmse_by_hand():
+    """Per joint rms(error) / rms(measured): joint 1 errors 0.5, -1.5, 0.5, -1.5 on |measured| 1 ->
+    sqrt(1.25); joint 2 errors 1 on 2 -> 0.5."""
+    measured = np.array([[1.0, -1.0, 1.0, -1.0], [2.0, 2.0, 2.0, 2.0]])
+    predicted = np.array([[0.5, 0.5, 0.5, 0.5], [1.0, 1.0, 1.0, 1.0]])
+    np.testing.assert_allclose(nrmse(measured, predicted), [math.sqrt(1.25), 0.5], rtol=1e-12, atol=0)
+
+
+def test_stack_spans_and_bandwidth_ratio(arm2, log2):
+    """Two logs stack one after the other; the standard-error inflation is fs_kept / (2 f_c): at
+    f_c = 20 Hz the 1 kHz log keeps every floor(1000 / 400) = 2nd sample, 500 / 40 = 12.5; at 300 Hz
+    it keeps all, 1000 / 600 = 1.67 (not clamped: only a ratio below 1 is)."""
+    reg = build_regressor(arm2)
+    d = estimate_derivatives(log2, 20.0)
+    one, two = stack(reg, [d]), stack(reg, [d, d])
+    N = one.Y.shape[0]
+    assert two.spans == ((log2.source, 0, N), (log2.source, N, 2 * N))
+    assert two.Y.shape[0] == 2 * N
+    assert one.bandwidth_ratio == pytest.approx(12.5, rel=1e-12)
+    assert stack(reg, [estimate_derivatives(log2, 300.0)]).bandwidth_ratio == pytest.approx(1000 / 600, rel=1e-12)

@@ -164,8 +164,7 @@ def test_failures_apply_the_saturation_bound_as_written(tiny: Study) -> None:
     """Saturated fraction above the bound fails (in each scenario it happens), at the bound passes."""
     ev = _evaluation([1.0] * 3, [0.1, 0.2, 0.3])
     out = failures(tiny, ev, Limits(0.2, 0.0))
-    assert [i for i, _ in out] == [2]
-    assert out[0][1].count("saturated 30 %") == 2
+    assert out == ((2, "saturated 30 % of 'nominal' > 20 %; saturated 30 % of 'disturbance' > 20 %"),)
 
 
 @pytest.mark.needs_cc
