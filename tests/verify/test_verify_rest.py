@@ -182,7 +182,7 @@ def test_newton_guarantee_holds_for_an_independent_newton(robot3) -> None:
     b = newton_bounds(ctx)["constants"]
     tol, dt, n = NEWTON_TOL, CONTROL_PERIOD, robot3.n
     speed = guaranteed_speed(b, tol, 2, dt, n)
-    c, kappa = b["c"], b["kappa"]
+    c, kappa = b.c, b.kappa
 
     def holds(v: float, cap: int) -> bool:
         """The certificate's defining property, by iterating its recurrence (not its closed form): from
