@@ -1,4 +1,5 @@
-"""The Newton-cap certificate's arithmetic (fjr_symbolic/conditions.py) against values worked by hand.
+"""The conditions' arithmetic (fjr_symbolic/conditions.py) against values worked by hand: the Newton-cap
+certificate and the precision criterion.
 
 With the constants ``c = a L / 2`` (Newton's quadratic rate) and ``kappa = a`` (bound of ||J_qbar||),
 ``guaranteed_speed = (min(e0_cap, e0_stop) - tol) / (kappa sqrt(n) dt)``, ``e0_cap =
@@ -12,9 +13,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
-from fjr_symbolic.conditions import NewtonConstants, guaranteed_speed, needed_cap
+from fjr_symbolic.conditions import NewtonConstants, guaranteed_speed, needed_cap, precision_criterion
 
 TOL, DT = 1e-4, 1e-3
 
@@ -57,3 +59,17 @@ def test_needed_cap_by_hand(speed: float, cap: float) -> None:
 def test_the_smallest_cap_is_one_step() -> None:
     """A cap counts Newton steps: even at rest (speed 0) the firmware takes one."""
     assert needed_cap(constants(1.0), TOL, 0.0, DT, 4) == 1
+
+
+def test_the_precision_criterion_is_one_link_count(robot2) -> None:
+    """The built-in arm's 65536 link counts per revolution: one count is 2 pi / 65536 = 9.587e-5 rad;
+    a deviation of 0.99 count passes, one count on any joint fails, a NaN fails (a criterion ten times
+    too lax passed every verify test: their deviations are far below one count or far above ten)."""
+    crit = precision_criterion(robot2)
+    count = 2 * math.pi / 65536
+    assert crit.n_counts == 1
+    np.testing.assert_allclose(crit.tolerance, [count, count], rtol=1e-12, atol=0)
+    assert crit.accepts([0.99 * count, 0.99 * count])
+    assert not crit.accepts([0.0, 1.0 * count])
+    assert not crit.accepts([1.5 * count, 0.0])
+    assert not crit.accepts([math.nan, 0.0])

@@ -14,9 +14,9 @@ the same parallel filtering was extended to every regressor column (``REGRESSOR_
 the spatial development arm; these files were again not changed.
 Tolerances are the issue's: M 2 %, g 1 % (relative, worst over 300 random q), K 1 %, J 4 %,
 viscous friction 20 %, torque NRMSE on a separate validation log below 5 %.  Each test also holds
-the measured figure the docs state (docs/guide/identification.md) to about twice its value
-(``MEASURED``): the issue's limits alone passed a motor viscous friction 10 % off where the docs
-say 0.71 %.
+the measured figure (``benchmarks/bench_identify.py`` records it for docs/guide/identification.md)
+to about twice its value (``MEASURED``): the issue's limits alone passed a motor viscous friction
+10 % off where 0.71 % is measured.
 """
 
 from __future__ import annotations
