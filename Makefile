@@ -49,7 +49,7 @@ docs: $(STAMP)
 # MODULES=... restricts it to modules, folders or module.py::function of the package (default: every core module).
 MODULES ?=
 mutate: $(STAMP)
-	nice -n 10 $(PY) benchmarks/mutate.py $(if $(MODULES),--modules $(MODULES))
+	nice -n 10 $(PY) benchmarks/bench_mutate.py $(if $(MODULES),--modules $(MODULES))
 
 codegen: $(STAMP)
 	$(VENV)/bin/fjr codegen --out codegen/nankai_2dof

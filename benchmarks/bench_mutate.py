@@ -7,23 +7,23 @@ call which function, and then runs, per mutant, only the tests that call the mut
 A mutant is *killed* when one of them fails, *survived* when all pass, *timeout* when they run
 past mutmut's limit, *no tests* when no selected test calls the function.
 
-``--modules`` (``make mutate MODULES=...``) restricts the run to some modules or folders of the
-package; the default is every core module.  The results file
-(``benchmarks/results/mutate.md``, included in the docs) states the date, the commit, the
-modules, the counts per module, the score ``killed / (killed + survived)`` (timeouts counted
-apart) and every survivor with its diff.  The mutmut cache in ``mutants/`` is kept between
-runs (delete it to start over); the file reports every module asked for, from that cache.
+``--modules`` (``make mutate MODULES=...``) restricts the run to some modules, folders or
+functions of the package; the default is every core module.  The results
+(``benchmarks/results/mutate.json`` and ``mutate.md`` through :func:`record.record`, the ``.md``
+included in docs/mutation.md) state the date, the commit, the modules and tests, the counts
+per module, the score ``killed / (killed + survived)`` (timeouts counted apart) and every
+survivor with its diff.  The mutmut cache in ``mutants/`` is kept between runs (delete it to
+start over).
 
-Run: ``nice -n 10 .venv/bin/python benchmarks/mutate.py [--modules fjr_symbolic/tune/robustness.py ...]``
+Run: ``nice -n 10 .venv/bin/python benchmarks/bench_mutate.py [--modules fjr_symbolic/tune/robustness.py ...]``
 """
 
 from __future__ import annotations
 
 import argparse
-import datetime
 import fnmatch
+import json
 import os
-import platform
 import re
 import shutil
 import subprocess
@@ -33,8 +33,11 @@ import tomllib
 from collections import Counter
 from pathlib import Path
 
+from record import record, table
+
 REPO = Path(__file__).resolve().parent.parent
-OUT = REPO / "benchmarks" / "results" / "mutate.md"
+RUN_FILE = REPO / "mutants" / "bench_mutate_run.json"
+"""What the last run asked for and how long it took (``--report-only`` writes the results again from it)."""
 MUTMUT = Path(sys.executable).with_name("mutmut")
 STATUSES = ("killed", "survived", "timeout", "no tests", "suspicious", "segfault", "skipped", "not checked")
 
@@ -125,44 +128,52 @@ def results(globs: list[str]) -> dict[str, str]:
 
 
 def commit() -> str:
-    rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, text=True, capture_output=True).stdout
+    """Short HEAD, and whether the package or the tests differ from it."""
+    rev = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=REPO, text=True, capture_output=True).stdout
     dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "fjr_symbolic", "tests"],
                            cwd=REPO, text=True, capture_output=True).stdout
     return rev.strip() + (" (with uncommitted changes)" if dirty.strip() else "")
 
 
-def report(modules: list[str], tests: list[str], status: dict[str, str], seconds: float, diffs: dict[str, str],
-           rev: str) -> str:
+def counts(status: dict[str, str]) -> dict[str, dict[str, int]]:
+    """Per module (and ``all``): mutants per status."""
     by_module: dict[str, Counter[str]] = {}
     for name, st in status.items():
         by_module.setdefault(module_of(name), Counter())[st] += 1
-    total: Counter[str] = sum(by_module.values(), Counter())
+    by_module["all"] = sum(by_module.values(), Counter())
+    return {m: {st: c[st] for st in STATUSES if c[st]} for m, c in by_module.items()}
 
-    def row(label: str, c: Counter[str]) -> str:
-        tested = c["killed"] + c["survived"]
-        score = f"{100 * c['killed'] / tested:.1f} %" if tested else "-"
-        return (f"| {label} | {sum(c.values())} | {c['killed']} | {c['survived']} | {c['timeout']} | "
-                f"{c['no tests']} | {sum(c[s] for s in STATUSES[4:])} | {score} |")
 
-    lines = ["# Mutation testing (make mutate)", "",
-             f"Written by `benchmarks/mutate.py` on {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC, "
-             f"commit {rev}, mutmut {mutmut('--version').split()[-1]}, Python {platform.python_version()}, "
-             f"{os.cpu_count()} cores, one worker; this run took {seconds / 60:.1f} min.", "",
-             "Modules asked for: " + ", ".join(f"`{m}`" for m in modules) + ".", "",
-             "Tests selected (mutmut runs, per mutant, those of them that call the mutated function): `"
-             + " ".join(tests) + "`.", "",
+def score(c: dict[str, int]) -> float | None:
+    """killed / (killed + survived) [-]; None without either."""
+    tested = c.get("killed", 0) + c.get("survived", 0)
+    return c.get("killed", 0) / tested if tested else None
+
+
+def markdown(run: dict, per_module: dict[str, dict[str, int]], diffs: dict[str, str]) -> str:
+    """The results page (under record's provenance line): the run, the counts per module, the survivors."""
+    def row(label: str, c: dict[str, int]) -> list[object]:
+        sc = score(c)
+        return [label, sum(c.values()), c.get("killed", 0), c.get("survived", 0), c.get("timeout", 0),
+                c.get("no tests", 0), sum(c.get(s, 0) for s in STATUSES[4:]),
+                f"{100 * sc:.1f} %" if sc is not None else "-"]
+
+    rows = [row(f"`{m}`", c) for m, c in sorted(per_module.items()) if m != "all"]
+    rows.append(row("**all**", per_module["all"]))
+    lines = [f"mutmut {run['mutmut']}, one worker, the mutated code at commit {run['commit']}; the run took "
+             f"{run['seconds'] / 60:.1f} min.", "",
+             "Asked for: " + ", ".join(f"`{m}`" for m in run["modules"]) + ".", "",
+             "Tests selected (per mutant, mutmut runs those of them that call the mutated function): `"
+             + " ".join(run["tests"]) + "`.", "",
              "Score = killed / (killed + survived); a timeout (the tests ran past mutmut's limit) is counted apart, "
              "as is a mutant no selected test calls (*no tests*).", "",
-             "| module | mutants | killed | survived | timeout | no tests | other | score |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|"]
-    lines += [row(f"`{m}`", c) for m, c in sorted(by_module.items())]
-    lines += [row("**all**", total), ""]
-    survivors = sorted(n for n, st in status.items() if st == "survived")
-    lines += [f"## Survivors ({len(survivors)})", ""]
+             table(["module", "mutants", "killed", "survived", "timeout", "no tests", "other", "score"], rows), ""]
+    survivors = sorted(diffs)
+    lines += [f"### Survivors ({len(survivors)})", ""]
     if not survivors:
         lines.append("None.")
     for name in survivors:
-        lines += [f"### `{name}`", "", "```diff", diffs.get(name, "").strip(), "```", ""]
+        lines += [f"`{name}`:", "", "```diff", diffs[name].strip(), "```", ""]
     return "\n".join(lines).rstrip() + "\n"
 
 
@@ -171,39 +182,47 @@ def main() -> None:
     ap.add_argument("--modules", nargs="*", default=None,
                     help="package modules, folders or module.py::function (default: the core modules of "
                          "[tool.mutmut] only_mutate)")
-    ap.add_argument("--out", type=Path, default=OUT, help=f"results file (default {OUT.relative_to(REPO)})")
     ap.add_argument("--tests", nargs="*", default=None,
                     help="pytest arguments selecting the tests (default: [tool.mutmut] "
                          "pytest_add_cli_args_test_selection)")
+    ap.add_argument("--report-only", action="store_true",
+                    help=f"write the results again from mutmut's cache and the last run's {RUN_FILE.name}")
     args = ap.parse_args()
-    modules = [m for arg in (args.modules or core_modules()) for m in arg.split()]
-    modules = [m.removeprefix(str(REPO) + "/") for m in modules]
-    globs = [mutant_glob(m) for m in modules]
-    rev = commit()
-    t = time.perf_counter()
-    print(f"mutate: mutmut run over {', '.join(modules)} (one worker)", flush=True)
-    files = sorted({m.partition("::")[0] if m.endswith(".py") or "::" in m else m + "/*" for m in modules})
-    refresh_unselected(files)
-    run = RUN_MUTMUT.format(globs=globs, tests=args.tests, only=files)
-    rc = subprocess.run([sys.executable, "-c", run], cwd=REPO, check=False,
-                        env=dict(os.environ, PYTHONPATH=str(REPO),
-                                 FJR_CACHE_DIR=os.environ.get("FJR_CACHE_DIR", str(REPO / "mutants" / "fjr_cache")))
-                        ).returncode
-    if rc != 0:
-        raise SystemExit(f"mutate: mutmut run exited {rc} (a selected test fails without mutants, or the "
-                         "traced run failed: run the selection with pytest in mutants/); no results written")
-    seconds = time.perf_counter() - t
+    if args.report_only:
+        run = json.loads(RUN_FILE.read_text())
+    else:
+        modules = [m for arg in (args.modules or core_modules()) for m in arg.split()]
+        modules = [m.removeprefix(str(REPO) + "/") for m in modules]
+        tests = args.tests
+        if tests is None:
+            tests = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["mutmut"][
+                "pytest_add_cli_args_test_selection"]
+        run = {"modules": modules, "tests": tests, "commit": commit(), "mutmut": mutmut("--version").split()[-1]}
+        globs = [mutant_glob(m) for m in modules]
+        t = time.perf_counter()
+        print(f"mutate: mutmut run over {', '.join(modules)} (one worker)", flush=True)
+        files = sorted({m.partition("::")[0] if m.endswith(".py") or "::" in m else m + "/*" for m in modules})
+        refresh_unselected(files)
+        code = RUN_MUTMUT.format(globs=globs, tests=args.tests, only=files)
+        rc = subprocess.run([sys.executable, "-c", code], cwd=REPO, check=False,
+                            env=dict(os.environ, PYTHONPATH=str(REPO),
+                                     FJR_CACHE_DIR=os.environ.get("FJR_CACHE_DIR", str(REPO / "mutants" / "fjr_cache")))
+                            ).returncode
+        if rc != 0:
+            raise SystemExit(f"mutate: mutmut run exited {rc} (a selected test fails without mutants, or the "
+                             "traced run failed: run the selection with pytest in mutants/); no results written")
+        run["seconds"] = time.perf_counter() - t
+        RUN_FILE.write_text(json.dumps(run, indent=2) + "\n")
+    globs = [mutant_glob(m) for m in run["modules"]]
     status = results(globs)
     if not status:
-        raise SystemExit("mutate: mutmut left no results for " + ", ".join(modules))
+        raise SystemExit("mutate: mutmut left no results for " + ", ".join(run["modules"]))
     diffs = {n: mutmut("show", n, check=False) for n, st in status.items() if st == "survived"}
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    tests = args.tests
-    if tests is None:
-        tests = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["mutmut"][
-            "pytest_add_cli_args_test_selection"]
-    args.out.write_text(report(modules, tests, status, seconds, diffs, rev))
-    print(f"mutate: wrote {args.out}")
+    per_module = counts(status)
+    out = record("mutate", {**run, "counts": per_module,
+                            "score": {m: score(c) for m, c in per_module.items()},
+                            "survivors": sorted(diffs)}, markdown(run, per_module, diffs))
+    print(f"mutate: wrote {out} and {out.with_suffix('.md')}")
 
 
 if __name__ == "__main__":
