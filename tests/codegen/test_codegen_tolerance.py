@@ -114,3 +114,15 @@ def test_the_floor_itself_is_accepted_and_just_below_is_refused(robot2):
 def test_clamp_warns_and_returns_the_floor(robot2):
     with pytest.warns(UserWarning, match=r"newton_tol 1e-12 rad is below .* using 4.3e-06 rad"):
         assert check_newton_tol(robot2, 1e-12, "single", policy="clamp") == pytest.approx(4.3e-6, rel=1e-12)
+
+
+def test_a_float_build_that_cannot_resolve_one_link_count_is_refused(robot2):
+    """On 2^24 link counts per revolution one count is 2 pi / 2^24 = 3.75e-7 rad, below the float floor
+    4.3e-6 rad (11.5 counts): refused whatever the tolerance, naming the precision; double passes."""
+    fine = dataclasses.replace(robot2, sensors=dataclasses.replace(robot2.sensors, link_counts_per_rev=(2 ** 24,) * 2))
+    with pytest.raises(FJRInputError) as info:
+        check_newton_tol(fine, 1e-3, "single", policy="clamp")
+    assert (info.value.source, info.value.field) == ("<api>", "precision")
+    assert "11.5 link counts" in info.value.reason and "--precision double" in info.value.reason
+    assert check_newton_tol(fine, 1e-12, "double") == 1e-12
+    assert check_newton_tol(robot2, 1e-3, "single") == 1e-3   # 65536 counts: the floor is 0.045 count

@@ -376,14 +376,14 @@ def test_nrmse_by_hand():
 
 
 def test_stack_spans_and_bandwidth_ratio(arm2, log2):
-    """Two logs stack one after the other; the standard-error inflation is fs_kept / (2 f_c): at
+    """Three logs stack one after the other; the standard-error inflation is fs_kept / (2 f_c): at
     f_c = 20 Hz the 1 kHz log keeps every floor(1000 / 400) = 2nd sample, 500 / 40 = 12.5; at 300 Hz
     it keeps all, 1000 / 600 = 1.67 (not clamped: only a ratio below 1 is)."""
     reg = build_regressor(arm2)
     d = estimate_derivatives(log2, 20.0)
-    one, two = stack(reg, [d]), stack(reg, [d, d])
+    one, three = stack(reg, [d]), stack(reg, [d, d, d])
     N = one.Y.shape[0]
-    assert two.spans == ((log2.source, 0, N), (log2.source, N, 2 * N))
-    assert two.Y.shape[0] == 2 * N
+    assert three.spans == ((log2.source, 0, N), (log2.source, N, 2 * N), (log2.source, 2 * N, 3 * N))
+    assert three.Y.shape[0] == 3 * N
     assert one.bandwidth_ratio == pytest.approx(12.5, rel=1e-12)
     assert stack(reg, [estimate_derivatives(log2, 300.0)]).bandwidth_ratio == pytest.approx(1000 / 600, rel=1e-12)
