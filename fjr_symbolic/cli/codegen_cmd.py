@@ -86,7 +86,8 @@ def run(args: argparse.Namespace) -> int:
     info = generated.info
     newton = f"Newton cap {info.newton_cap}" if info.newton_cap else "no Newton (11)"
     print(f"{info.law} for {info.robot_name}: {info.n} joints, fjr_real = {info.c_type}, "
-          f"{newton}; build with `make -C {out}` or CMake (CMakeLists.txt)")
+          f"{newton}; build with `make -C {out}` or CMake (CMakeLists.txt; "
+          f"-DCMAKE_TOOLCHAIN_FILE=arm-none-eabi-gcc.cmake for a Cortex-M: see {out}/README.md)")
     if args.measure:
         with tempfile.TemporaryDirectory(prefix="fjr_measure_") as work:
             for board in Board:

@@ -4,21 +4,33 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 from fjr_symbolic.cli.options import CLI
 from fjr_symbolic.defaults import default_setpoint
 from fjr_symbolic.errors import FJRInputError
-from fjr_symbolic.gains import GainSet, default_gains, load_gains
+from fjr_symbolic.gains import GainSet, load_gains
 from fjr_symbolic.laws import LawRegistry, LawSpec, law_registry
 from fjr_symbolic.model import build_model
 from fjr_symbolic.robot import Robot, RobotDescription, load_robot
+from fjr_symbolic.robot_gains import derived_gains, is_paper_arm
 
 
 def load_inputs(args: argparse.Namespace) -> tuple[Robot, GainSet]:
-    """The robot and gains named by ``--robot`` / ``--gains`` (default: the paper's gains and the
-    practitioners' starting gains); a gains file may hold the tables of the ``--law-file`` laws."""
+    """The robot and gains named by ``--robot`` / ``--gains``; without ``--gains`` the gains derived from
+    the robot (:func:`~fjr_symbolic.robot_gains.derived_gains`: the paper's and the practitioners' starting
+    gains for the paper's arm), and for another arm a line on stderr saying which gains those are; a gains
+    file may hold the tables of the ``--law-file`` laws."""
     robot, gains, _ = load_all(args)
     return robot, gains
+
+
+def default_gains_line(robot: Robot) -> str:
+    """Which gains a command uses without ``--gains``."""
+    if is_paper_arm(robot):
+        return "gains: the paper's (no --gains given)"
+    return (f"gains: no --gains given; the paper's gains scaled to {robot.name} by each joint's stiffness, inertia "
+            "and torque limit (a starting point, not tuned: fjr tune writes tuned gains)")
 
 
 def load_all(args: argparse.Namespace) -> tuple[Robot, GainSet, LawRegistry]:
@@ -27,8 +39,11 @@ def load_all(args: argparse.Namespace) -> tuple[Robot, GainSet, LawRegistry]:
     files = getattr(args, "law_file", None) or []
     registry = law_registry(files, build_model(robot) if files else None)
     path = getattr(args, "gains", None)
-    gains = load_gains(path, user=registry.gain_classes()) if path else default_gains(robot.n)
-    return robot, gains, registry
+    if path:
+        return robot, load_gains(path, user=registry.gain_classes()), registry
+    if not is_paper_arm(robot):  # the paper's gains on the paper's arm are the documented default: no line
+        print(default_gains_line(robot), file=sys.stderr)
+    return robot, derived_gains(robot), registry
 
 
 def chosen_law(args: argparse.Namespace, registry: LawRegistry, default: str | None = None) -> LawSpec:

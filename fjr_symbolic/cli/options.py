@@ -114,6 +114,20 @@ def robot(p: Parser, prior: bool = False) -> None:
         p.add_argument("--robot", metavar="FILE", help=ROBOT_HELP)
 
 
+def against(p: Parser) -> None:
+    """``--against B``: a second robot file to compare the robot with (``fjr model``)."""
+    p.add_argument("--against", metavar="B",
+                   help="compare the robot with robot file B (the reference): max relative error of M(q) and "
+                        "g(q) over --samples configurations (seeded by --seed), and K, J, each friction, the "
+                        "torque limit and the gear ratio per joint")
+
+
+def samples(p: Parser, what: str, default: int) -> None:
+    """``--samples N`` >= 1: how many ``what`` are sampled."""
+    p.add_argument("--samples", type=int, default=default, metavar="N", action=Checked, check=at_least(1),
+                   help=f"number of {what} (default {default})")
+
+
 def gains(p: Parser) -> None:
     """``--gains FILE`` (default: the paper's gains)."""
     p.add_argument("--gains", metavar="FILE", help="gains file (TOML); default: the paper's gains")
@@ -156,10 +170,12 @@ def laws(p: Parser, what: str) -> None:
 
 
 def qd(p: Parser) -> None:
-    """``--qd Q1,Q2,...``: the set point; its default depends on the number of joints."""
+    """``--qd Q1,Q2,...``: the set point; its default depends on the number of joints (and, where the
+    command runs a generated study, on the torque limits)."""
     p.add_argument("--qd", metavar="Q1,Q2,...",
-                   help="set point q_d [rad], one value per joint; default: the paper's (0.6, 0.5) rad for 2 "
-                        "joints, continued by -0.1 rad per joint (0.6, 0.5, 0.4 for 3 joints, ...)")
+                   help="set point q_d [rad], one value per joint; default: the paper's (0.6, 0.5) rad for 2 joints, "
+                        "continued by -0.1 rad per joint (0.6, 0.5, 0.4 for 3 joints, ...); fjr report: the study's "
+                        "(a generated study shrinks that pattern until the torque limits hold it against gravity)")
 
 
 def dt(p: Parser, what: str = "control period") -> None:

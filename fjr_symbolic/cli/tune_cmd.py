@@ -8,6 +8,10 @@ tuning and held-out sets, certified decay rates, modes) and the step-response pl
 multi-law study (``laws = "all"`` in the study file: ``tuning/all_laws_2dof.toml``) one after the
 other with the same scenarios, robots, objective, budget and seed; ``--law-file`` adds a law of
 the user's own (its bounds are the study's ``[tune.<gain>]`` tables of its gains).
+Without ``--study``, a robot other than the built-in one is tuned on the study generated for it
+(:func:`fjr_symbolic.tune.study_for_robot`), written to ``<out>.study.toml`` (or that file, if it
+exists: never overwritten); stderr says which.  The start gains without ``--gains`` are derived
+from the robot (:mod:`fjr_symbolic.robot_gains`).
 
 ``--workers K`` evaluates on a local process pool, ``--scheduler local:N`` on a Dask
 LocalCluster started for the run (127.0.0.1 only), ``--scheduler tcp://HOST:PORT`` on a
@@ -31,13 +35,15 @@ from fjr_symbolic.cli.scenario import report_backend
 from fjr_symbolic.gains import save_gains
 from fjr_symbolic.tune import (
     TuneProblem,
+    budget_line,
     describe,
-    load_study,
     open_engine,
     outcome_report,
     parse_scheduler,
     plot_steps,
     study_for_law,
+    study_for_robot,
+    study_path,
     tune,
 )
 
@@ -73,9 +79,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the study (and the comparison law); returns the exit status."""
     robot, gainset, registry = load_all(args)
-    study = load_study(args.study, registry)
-    scheduler = parse_scheduler(args.scheduler) if args.scheduler else None
     out = Path(args.out)
+    study, which = study_for_robot(robot, args.study, study_path(out), registry=registry)
+    print(which, file=sys.stderr)
+    scheduler = parse_scheduler(args.scheduler) if args.scheduler else None
     report_backend()
     if args.laws is not None:
         laws = list(registry.select(args.laws))
@@ -88,11 +95,8 @@ def run(args: argparse.Namespace) -> int:
             print(line, file=sys.stderr)
         for law in laws:
             st = study_for_law(study, law)
-            popsize = st.optimiser.popsize
             st = st.with_overrides(budget=args.budget, seed=args.seed)
-            if st.optimiser.popsize != popsize:
-                print(f"note: {law.name}: --budget {st.budget} is less than two generations of {popsize} x "
-                      f"{st.dimension} candidates; popsize reduced to {st.optimiser.popsize}", file=sys.stderr)
+            print(f"{law.name}: {budget_line(st)}", file=sys.stderr)
             start = gainset.for_law(law.name, robot.n)
             ckpt = out.with_name(f"{out.name}.{law.name}.ckpt.npz")
             outcomes.append(tune(robot, st, start, checkpoint=ckpt, resume=args.resume, progress=not args.quiet,

@@ -28,6 +28,7 @@ from fjr_symbolic.codegen.templates import (
     header,
     readme_banner,
     record_lines,
+    toolchain_file,
 )
 from fjr_symbolic.codegen.tolerance import check_newton_tol
 from fjr_symbolic.codegen.wrapper_c import wrapper
@@ -41,8 +42,9 @@ from fjr_symbolic.model import FJRModel, build_model
 from fjr_symbolic.robot import Robot, RobotDescription
 from fjr_symbolic.version import __version__
 
-FILES = ("fjr_controller.h", "fjr_controller.c", "Makefile", "README.md", "CMakeLists.txt")
-"""The files ``fjr codegen`` writes into its output directory."""
+FILES = ("fjr_controller.h", "fjr_controller.c", "Makefile", "README.md", "CMakeLists.txt", "arm-none-eabi-gcc.cmake")
+"""The files ``fjr codegen`` writes into its output directory (the last: an example CMake toolchain file for
+arm-none-eabi-gcc, so that the folder builds for a Cortex-M on its own)."""
 
 
 @dataclass(frozen=True)
@@ -239,6 +241,7 @@ def generate(robot: Robot, gains: GainSet, options: CodegenOptions | None = None
         "Makefile": _makefile(info),
         "README.md": _readme(info),
         "CMakeLists.txt": cmake_lists(info),
+        "arm-none-eabi-gcc.cmake": toolchain_file(),
     }
     return GeneratedController(files=files, info=info)
 

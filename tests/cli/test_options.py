@@ -35,9 +35,19 @@ SHARED = {
 identification's ``--robot PRIOR`` is required and is compared among its own commands below)."""
 
 
+def _actions(parser: argparse.ArgumentParser) -> list[argparse.Action]:
+    """The parser's actions and those of its own subcommands (``fjr study init``)."""
+    out = list(parser._actions)
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                out += _actions(sub)
+    return out
+
+
 def _options() -> dict[str, dict[str, argparse.Action]]:
-    """Subcommand -> option string -> its argparse action."""
-    return {name: {s: a for a in subcommand_parser(name)._actions for s in a.option_strings} for name in SUBCOMMANDS}
+    """Subcommand -> option string -> its argparse action (a subcommand's own subcommands included)."""
+    return {name: {s: a for a in _actions(subcommand_parser(name)) for s in a.option_strings} for name in SUBCOMMANDS}
 
 
 def _reading(action: argparse.Action) -> str:
