@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 
 import casadi as ca
@@ -17,13 +18,14 @@ from fjr_symbolic.identify import (
     IdentifyOptions,
     base_parameters,
     build_regressor,
+    estimate_derivatives,
     identify,
     linearity_residual,
     lumped_parameters,
     read_log,
     robot_from_lumped,
 )
-from fjr_symbolic.identify.estimate import condition_number
+from fjr_symbolic.identify.estimate import condition_number, nrmse, stack
 from fjr_symbolic.identify.regressor import random_states
 from fjr_symbolic.identify.report import report_data
 from fjr_symbolic.identify.robot_file import robot_toml
@@ -119,9 +121,29 @@ def test_identification_recovers_the_robot(result2, arm2):
     beta_true = result2.base.beta(lumped_parameters(arm2))
     rel = np.abs(result2.beta - beta_true) / np.abs(beta_true)
     assert rel.max() < 0.05, dict(zip(result2.base.descriptions(), np.round(100 * rel, 2)))
-    # the stated standard errors are of the size of the actual errors (within a factor 10 either way)
+    # the stated standard errors are of the size of the actual errors: the median |error| / SE is
+    # 0.86 on this log (0.67 for exact SEs and Gaussian errors); SEs inflated by the square of the
+    # bandwidth factor (11.3 here) give 0.26, SEs half the size 1.7
     z = np.abs(result2.beta_wls - beta_true) / result2.beta_se
-    assert np.median(z) < 3
+    assert 0.4 < np.median(z) < 2.0, np.median(z)
+
+
+def test_the_estimate_is_the_weighted_least_squares_of_the_docstring(result2, arm2, log2):
+    """beta_wls against the estimator transcribed from the module docstring: an ordinary LS fit, each of
+    the 2 n equations' residual RMS sigma_e, then LS with every row of equation e divided by sigma_e."""
+    reg = build_regressor(arm2)
+    data = stack(reg, [estimate_derivatives(log2, IdentifyOptions().cutoff, IdentifyOptions().snr_db)])
+    Yb = data.Y[:, :, list(result2.base.independent)]
+    N, rows, r = Yb.shape
+    beta_ols = np.linalg.lstsq(Yb.reshape(-1, r), data.b.reshape(-1), rcond=None)[0]
+    sigma = np.sqrt(np.mean((Yb @ beta_ols - data.b) ** 2, axis=0))
+    np.testing.assert_allclose(result2.sigma, sigma, rtol=1e-9, atol=0)
+    beta_wls = np.linalg.lstsq((Yb / sigma[:, None]).reshape(-1, r), (data.b / sigma).reshape(-1), rcond=None)[0]
+    np.testing.assert_allclose(result2.beta_wls, beta_wls, rtol=1e-7, atol=1e-12 * np.abs(beta_wls).max())
+    # the weighting matters on this log (measured: sigma_e spread 16.8, the unweighted estimate 2.8e-3
+    # away), so the comparison above tells the two apart
+    assert np.max(np.abs(beta_ols - beta_wls) / np.abs(beta_wls)) > 1e-3
+    assert sigma.max() / sigma.min() > 8
 
 
 def test_unidentifiable_parameters_come_from_the_prior(result2, arm2):
@@ -343,3 +365,25 @@ def test_planar_file_keeps_the_prior_and_records_the_identification(arm2, result
     assert marks["joint[1].link_mass"] == "not separately identifiable"
     assert marks["joint[2].link_length"] == "prior" and marks["joint[2].stiffness"] == "identified"
     assert marks["sensors"] == "prior" and marks["gravity"] == "prior"
+
+
+def test_nrmse_by_hand():
+    """Per joint rms(error) / rms(measured): joint 1 errors 0.5, -1.5, 0.5, -1.5 on |measured| 1 ->
+    sqrt(1.25); joint 2 errors 1 on 2 -> 0.5."""
+    measured = np.array([[1.0, -1.0, 1.0, -1.0], [2.0, 2.0, 2.0, 2.0]])
+    predicted = np.array([[0.5, 0.5, 0.5, 0.5], [1.0, 1.0, 1.0, 1.0]])
+    np.testing.assert_allclose(nrmse(measured, predicted), [math.sqrt(1.25), 0.5], rtol=1e-12, atol=0)
+
+
+def test_stack_spans_and_bandwidth_ratio(arm2, log2):
+    """Three logs stack one after the other; the standard-error inflation is fs_kept / (2 f_c): at
+    f_c = 20 Hz the 1 kHz log keeps every floor(1000 / 400) = 2nd sample, 500 / 40 = 12.5; at 300 Hz
+    it keeps all, 1000 / 600 = 1.67 (not clamped: only a ratio below 1 is)."""
+    reg = build_regressor(arm2)
+    d = estimate_derivatives(log2, 20.0)
+    one, three = stack(reg, [d]), stack(reg, [d, d, d])
+    N = one.Y.shape[0]
+    assert three.spans == ((log2.source, 0, N), (log2.source, N, 2 * N), (log2.source, 2 * N, 3 * N))
+    assert three.Y.shape[0] == 3 * N
+    assert one.bandwidth_ratio == pytest.approx(12.5, rel=1e-12)
+    assert stack(reg, [estimate_derivatives(log2, 300.0)]).bandwidth_ratio == pytest.approx(1000 / 600, rel=1e-12)
