@@ -59,7 +59,7 @@ LawLike = LawName | str | LawSpec
 __all__ = ["LAWS", "PRACTITIONER_LAWS", "Design", "LawLike", "LawName", "LawOutput", "LawRegistry", "LawSignals",
            "LawSpec", "ProxyScheme", "build_law_function", "gain_names", "gain_sizes", "gain_symbols", "gain_vector",
            "is_designed", "law_key", "law_name", "law_registry", "law_signals", "law_spec", "load_law_file",
-           "param_names", "param_sizes", "sat", "split_gains", "split_params"]
+           "param_names", "param_sizes", "sat", "split_params"]
 
 
 def law_spec(law: LawLike) -> LawSpec:
@@ -156,10 +156,6 @@ def split_params(law: LawLike, vector: ca.SX, n: int) -> dict[str, ca.SX]:
         raise ValueError(f"the parameter vector of {spec.name} for {n} joints has {offset} entries, "
                          f"got {vector.numel()}")
     return out
-
-
-split_gains = split_params
-"""The former name of :func:`split_params` (the two layouts are one for every law without a design step)."""
 
 
 def law_signals(model: FJRModel, law: LawLike) -> LawSignals:

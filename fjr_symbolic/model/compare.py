@@ -70,7 +70,7 @@ class RobotComparison:
     mass_matrix: float
     """e_M: max relative Frobenius error of M(q) [-]."""
     gravity: float
-    """e_g: max error of g(q) relative to B's largest |g| over the samples [-]."""
+    """e_g: max error of g(q) relative to B's largest ``|g(q)|`` over the samples [-]."""
     fields: tuple[FieldComparison, ...]
     """The drive fields per joint."""
 
