@@ -37,19 +37,20 @@ from fjr_symbolic.target.host import param_fields, params_struct
 ROOT = REPO
 
 PRE_MOVE_DIGESTS = {
-    (3, "pbc_lse", "double"): "e3eb3e6f29912d6614704fe2f3ca137ea18f371db447bf653ef07c07e6cb9e73",
-    (3, "pbc_lse", "single"): "7f30ee42bf153e5ae312561273850839f873af7dadc7c5fba9a01089ef3489e1",
-    (3, "pbc", "double"): "3e1d8356b903fe1b0d2629fb2c3256534553a3098e8600d46d8677c925ab676e",
-    (3, "pbc", "single"): "c89354a5df6ae3be5782c57f8db7f8f2bda04dc85488896d976800ef393f03ea",
-    (2, "pbc", "double"): "2f6507911dfb952c20fe41528028b527b6b93d96ecdfd1857731b3232c5eed35",
-    (2, "pbc", "single"): "86e180b40789f461a16e7d826d28c3d8fbbe3162dc5fc655f28850e5843fedc1",
+    (3, "pbc_lse", "double"): "fd3c7d8c11546070644d71341fac3019f9f55dbea73272858b1c074ee6fa8028",
+    (3, "pbc_lse", "single"): "1bfa8696fcfe955783bbf3302533c0c656dba310ca9376ae2cd5706d8bf89b7e",
+    (3, "pbc", "double"): "f00318912a79c566d3745cc47a0ba6aa48c43656a6c05709e74203251c8c5043",
+    (3, "pbc", "single"): "f9688c83f23970167458727725f43c8f0fa4445efa943c875c61180cc370c7ef",
+    (2, "pbc", "double"): "37baa4576608e2b348ffe4f0efa069026afcc2fcbef3269f65ac5e9754e3bd15",
+    (2, "pbc", "single"): "57cf78a233bb9d06dfddbe356bf56145f1f86db52322cdceeceacf2ff066a8dc",
 }
 """SHA-256 of ``name NUL bytes NUL`` over :data:`PRE_MOVE_FILES`, as written by the generator before the
 templates moved to files (commit 161e45f; paper gains, q_d = (0.6, 0.5[, 0.4]), default cap 8), updated
 deliberately for issue 25 (the verdict record's place in the header and README, the list of conditions the C
 checks, the explicit proxy bound and the Newton certificate's premise in ``fjr_check_params``) and issue 24
-(the header line ``#define FJR_HAS_NEWTON 1``: C for every law; the merge of the two was checked to differ
-from issue 25's output by that line alone).
+(the header line ``#define FJR_HAS_NEWTON 1``: C for every law) and issue 21 (the generated README's build
+section and the firmware's signal conventions, the CMake toolchain file named in CMakeLists.txt); each change
+was checked by a diff of the generated files against issue 25's output.
 After a deliberate change of the generated code, print the new digests with :func:`_digest`
 and review the diff of the committed ``codegen/`` directories."""
 
