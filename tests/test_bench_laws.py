@@ -117,3 +117,18 @@ def test_the_readme_reading_is_the_comparison_s() -> None:
     assert "docs/comparison/practitioners.md" in readme
     for line in reading:
         assert line in " ".join(readme.split()), f"README.md lacks the comparison's reading: {line}"
+
+
+def test_the_readme_cost_table_is_the_benchmarks() -> None:
+    """The README's table of instructions per tick on the emulated Cortex-M4F is ``laws_target.json``'s,
+    row by row (every law of the run, the user law included)."""
+    doc, _ = _load("laws_target")
+    readme = (REPO / "README.md").read_text().splitlines()
+    start = next(i for i, line in enumerate(readme) if line.startswith("| law | Newton (11) | instructions"))
+    rows = _rows(readme, start)
+    assert set(rows) == {r["law"] for r in doc["results"]["laws"]} >= set(LAWS)
+    for r in doc["results"]["laws"]:
+        newton, counts = rows[r["law"]]
+        assert newton == ("yes" if r["newton"] else "no"), r["law"]
+        rest, worst = (int(x.replace(",", "")) for x in counts.split("/"))
+        assert (rest, worst) == (r["instructions_rest"], r["instructions_worst"]), r["law"]
