@@ -132,3 +132,16 @@ def test_the_readme_cost_table_is_the_benchmarks() -> None:
         assert newton == ("yes" if r["newton"] else "no"), r["law"]
         rest, worst = (int(x.replace(",", "")) for x in counts.split("/"))
         assert (rest, worst) == (r["instructions_rest"], r["instructions_worst"]), r["law"]
+
+
+def test_the_readme_comparison_table_is_the_runs() -> None:
+    """The README's case-1 table of ``fjr compare --laws all`` is the first columns of ``laws_compare.md``'s
+    case-1 table, row by row (that table is the JSON's: :func:`test_the_comparison_tables_are_the_json`)."""
+    _, md = _load("laws_compare")
+    readme = (REPO / "README.md").read_text().splitlines()
+    start = next(i for i, line in enumerate(readme) if line.startswith("| law | Amp [mrad]"))
+    ours, theirs = _rows(readme, start), _rows(md)
+    assert readme[start] == "| law | Amp [mrad] | e_ss [mrad] | t_s [s] | overshoot [%] |"
+    assert set(ours) == set(theirs) >= set(LAWS)
+    for law, cells in ours.items():
+        assert cells == theirs[law][:4], law
