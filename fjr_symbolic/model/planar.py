@@ -75,7 +75,7 @@ def build_planar_model(robot: RobotDescription, symbolic: bool = False,
         K=vec("stiffness"), J=vec("motor_inertia"),
         tau_fl=friction_torque(dq, vec("link_viscous"), vec("link_coulomb"), spec),
         tau_fm=friction_torque(dtheta, vec("motor_viscous"), vec("motor_coulomb"), spec),
-        torque_limit=robot.vector("torque_limit"), sensors=robot.sensors,
+        torque_limit=robot.vector("torque_limit"), sensors=robot.sensors, gear_ratio=robot.vector("gear_ratio"),
         jg_bound=robot.gravity_hessian_bound(), jg_bound_method="vertex",
         coulomb_width=spec.coulomb_width, friction=spec, params=params, param_values=param_values,
         param_names=param_names)

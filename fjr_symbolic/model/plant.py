@@ -86,6 +86,16 @@ class FJRModel:
     """Numeric values of ``params``."""
     param_names: tuple[str, ...] = ()
     """Names of ``params``."""
+    gear_ratio: np.ndarray | None = None
+    """Gear ratio N per joint [-] (motor revolutions per link revolution; ``None``: 1), for the motor
+    encoder's step on the link side, ``2 pi / (counts per motor revolution x N)``."""
+
+    def encoder_steps(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Quantisation steps (motor, link) of theta and q on the link side [rad/count], the gear included
+        (:meth:`~fjr_symbolic.robot.SensorSpec.resolution`); ``None`` without sensors."""
+        if self.sensors is None:
+            return None
+        return self.sensors.resolution(self.gear_ratio)
 
     @property
     def n(self) -> int:

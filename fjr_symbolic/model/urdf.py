@@ -163,7 +163,7 @@ def build_urdf_model(robot: UrdfRobotDescription, symbolic: bool = False,
         U_g=U_g, g=g, J_g=ca.jacobian(g, q), K=p["stiffness"], J=p["motor_inertia"],
         tau_fl=friction_torque(dq, p["link_viscous"], p["link_coulomb"], spec),
         tau_fm=friction_torque(dtheta, p["motor_viscous"], p["motor_coulomb"], spec),
-        torque_limit=robot.vector("torque_limit"), sensors=robot.sensors,
+        torque_limit=robot.vector("torque_limit"), sensors=robot.sensors, gear_ratio=robot.vector("gear_ratio"),
         jg_bound=zeta, jg_bound_method="trig", jg_sampled=lower, coulomb_width=spec.coulomb_width, friction=spec,
         params=params, param_values=param_values, param_names=param_names)
 

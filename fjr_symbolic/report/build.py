@@ -98,6 +98,7 @@ class _State:
     qd: tuple[float, ...] = ()
     tuned: GainSet | None = None
     record: Verdict | None = None
+    single: Verdict | None = None
     compiled: bool | None = None
 
 
@@ -189,7 +190,8 @@ def build_report(inputs: ReportInputs,
                 "Not generated: `fjr verify` rejects the tuned gains (`--allow-unverified` generates the C, marked "
                 "UNVERIFIED). " + refused),))
         stamp = VerdictStamp(*st.record.stamp_fields())
-        single = VerdictStamp(*_verdict(st, st.tuned, Precision.SINGLE).stamp_fields())
+        st.single = _verdict(st, st.tuned, Precision.SINGLE)
+        single = VerdictStamp(*st.single.stamp_fields())
         # the own arm: the cost on the target, not the host's time and callgrind count (they take most of the stage)
         section = codegen_section(st.robot, st.tuned, st.qd, stamp, single, host_cost=paper)
         if paper:
@@ -202,7 +204,13 @@ def build_report(inputs: ReportInputs,
         if gated() is not None:
             return Section("Processor in the loop (fjr simulate --pil)", (
                 Paragraph("Not run: `fjr verify` rejects the tuned gains (see the verification section)."),))
-        return pil_section(st.robot, st.tuned, st.qd)
+        note = ""
+        if st.single is not None:
+            note = (f"`fjr verify --precision single` on this float build: {st.single.result}"
+                    + ("" if st.single.passed else " (" + "; ".join(f.line() for f in st.single.failed) + "): the "
+                       "float build's header carries that record, and a PIL mismatch is what the precision "
+                       "criterion predicts; generate with --precision double for this arm") + ".")
+        return pil_section(st.robot, st.tuned, st.qd, note)
 
     if not inputs.logs:  # the gate before any stage writes anything
         gate(load_study(inputs.study) if inputs.study else load_study(None) if paper else initial_study(st.robot))

@@ -101,8 +101,10 @@ def firmware_files(robot: Robot, gains: GainSet, qd: tuple[float, ...], out_dir:
     return Section("The generated C for the tuned gains (fjr codegen)", tuple(blocks)), fw, compiled
 
 
-def pil_section(robot: Robot, gains: GainSet, qd: tuple[float, ...]) -> Section:
-    """The generated controller on the emulated Cortex-M4F against the host plant (``fjr simulate --pil``)."""
+def pil_section(robot: Robot, gains: GainSet, qd: tuple[float, ...], float_verdict: str = "") -> Section:
+    """The generated controller on the emulated Cortex-M4F against the host plant (``fjr simulate --pil``);
+    ``float_verdict``: what ``fjr verify --precision single`` says of the float build, printed beside the run
+    (the two judge the same precision criterion)."""
     missing = missing_tools()
     if missing:
         return Section("Processor in the loop (fjr simulate --pil)", (
@@ -118,5 +120,5 @@ def pil_section(robot: Robot, gains: GainSet, qd: tuple[float, ...]) -> Section:
                   f"closing the loop with the host plant, {PIL_DURATION:g} s of the nominal step to q_d = {list(qd)} "
                   f"rad: it {verdict} the host simulation (tolerance {result.to_dict()['tolerance']} rad); "
                   f"return codes {codes}, {float(np.mean(result.newton_iterations)):.2f} Newton iterations per tick "
-                  "on average."),
+                  "on average." + (f" {float_verdict}" if float_verdict else "")),
         table(["joint", "max |q_PIL - q_host| [rad]"], rows)))

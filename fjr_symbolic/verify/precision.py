@@ -163,7 +163,9 @@ def reference_runs(ctx: Context, ticks: int) -> tuple[np.ndarray, np.ndarray, np
     encoders = ctx.sensors is Sensors.ENCODERS and m.sensors is not None
     if encoders:
         assert m.sensors is not None
-        res = np.concatenate(m.sensors.resolution()[::-1])          # link, then motor
+        steps = m.encoder_steps()
+        assert steps is not None
+        res = np.concatenate(steps[::-1])          # link, then motor (the gear ratio included, as the simulator)
         a = dt / (float(m.sensors.velocity_filter) + dt)
 
     def run(single: bool) -> tuple[np.ndarray, np.ndarray]:

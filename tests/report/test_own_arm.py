@@ -10,6 +10,7 @@ the tuned gains on the identified robot, and the generated folder builds on its 
 from __future__ import annotations
 
 import hashlib
+import re
 import shutil
 import subprocess
 import tomllib
@@ -46,6 +47,9 @@ def test_the_report_has_every_stage(own_report: Path) -> None:
                   "The generated C", "Processor in the loop", "How long each stage took"):
         assert title in md, title
     assert "Table 1 - case 1" not in md  # the paper's comparison is about the paper's arm only
+    # PIL (a float build) is printed beside what fjr verify --precision single says of that same build
+    pil = md[md.index("## Processor in the loop"):]
+    assert re.search(r"`fjr verify --precision single` on this float build: (NOT )?VERIFIED", pil), pil[:400]
     assert f"budget {BUDGET}:" in md
     for name in ("identified_robot.toml", "study.toml", "tuned_gains.toml", "index.html"):
         assert (own_report / name).exists(), name

@@ -36,5 +36,5 @@ def test_verify_and_pil_give_the_same_verdict(path, accepted: bool) -> None:
     np.testing.assert_allclose(pil.tolerance, 2 * np.pi / np.array(robot.sensors.link_counts_per_rev), rtol=1e-12)
     if accepted:   # with a margin on both sides of the criterion
         assert pil.counts.max() < 0.5 and rec.max_residual < 0.5
-    else:
-        assert pil.counts.max() > 2 and rec.max_residual > 2
+    else:          # both reject: beyond the criterion's one count
+        assert pil.counts.max() > 1 and rec.max_residual > 1

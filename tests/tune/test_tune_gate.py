@@ -15,6 +15,7 @@ import pytest
 from repo_paths import DATA, TUNING
 
 from fjr_symbolic.cli import main
+from fjr_symbolic.gains import paper_gains
 from fjr_symbolic.robot import builtin_robot_path
 from fjr_symbolic.tune.constraints import tomei_margin
 
@@ -37,9 +38,12 @@ def test_tuned_gains_pass_verify(n: int, tmp_path: Path, capsys) -> None:
     assert main(["verify", *_robot_args(n), "--gains", str(out), "--samples", "2000"]) == 0, capsys.readouterr().err
 
 
-def test_paper_gains_on_four_joints_are_rejected_by_verify(capsys) -> None:
-    """The start of the 4-joint study is infeasible: its loop has spectral radius 1.000009 at 1 ms."""
-    assert main(["verify", *_robot_args(4), "--samples", "500"]) == 1
+def test_paper_gains_on_four_joints_are_rejected_by_verify(tmp_path: Path, capsys) -> None:
+    """The start of the 4-joint study is infeasible: its loop has spectral radius 1.000009 at 1 ms (the paper's
+    gains continued to 4 joints, given explicitly: without --gains a non-paper arm gets gains derived from it)."""
+    gains = tmp_path / "paper4.toml"
+    gains.write_text(paper_gains(4).pbc_lse.to_toml())
+    assert main(["verify", *_robot_args(4), "--gains", str(gains), "--samples", "500"]) == 1
     assert "sampled_data_stable FAILED" in capsys.readouterr().err
 
 
