@@ -138,7 +138,7 @@ def _plant_step(ctx: Context) -> ca.Function:
     def rhs(xx: ca.SX, uu: ca.SX) -> ca.SX:
         return ca.substitute(m.rhs(uu), m.state, xx)
     return named_function("verify_plant_step", {"x": x, "tau": u},
-                          {"x_next": rk4_hold(rhs, x, ctx.options.dt, RK4_SUBSTEPS, u)})
+                          {"x_next": rk4_hold(rhs, x, ctx.options.dt / RK4_SUBSTEPS, RK4_SUBSTEPS, u)})
 
 
 def reference_runs(ctx: Context, ticks: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
