@@ -26,12 +26,14 @@ from fjr_symbolic.target import (
     run_pil,
 )
 from fjr_symbolic.tune import Study, budget_line, draw_population, evaluate_robustness, limits_lines, summary_table
+from fjr_symbolic.verify import PRECISION_DURATION
 
 ROBUSTNESS_ROBOTS = 32
 """Robots drawn from the study's uncertainty for the report's Monte-Carlo (one batch of 64 runs with two
 scenarios) [-]."""
-PIL_DURATION = 1.0
-"""Length of the report's processor-in-the-loop run [s]."""
+PIL_DURATION = PRECISION_DURATION
+"""Length of the report's processor-in-the-loop run [s]: that of ``fjr verify``'s float32 replay, so that the
+two judge the same reference step by the same precision criterion."""
 
 
 def study_section(robot: Robot, study: Study, which: str) -> Section:

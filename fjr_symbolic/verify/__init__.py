@@ -34,7 +34,7 @@ from __future__ import annotations
 
 from fjr_symbolic.gains import LawName
 from fjr_symbolic.laws import LawLike
-from fjr_symbolic.verify.context import DEFAULT_SAMPLES, DTHETA_MAX, VERIFIED_LAWS, VerifyOptions
+from fjr_symbolic.verify.context import DEFAULT_SAMPLES, DTHETA_MAX, PRECISION_DURATION, VERIFIED_LAWS, VerifyOptions
 from fjr_symbolic.verify.report import Method, ObligationResult, VerificationReport
 from fjr_symbolic.verify.required import (
     DISCRETE_CHECKS,
@@ -63,7 +63,8 @@ PBC_OBLIGATIONS = law_obligations(LawName.PBC).checks
 ``n/a``), plus the chain of the Lyapunov function derived for PBC (``*_pbc``)."""
 
 __all__ = ["DEFAULT_SAMPLES", "DISCRETE_CHECKS", "DTHETA_MAX", "LAW_OBLIGATIONS", "OBLIGATIONS", "PBC_OBLIGATIONS",
-           "QBAR_CHECKS", "VERIFIED_LAWS", "LawObligations", "Method", "NotApplicable", "ObligationResult", "Verdict",
+           "PRECISION_DURATION", "QBAR_CHECKS", "VERIFIED_LAWS", "LawObligations", "Method", "NotApplicable",
+           "ObligationResult", "Verdict",
            "VerificationReport", "VerifyOptions", "assert_verified", "file_digest", "gains_digest", "law_obligations",
            "not_applicable", "obligation_names", "obligations", "robot_digest", "verdict", "verdict_and_report",
            "verdict_from_report", "verify"]

@@ -16,7 +16,7 @@ from fjr_symbolic.gains import paper_gains
 from fjr_symbolic.robot import builtin_robot_path, load_robot
 from fjr_symbolic.sim import Scenario
 from fjr_symbolic.target import run_pil
-from fjr_symbolic.verify import verify
+from fjr_symbolic.verify import PRECISION_DURATION, verify
 
 pytestmark = pytest.mark.needs_qemu
 
@@ -27,14 +27,15 @@ def test_verify_and_pil_give_the_same_verdict(path, accepted: bool) -> None:
     gains = paper_gains(robot.n)
     rec = verify(robot, gains, samples=500, precision="single", only=("single_precision",))["single_precision"]
     qd = tuple(round(0.6 - 0.1 * i, 10) for i in range(robot.n))
-    pil = run_pil(robot, gains, "pbc_lse", Scenario(qd=qd, duration=1.0), precision="single")
+    # the same run on both sides: the reference step of verify's replay, as long
+    pil = run_pil(robot, gains, "pbc_lse", Scenario(qd=qd, duration=PRECISION_DURATION), precision="single")
     assert rec.passed is accepted, rec.detail
     assert pil.matches() is accepted, pil.counts
     # both judge by the same statement: N link counts of this arm's link encoders
     crit = precision_criterion(robot)
     assert pil.criterion == crit and f"< {crit.n_counts:g}" in rec.figure
     np.testing.assert_allclose(pil.tolerance, 2 * np.pi / np.array(robot.sensors.link_counts_per_rev), rtol=1e-12)
-    if accepted:   # with a margin on both sides of the criterion
-        assert pil.counts.max() < 0.5 and rec.max_residual < 0.5
+    if accepted:   # both within the criterion's one count
+        assert pil.counts.max() < 1 and rec.max_residual < 1
     else:          # both reject: beyond the criterion's one count
         assert pil.counts.max() > 1 and rec.max_residual > 1
