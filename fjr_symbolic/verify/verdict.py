@@ -31,7 +31,7 @@ from fjr_symbolic.defaults import CONTROL_PERIOD, DTHETA_MAX
 from fjr_symbolic.errors import FJRInputError
 from fjr_symbolic.fileio import atomic_write, cache_dir
 from fjr_symbolic.gains import GainSet, LawName, load_gains
-from fjr_symbolic.laws import LawLike, ProxyScheme, law_spec
+from fjr_symbolic.laws import LawLike, ProxyScheme, law_name, law_spec
 from fjr_symbolic.robot import Robot, UrdfRobotDescription, load_robot
 from fjr_symbolic.verify.context import DEFAULT_SAMPLES, VerifyOptions
 from fjr_symbolic.verify.report import VerificationReport
@@ -224,12 +224,6 @@ class Verdict:
                    version=str(d["version"]), scope=str(d.get("scope", "")), cached=cached)
 
 
-def _law_name(options: VerifyOptions) -> str:
-    """The verified law's name."""
-    law = options.law_name
-    return law.value if isinstance(law, LawName) else law.name
-
-
 def _law_digest(options: VerifyOptions) -> str:
     """SHA-256 of a user's law file (empty for a built-in law)."""
     law = options.law_name
@@ -242,7 +236,7 @@ def verdict_from_report(report: VerificationReport, robot: Robot, gains: GainSet
     rd, gd = robot_digest(robot), gains_digest(gains)
     counted = [o for o in report.obligations if o.required and not o.by_construction and o.applies]
     return Verdict(robot=report.robot, robot_sha256=rd.sha256, robot_hashed=rd.what, gains_sha256=gd.sha256,
-                   gains_hashed=gd.what, law=_law_name(options), law_sha256=_law_digest(options),
+                   gains_hashed=gd.what, law=law_name(options.law_name), law_sha256=_law_digest(options),
                    dt=float(options.dt), precision=options.precision,
                    sensors=sensors, scheme=options.scheme, qd=tuple(float(x) for x in qd), passed=report.passed,
                    failed=tuple(Failure(o.name, o.equation, o.headline, o.fix) for o in report.failed),
@@ -255,7 +249,7 @@ def verdict_from_report(report: VerificationReport, robot: Robot, gains: GainSet
 def _key(robot: Robot, gains: GainSet, options: VerifyOptions, qd: tuple[float, ...], sensors: Sensors) -> str:
     rd, gd = robot_digest(robot), gains_digest(gains)
     content = {"robot": rd.sha256, "urdf": getattr(robot, "digest", ""), "gains": gd.sha256,
-               "law": _law_name(options), "law_sha256": _law_digest(options), "dt": repr(float(options.dt)),
+               "law": law_name(options.law_name), "law_sha256": _law_digest(options), "dt": repr(float(options.dt)),
                "precision": options.precision.value,
                "sensors": sensors.value, "scheme": options.scheme.value, "qd": [repr(float(x)) for x in qd],
                "samples": options.samples, "seed": options.seed, "newton_max_iter": options.newton_max_iter,
