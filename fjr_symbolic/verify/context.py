@@ -22,6 +22,7 @@ from fjr_symbolic import energy
 from fjr_symbolic.conditions import LINK_COUNTS_PER_REV, Precision, PrecisionCriterion, Sensors
 from fjr_symbolic.defaults import CONTROL_PERIOD, DTHETA_MAX
 from fjr_symbolic.errors import FJRInputError
+from fjr_symbolic.functions import named_function
 from fjr_symbolic.gains import GainSet, LawName, PBCGains, PBCLSEGains, paper_gains
 from fjr_symbolic.laws import LawSignals, LawSpec, gain_symbols, law_spec, sat
 from fjr_symbolic.laws.common import LawExpr, ProxyScheme
@@ -269,6 +270,23 @@ class Context:
         old = [s.gains[k] for k in s.gains]
         new = [ca.SX(vals[k].reshape(-1, 1)) for k in s.gains]
         return ca.substitute([expr], old, new)[0]
+
+    def tick(self) -> ca.Function:
+        """One firmware tick of the verified law, ``(q, theta, dq, dtheta, z, qbar0, qd) -> (tau, qbar, z_dot)``:
+        Newton (11) from ``qbar0`` with the cap, then the law's tau and e_p' at the options' dt and scheme, the
+        gains bound (:class:`~fjr_symbolic.verify.general.LawContext` gives any other law's)."""
+        m = self.numeric
+        s0 = self.signals(m)
+        qbar0 = ca.SX.sym("qbar0", m.n)
+        cap = self.newton_max_iter
+        qbar = self.newton(m, m.theta, qbar0, ca.SX(self.gains.newton_tol), ca.SX(cap), cap)[0]
+        s = LawSignals(q=m.q, theta=m.theta, dq=m.dq, dtheta=m.dtheta, z=s0.z, qbar=qbar, qd=s0.qd,
+                       dt=ca.SX(self.options.dt), gains=s0.gains)
+        out = self.law(m, s, self.options.scheme)
+        tau, z_dot = (self.bind_gains(e, s0) for e in (out.tau, out.z_dot))
+        return named_function("verify_tick", {"q": m.q, "theta": m.theta, "dq": m.dq, "dtheta": m.dtheta,
+                                              "z": s0.z, "qbar0": qbar0, "qd": s0.qd},
+                              {"tau": tau, "qbar": qbar, "z_dot": z_dot})
 
 
 def entry_name(base: str, i: int, n: int) -> str:

@@ -119,7 +119,8 @@ class LawContext(Context):
 
     def tick(self) -> ca.Function:
         """The law's tick with its parameters bound (LQR's L designed at the options' q_d and dt):
-        ``(q, theta, dq, dtheta, z, qbar0, qd) -> (tau, z_dot, qbar)``, Newton (11) inside with the cap."""
+        ``(q, theta, dq, dtheta, z, qbar0, qd) -> (tau, z_dot, qbar)``, Newton (11) inside with the cap
+        (outputs named as :meth:`Context.tick`'s)."""
         spec = self.law_spec
         f = build_law_function(self.numeric, spec, self.options.scheme, self.newton_max_iter)
         params = law_parameters(spec, self.numeric, self.gains_vector(), self.qd, self.options.dt)

@@ -29,7 +29,6 @@ import numpy as np
 
 from fjr_symbolic.conditions import Precision, Sensors
 from fjr_symbolic.functions import named_function
-from fjr_symbolic.laws import LawSignals
 from fjr_symbolic.model import rk4_hold
 from fjr_symbolic.verify.context import Context, Outcome, timed
 from fjr_symbolic.verify.model_checks import NEWTON_CHECK_CAP
@@ -106,30 +105,6 @@ def run_float32(fn: ca.Function, inputs: list[np.ndarray]) -> list[np.ndarray]:
     return float32_program(fn)(inputs)
 
 
-def tick_function(ctx: Context) -> ca.Function:
-    """One firmware tick: Newton (11) from ``qbar0`` with the cap, then the law's tau and e_p' (gains bound)."""
-    m = ctx.numeric
-    n = m.n
-    s0 = ctx.signals(m)
-    qbar0 = ca.SX.sym("qbar0", n)
-    cap = ctx.newton_max_iter
-    qbar = ctx.newton(m, m.theta, qbar0, ca.SX(ctx.gains.newton_tol), ca.SX(cap), cap)[0]
-    s = LawSignals(q=m.q, theta=m.theta, dq=m.dq, dtheta=m.dtheta, z=s0.z, qbar=qbar, qd=s0.qd,
-                   dt=ca.SX(ctx.options.dt), gains=s0.gains)
-    out = ctx.law(m, s, ctx.options.scheme)
-    tau, ep_dot = (ctx.bind_gains(e, s0) for e in (out.tau, out.z_dot))
-    return named_function("verify_tick", {"q": m.q, "theta": m.theta, "dq": m.dq, "dtheta": m.dtheta, "z": s0.z,
-                                          "qbar0": qbar0, "qd": s0.qd}, {"tau": tau, "qbar": qbar, "z_dot": ep_dot})
-
-
-def law_tick(ctx: Context) -> ca.Function:
-    """The tick replayed: the context's own (``ctx.tick()``, e.g. any law of
-    :class:`~fjr_symbolic.verify.general.LawContext`) or the proxy laws' :func:`tick_function`;
-    inputs ``(q, theta, dq, dtheta, z, qbar0, qd)``, outputs named ``tau``, ``qbar``, ``z_dot``."""
-    own = getattr(ctx, "tick", None)
-    return own() if callable(own) else tick_function(ctx)
-
-
 def _plant_step(ctx: Context) -> ca.Function:
     """x(t + dt) from x(t) and the held torque: RK4 of plant (1) (the numeric model)."""
     m = ctx.numeric
@@ -151,7 +126,7 @@ def reference_runs(ctx: Context, ticks: int) -> tuple[np.ndarray, np.ndarray, np
     """
     m = ctx.numeric
     n, dt = m.n, ctx.options.dt
-    fn = law_tick(ctx)
+    fn = ctx.tick()
     f32 = float32_program(fn)
     out_of = [fn.name_out().index(k) for k in ("tau", "qbar", "z_dot")]
     step = _plant_step(ctx)
